@@ -1,0 +1,118 @@
+//! Small-vector helpers and the periodic cell in the deforming (sheared) frame
+//! (PHYSICS-NOTES secs. 2 and 6): the frame map x = phi(q) = (q1 + s q3, q2, q3), wrapping of
+//! positions with the Lees-Edwards shift, and bond vectors by the minimum image in q mapped to x.
+
+/// A 3-vector of physical components.
+pub type Vec3 = [f64; 3];
+
+#[inline]
+pub fn add(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+#[inline]
+pub fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+pub fn scale(a: Vec3, c: f64) -> Vec3 {
+    [a[0] * c, a[1] * c, a[2] * c]
+}
+#[inline]
+pub fn dot(a: Vec3, b: Vec3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+#[inline]
+pub fn norm2(a: Vec3) -> f64 {
+    dot(a, a)
+}
+#[inline]
+pub fn is_finite(a: Vec3) -> bool {
+    a.iter().all(|v| v.is_finite())
+}
+
+/// The periodic cell: lengths L_i = N_i dx in the sheared frame and the current strain s.
+/// Shear is along x1 with gradient along x3; s = 0 is the ordinary periodic box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cell {
+    /// Cell lengths in the q frame [nm].
+    pub lengths: Vec3,
+    /// Current strain s (dimensionless): top face displaced by s L3 along x1.
+    pub strain: f64,
+}
+
+impl Cell {
+    pub fn new(lengths: Vec3, strain: f64) -> Self {
+        Cell { lengths, strain }
+    }
+
+    /// Volume of the cell (shear preserves it) [nm^3].
+    pub fn volume(&self) -> f64 {
+        self.lengths[0] * self.lengths[1] * self.lengths[2]
+    }
+
+    /// q = phi^-1(x).
+    #[inline]
+    pub fn to_frame(&self, x: Vec3) -> Vec3 {
+        [x[0] - self.strain * x[2], x[1], x[2]]
+    }
+
+    /// x = phi(q).
+    #[inline]
+    pub fn to_physical(&self, q: Vec3) -> Vec3 {
+        [q[0] + self.strain * q[2], q[1], q[2]]
+    }
+
+    /// The physical position of the image of `x` whose q coordinates lie in [0, L_i).
+    /// Crossing x3 = L3 shifts x1 by -s L3 (Lees-Edwards), which this does implicitly by
+    /// wrapping in q.
+    #[inline]
+    pub fn wrap(&self, x: Vec3) -> Vec3 {
+        let mut q = self.to_frame(x);
+        for (qi, li) in q.iter_mut().zip(self.lengths) {
+            *qi -= li * (*qi / li).floor();
+            if *qi >= li {
+                // floor rounding can leave q == L for tiny negative inputs
+                *qi -= li;
+            }
+        }
+        self.to_physical(q)
+    }
+
+    /// Physical separation x_b - x_a of the nearest images: minimum image in q, mapped to x.
+    #[inline]
+    pub fn separation(&self, xa: Vec3, xb: Vec3) -> Vec3 {
+        let qa = self.to_frame(xa);
+        let qb = self.to_frame(xb);
+        let mut dq = sub(qb, qa);
+        for (d, l) in dq.iter_mut().zip(self.lengths) {
+            *d -= l * (*d / l).round();
+        }
+        self.to_physical(dq)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_lands_in_cell_and_separation_is_translation_invariant() {
+        for &s in &[-0.49, 0.0, 0.3, 0.49] {
+            let cell = Cell::new([10.0, 8.0, 12.0], s);
+            let a = [1.0, 2.0, 0.5];
+            let b = [2.0, 1.5, 11.8]; // across the sheared face
+            let r = cell.separation(a, b);
+            // translate both by a lattice vector of the sheared lattice: (s L3, 0, L3)
+            let shift = [s * 12.0 + 10.0, -8.0, 12.0];
+            let r2 = cell.separation(add(a, shift), add(b, shift));
+            for k in 0..3 {
+                assert!((r[k] - r2[k]).abs() < 1e-12);
+            }
+            let w = cell.wrap([-3.0, 17.0, 25.0]);
+            let q = cell.to_frame(w);
+            for k in 0..3 {
+                assert!(q[k] >= 0.0 && q[k] < cell.lengths[k]);
+            }
+        }
+    }
+}

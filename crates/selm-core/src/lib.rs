@@ -1,0 +1,24 @@
+//! `selm-core`: the Stochastic Eulerian-Lagrangian Method (Atzberger) on a periodic FFT mesh.
+//!
+//! The library knows no file formats. A validated [`sim::SimulationParams`] plus particles and
+//! force terms is bound into a [`sim::Simulation`] that owns the mesh buffers, FFT plans and
+//! random streams. See `docs/ARCHITECTURE.md` for the module map and the data flow of a step.
+
+pub mod builders;
+pub mod coupling;
+pub mod forces;
+pub mod geom;
+pub mod hydro;
+pub mod kernel;
+pub mod mesh;
+pub mod noise;
+pub mod sim;
+pub mod stokes;
+pub mod timers;
+pub mod units;
+pub mod validate;
+
+pub use geom::{Cell, Vec3};
+pub use hydro::QuasiSteady;
+pub use mesh::Grid;
+pub use sim::{FluidParams, Observables, SimError, Simulation, SimulationParams};

@@ -1,0 +1,248 @@
+//! Real-to-complex 3-D FFT on the periodic mesh, planned once per mesh size (any N_i, not
+//! only powers of two). Axis 1 (contiguous) uses `realfft`'s r2c/c2r; axes 2 and 3 use
+//! `rustfft` on blocks of columns gathered into contiguous scratch, which keeps memory access
+//! sequential. Conventions: forward is `X(n) = sum_m x(m) exp(-i 2 pi n.m / N)`, inverse is
+//! unnormalised (forward then inverse multiplies by N1 N2 N3). Every line is transformed
+//! independently, so results do not depend on the thread count.
+
+use super::grid::Grid;
+use rayon::prelude::*;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+use std::cell::RefCell;
+use std::sync::Arc;
+
+/// Columns gathered per block on the strided axes (8 complex = 128 bytes per row).
+const BLOCK: usize = 8;
+
+thread_local! {
+    static SCRATCH: RefCell<Vec<Complex64>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Runs `f` with this thread's scratch of at least `len` values; the buffer grows once and is
+/// reused, so the step loop does not allocate.
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [Complex64]) -> R) -> R {
+    SCRATCH.with(|s| {
+        let mut s = s.borrow_mut();
+        if s.len() < len {
+            s.resize(len, Complex64::new(0.0, 0.0));
+        }
+        f(&mut s[..len])
+    })
+}
+
+#[derive(Clone, Copy)]
+struct SendPtr(*mut Complex64);
+// SAFETY: used only to hand disjoint column blocks of one buffer to rayon tasks.
+unsafe impl Send for SendPtr {}
+unsafe impl Sync for SendPtr {}
+
+/// A planned 3-D real FFT for one mesh.
+pub struct Fft3 {
+    grid: Grid,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    forward_23: [Arc<dyn Fft<f64>>; 2],
+    inverse_23: [Arc<dyn Fft<f64>>; 2],
+    scratch_len: usize,
+}
+
+impl Fft3 {
+    /// Plans the transforms for `grid` (done once per simulation).
+    pub fn new(grid: Grid) -> Self {
+        let [n1, n2, n3] = grid.n;
+        let mut rp = RealFftPlanner::<f64>::new();
+        let r2c = rp.plan_fft_forward(n1);
+        let c2r = rp.plan_fft_inverse(n1);
+        let mut cp = FftPlanner::<f64>::new();
+        let forward_23 = [cp.plan_fft_forward(n2), cp.plan_fft_forward(n3)];
+        let inverse_23 = [cp.plan_fft_inverse(n2), cp.plan_fft_inverse(n3)];
+        let mut scratch_len = r2c.get_scratch_len().max(c2r.get_scratch_len());
+        for (f, n) in forward_23.iter().chain(inverse_23.iter()).zip([n2, n3, n2, n3]) {
+            scratch_len = scratch_len.max(BLOCK * n + f.get_inplace_scratch_len());
+        }
+        Fft3 {
+            grid,
+            r2c,
+            c2r,
+            forward_23,
+            inverse_23,
+            scratch_len,
+        }
+    }
+
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// Forward transform of `real` (N values, used as scratch and left undefined) into
+    /// `spectrum` (N1/2+1 by N2 by N3 modes).
+    pub fn forward(&self, real: &mut [f64], spectrum: &mut [Complex64]) {
+        let [n1, _, _] = self.grid.n;
+        let nh = self.grid.n1_half();
+        assert_eq!(real.len(), self.grid.len());
+        assert_eq!(spectrum.len(), self.grid.spectrum_len());
+        let len = self.scratch_len;
+        real.par_chunks_mut(n1)
+            .zip(spectrum.par_chunks_mut(nh))
+            .with_min_len(16)
+            .for_each(|(r, c)| {
+                with_scratch(len, |s| {
+                    let need = self.r2c.get_scratch_len();
+                    self.r2c
+                        .process_with_scratch(r, c, &mut s[..need])
+                        .expect("r2c buffer sizes are fixed at planning");
+                })
+            });
+        self.strided_axes(spectrum, &self.forward_23, false);
+    }
+
+    /// Unnormalised inverse transform of `spectrum` (used as scratch) into `real`.
+    pub fn inverse(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
+        let [n1, _, _] = self.grid.n;
+        let nh = self.grid.n1_half();
+        assert_eq!(real.len(), self.grid.len());
+        assert_eq!(spectrum.len(), self.grid.spectrum_len());
+        self.strided_axes(spectrum, &self.inverse_23, true);
+        let len = self.scratch_len;
+        real.par_chunks_mut(n1)
+            .zip(spectrum.par_chunks_mut(nh))
+            .with_min_len(16)
+            .for_each(|(r, c)| {
+                // A Hermitian spectrum makes these real; drop the round-off.
+                c[0].im = 0.0;
+                if n1 % 2 == 0 {
+                    c[nh - 1].im = 0.0;
+                }
+                with_scratch(len, |s| {
+                    let need = self.c2r.get_scratch_len();
+                    self.c2r
+                        .process_with_scratch(c, r, &mut s[..need])
+                        .expect("c2r buffer sizes are fixed at planning");
+                })
+            });
+    }
+
+    /// Transforms along axes 2 and 3 (order reversed for the inverse).
+    fn strided_axes(&self, spec: &mut [Complex64], plans: &[Arc<dyn Fft<f64>>; 2], inverse: bool) {
+        let [_, n2, n3] = self.grid.n;
+        let nh = self.grid.n1_half();
+        let plane = nh * n2;
+        let len = self.scratch_len;
+        let axis2 = |spec: &mut [Complex64]| {
+            spec.par_chunks_mut(plane).for_each(|p| {
+                with_scratch(len, |s| {
+                    for c0 in (0..nh).step_by(BLOCK) {
+                        let b = BLOCK.min(nh - c0);
+                        // SAFETY: the plane slice is exclusively ours; indices stay inside it.
+                        unsafe { column_block(p.as_mut_ptr(), n2, nh, c0, b, &*plans[0], s) };
+                    }
+                })
+            });
+        };
+        let axis3 = |spec: &mut [Complex64]| {
+            let ptr = SendPtr(spec.as_mut_ptr());
+            let blocks = plane.div_ceil(BLOCK);
+            (0..blocks).into_par_iter().with_min_len(4).for_each(|bi| {
+                let ptr = ptr;
+                let c0 = bi * BLOCK;
+                let b = BLOCK.min(plane - c0);
+                with_scratch(len, |s| {
+                    // SAFETY: blocks of columns are disjoint sets of elements.
+                    unsafe { column_block(ptr.0, n3, plane, c0, b, &*plans[1], s) };
+                })
+            });
+        };
+        if inverse {
+            axis3(spec);
+            axis2(spec);
+        } else {
+            axis2(spec);
+            axis3(spec);
+        }
+    }
+}
+
+/// Transforms `b` adjacent columns starting at column `c0` of a `rows` x `stride` row-major
+/// block at `base`, via contiguous scratch.
+///
+/// # Safety
+/// `base` must be valid for `rows * stride` elements, `c0 + b <= stride`, and no other thread
+/// may touch these columns meanwhile.
+unsafe fn column_block(
+    base: *mut Complex64,
+    rows: usize,
+    stride: usize,
+    c0: usize,
+    b: usize,
+    fft: &dyn Fft<f64>,
+    scratch: &mut [Complex64],
+) {
+    let (buf, fs) = scratch.split_at_mut(BLOCK * rows);
+    for r in 0..rows {
+        let row = base.add(r * stride + c0);
+        for j in 0..b {
+            buf[j * rows + r] = *row.add(j);
+        }
+    }
+    let need = fft.get_inplace_scratch_len();
+    fft.process_with_scratch(&mut buf[..b * rows], &mut fs[..need]);
+    for r in 0..rows {
+        let row = base.add(r * stride + c0);
+        for j in 0..b {
+            *row.add(j) = buf[j * rows + r];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::grid::signed_wavenumber;
+
+    /// Against a naive DFT on a small non-cubic mesh with odd and even sizes.
+    #[test]
+    fn matches_naive_dft_and_round_trips() {
+        for n in [[5, 4, 6], [4, 7, 3], [6, 6, 6]] {
+            let grid = Grid::new(n, 1.0);
+            let fft = Fft3::new(grid);
+            let x: Vec<f64> = (0..grid.len())
+                .map(|i| ((i * 7919 % 101) as f64 / 101.0) - 0.4)
+                .collect();
+            let mut work = x.clone();
+            let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+            fft.forward(&mut work, &mut spec);
+            let nh = grid.n1_half();
+            for k3 in 0..n[2] {
+                for k2 in 0..n[1] {
+                    for k1 in 0..nh {
+                        let mut acc = Complex64::new(0.0, 0.0);
+                        for m3 in 0..n[2] {
+                            for m2 in 0..n[1] {
+                                for m1 in 0..n[0] {
+                                    let ph = -2.0
+                                        * std::f64::consts::PI
+                                        * ((k1 * m1) as f64 / n[0] as f64
+                                            + (k2 * m2) as f64 / n[1] as f64
+                                            + (k3 * m3) as f64 / n[2] as f64);
+                                    acc += x[grid.index([m1, m2, m3])]
+                                        * Complex64::from_polar(1.0, ph);
+                                }
+                            }
+                        }
+                        let got = spec[k1 + nh * (k2 + n[1] * k3)];
+                        assert!((got - acc).norm() < 1e-10, "{n:?} {k1} {k2} {k3}");
+                    }
+                }
+            }
+            let mut back = vec![0.0; grid.len()];
+            fft.inverse(&mut spec, &mut back);
+            let scale = 1.0 / grid.len() as f64;
+            for (a, b) in x.iter().zip(&back) {
+                assert!((a - b * scale).abs() < 1e-12);
+            }
+            let _ = signed_wavenumber(1, n[0]);
+        }
+    }
+}
