@@ -1,1 +1,106 @@
-fn main(){}
+//! `selm`: the command line of the SELM simulator. It owns case files, outputs, progress
+//! display and the validation and benchmark front ends; the physics lives in `selm-core`.
+
+mod bench;
+mod case;
+mod mobility;
+mod output;
+mod run;
+mod validate;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "selm", version, about = "Stochastic Eulerian-Lagrangian Method: fluctuating hydrodynamics coupled to elastic microstructures")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (the embedded default FENE-dimer suspension when no file is given).
+    Run {
+        /// Case file (TOML, see docs/case-file.md).
+        case: Option<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Override a case key, e.g. --set integrator.steps=500 (repeatable).
+        #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+        set: Vec<String>,
+        /// Override the seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the embedded default case and exit.
+        #[arg(long)]
+        print_default: bool,
+    },
+    /// The 3M x 3M mobility H for particles at given positions.
+    Mobility(mobility::Args),
+    /// Run the built-in physics checks and print a table; non-zero exit on failure.
+    Validate {
+        /// CI-sized checks (seconds) instead of the full ones (minutes).
+        #[arg(long)]
+        quick: bool,
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Time the step and its stages against the FFT floor.
+    Bench(bench::Args),
+}
+
+/// Runs `f` inside a thread pool of `threads` workers (all cores by default). Running the
+/// whole command on a pool thread keeps each parallel loop of the step free of the
+/// cross-thread hand-off that calls from outside the pool pay.
+fn with_threads<T>(threads: Option<usize>, f: impl FnOnce() -> anyhow::Result<T> + Send) -> anyhow::Result<T>
+where
+    T: Send,
+{
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        if t == 0 {
+            anyhow::bail!("--threads 0: give at least 1 thread");
+        }
+        b = b.num_threads(t);
+    }
+    let pool = b
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the thread pool: {e}"))?;
+    pool.install(f)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            case,
+            out,
+            set,
+            seed,
+            threads,
+            print_default,
+        } => {
+            if print_default {
+                print!("{}", run::DEFAULT_CASE);
+                return ExitCode::SUCCESS;
+            }
+            with_threads(threads, || run::run(case.as_deref(), &out, &set, seed))
+        }
+        Command::Mobility(args) => mobility::run(&args),
+        Command::Validate { quick, threads } => with_threads(threads, || validate::run(quick)),
+        Command::Bench(args) => with_threads(args.threads, || bench::run(&args)),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -80,6 +80,80 @@ pub struct Stokes {
     grid: Grid,
     viscosity: f64,
     axes: [AxisTable; 3],
+    /// Strain-dependent per-mode factors, rebuilt when the strain changes.
+    cache: Vec<ModeFactors>,
+    cache_strain: Option<f64>,
+}
+
+/// What the fused pass needs of one mode at the current strain (no sqrt or division left).
+#[derive(Clone, Copy, Debug, Default)]
+struct ModeFactors {
+    d: Vec3,
+    /// 1/|d|^2 (0 where d = 0).
+    inv_d2: f64,
+    inv_mu_lam: f64,
+    /// Basis of the plane orthogonal to d: e1 = c s1, e2 = (d x c) s2, with c = d x e_axis and
+    /// the 1/sqrt(2) of a complex normal and 1/sqrt(mu lam) folded in.
+    s1: f64,
+    s2: f64,
+    axis: u8,
+}
+
+impl ModeFactors {
+    fn new(sym: ModeSymbol, mu: f64) -> Self {
+        let d = sym.d;
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let inv_mu_lam = if sym.lam > 0.0 { 1.0 / (mu * sym.lam) } else { 0.0 };
+        if d2 == 0.0 {
+            return ModeFactors {
+                d,
+                inv_mu_lam,
+                ..Default::default()
+            };
+        }
+        let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
+        let axis = if ad[0] <= ad[1] && ad[0] <= ad[2] {
+            0
+        } else if ad[1] <= ad[2] {
+            1
+        } else {
+            2
+        };
+        let c2 = d2 - d[axis] * d[axis];
+        let s1 = std::f64::consts::FRAC_1_SQRT_2 * inv_mu_lam.sqrt() / c2.sqrt();
+        ModeFactors {
+            d,
+            inv_d2: 1.0 / d2,
+            inv_mu_lam,
+            s1,
+            s2: s1 / d2.sqrt(),
+            axis: axis as u8,
+        }
+    }
+
+    /// amp (e1 g1 + e2 g2) from four unit normals; see [`projected_normals`].
+    #[inline]
+    fn noise(&self, amp: f64, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
+        let d = self.d;
+        let c = match self.axis {
+            0 => [0.0, d[2], -d[1]],
+            1 => [-d[2], 0.0, d[0]],
+            _ => [d[1], -d[0], 0.0],
+        };
+        let e = [
+            d[1] * c[2] - d[2] * c[1],
+            d[2] * c[0] - d[0] * c[2],
+            d[0] * c[1] - d[1] * c[0],
+        ];
+        let (s1, s2) = (amp * self.s1, amp * self.s2);
+        let g1 = Complex64::new(s1 * normal(), s1 * normal());
+        let g2 = Complex64::new(s2 * normal(), s2 * normal());
+        [
+            g1 * c[0] + g2 * e[0],
+            g1 * c[1] + g2 * e[1],
+            g1 * c[2] + g2 * e[2],
+        ]
+    }
 }
 
 impl Stokes {
@@ -93,7 +167,33 @@ impl Stokes {
                 AxisTable::new(grid.n[1], grid.n[1]),
                 AxisTable::new(grid.n[2], grid.n[2]),
             ],
+            cache: Vec::new(),
+            cache_strain: None,
         }
+    }
+
+    /// Rebuilds the per-mode factors if the strain changed (allocates only the first time).
+    fn refresh_cache(&mut self, strain: f64) {
+        if self.cache_strain == Some(strain) {
+            return;
+        }
+        let [_, n2, _] = self.grid.n;
+        let nh = self.grid.n1_half();
+        let mu = self.viscosity;
+        let mut cache = std::mem::take(&mut self.cache);
+        cache.resize(self.grid.spectrum_len(), ModeFactors::default());
+        let this = &*self;
+        cache
+            .par_chunks_mut(nh * n2)
+            .enumerate()
+            .for_each(|(k3, plane)| {
+                for (i, m) in plane.iter_mut().enumerate() {
+                    let (k1, k2) = (i % nh, i / nh);
+                    *m = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
+                }
+            });
+        self.cache = cache;
+        self.cache_strain = Some(strain);
     }
 
     pub fn grid(&self) -> Grid {
@@ -124,48 +224,66 @@ impl Stokes {
     /// In place over the three component spectra: spec <- a P spec / (mu lam)
     /// + noise.amplitude P xi / sqrt(mu lam), mode n = 0 set to zero. With `forced == false`
     /// the input spectra are taken as zero (no forces this step) and only noise is written.
+    ///
+    /// Random numbers: one keyed stream per (k2, k3) row for the modes 0 < k1 < N1/2, drawn in
+    /// order along the row; the modes of the planes k1 = 0 and k1 = N1/2, which are paired with
+    /// a stored partner (k1, -k2, -k3), get a stream keyed by the lower flat index of the pair,
+    /// and the other member takes the complex conjugate. Thread-count independent either way.
     pub fn solve_fused(
-        &self,
+        &mut self,
         spec: &mut [Vec<Complex64>; 3],
         strain: f64,
         a: f64,
         forced: bool,
         noise: Option<NoiseDraw>,
     ) {
+        self.refresh_cache(strain);
+        let this = &*self;
         let [n1, n2, _] = self.grid.n;
         let nh = self.grid.n1_half();
         let plane = nh * n2;
-        let mu = self.viscosity;
         let [sx, sy, sz] = spec;
+        let zero = Complex64::new(0.0, 0.0);
+        // flat indices >= spectrum_len key the row streams, so they never meet a mode key
+        let row_key_base = self.grid.spectrum_len() as u64;
+        let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
         sx.par_chunks_mut(plane)
             .zip(sy.par_chunks_mut(plane))
             .zip(sz.par_chunks_mut(plane))
+            .zip(this.cache.par_chunks(plane))
             .enumerate()
-            .for_each(|(k3, ((px, py), pz))| {
+            .for_each(|(k3, (((px, py), pz), cache))| {
                 for k2 in 0..n2 {
+                    let mut row_rng = noise.map(|nd| {
+                        nd.streams
+                            .rng(Purpose::FluidNoise, nd.step, row_key_base + (k2 + n2 * k3) as u64)
+                    });
                     for k1 in 0..nh {
                         let i = k1 + nh * k2;
                         if k1 == 0 && k2 == 0 && k3 == 0 {
-                            px[i] = Complex64::new(0.0, 0.0);
-                            py[i] = px[i];
-                            pz[i] = px[i];
+                            px[i] = zero;
+                            py[i] = zero;
+                            pz[i] = zero;
                             continue;
                         }
-                        let sym = self.symbol([k1, k2, k3], strain);
-                        let mut u = [Complex64::new(0.0, 0.0); 3];
+                        let mf = &cache[i];
+                        let d = mf.d;
+                        let mut u = [zero; 3];
                         if forced {
                             let f = [px[i], py[i], pz[i]];
-                            let d = sym.d;
-                            let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                            let df = f[0] * d[0] + f[1] * d[1] + f[2] * d[2];
-                            let c = a / (mu * sym.lam);
-                            let proj = if d2 > 0.0 { df / d2 } else { Complex64::new(0.0, 0.0) };
+                            let c = a * mf.inv_mu_lam;
+                            let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
                             for j in 0..3 {
                                 u[j] = (f[j] - proj * d[j]) * c;
                             }
                         }
                         if let Some(nd) = noise {
-                            let xi = self.noise_mode([k1, k2, k3], strain, nd, n1);
+                            let xi = if k1 == 0 || Some(k1) == nyquist1 {
+                                this.paired_noise([k1, k2, k3], strain, nd)
+                            } else {
+                                let rng = row_rng.as_mut().expect("row stream exists with noise");
+                                mf.noise(nd.amplitude, || rng.normal())
+                            };
                             for j in 0..3 {
                                 u[j] += xi[j];
                             }
@@ -178,92 +296,66 @@ impl Stokes {
             });
     }
 
-    /// amplitude * P xi / sqrt(mu lam) for one stored mode, Hermitian-consistent: in the planes
-    /// k1 = 0 and k1 = N1/2 the mode and its partner (k1, -k2, -k3) are both stored, and the
-    /// one with the larger flat index takes the complex conjugate of its partner's draw.
-    fn noise_mode(&self, k: [usize; 3], strain: f64, nd: NoiseDraw, n1: usize) -> [Complex64; 3] {
+    /// Noise of a mode in a plane k1 = 0 or N1/2, where the mode and its partner
+    /// (k1, -k2, -k3) are both stored: the pair shares one draw, keyed by the lower flat index,
+    /// and the member with the higher index takes the complex conjugate. Self-conjugate modes
+    /// (every theta in {0, pi}; d = 0 there, so P = I) are real with unit variance.
+    fn paired_noise(&self, k: [usize; 3], strain: f64, nd: NoiseDraw) -> [Complex64; 3] {
         let [_, n2, n3] = self.grid.n;
         let nh = self.grid.n1_half();
         let flat = |k: [usize; 3]| (k[0] + nh * (k[1] + n2 * k[2])) as u64;
-        let paired_plane = k[0] == 0 || (n1 % 2 == 0 && k[0] == n1 / 2);
-        let (key_mode, conj) = if paired_plane {
-            let partner = [k[0], (n2 - k[1]) % n2, (n3 - k[2]) % n3];
-            if flat(partner) < flat(k) {
-                (partner, true)
-            } else {
-                (k, false)
-            }
+        let partner = [k[0], (n2 - k[1]) % n2, (n3 - k[2]) % n3];
+        let (key_mode, conj) = if flat(partner) < flat(k) {
+            (partner, true)
         } else {
             (k, false)
-        };
-        let self_conjugate = paired_plane && key_mode == k && !conj && {
-            let partner = [k[0], (n2 - k[1]) % n2, (n3 - k[2]) % n3];
-            partner == k
         };
         let sym = self.symbol(key_mode, strain);
         let amp = nd.amplitude / (self.viscosity * sym.lam).sqrt();
         let mut rng = nd.streams.rng(Purpose::FluidNoise, nd.step, flat(key_mode));
-        let mut out = [Complex64::new(0.0, 0.0); 3];
-        if self_conjugate {
-            // Real modes: d = 0 there (every theta in {0, pi}) so P = I; variance N per
-            // component, i.e. unit real normals times the amplitude.
-            for o in out.iter_mut() {
-                *o = Complex64::new(amp * rng.normal(), 0.0);
-            }
-            return out;
+        if partner == k {
+            return std::array::from_fn(|_| Complex64::new(amp * rng.normal(), 0.0));
         }
-        let (e1, e2) = plane_basis(sym.d);
-        // complex normals with E|g|^2 = 1
-        let h = std::f64::consts::FRAC_1_SQRT_2 * amp;
-        let g1 = Complex64::new(h * rng.normal(), h * rng.normal());
-        let g2 = Complex64::new(h * rng.normal(), h * rng.normal());
-        for j in 0..3 {
-            out[j] = g1 * e1[j] + g2 * e2[j];
-        }
+        let d = sym.d;
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let out = projected_normals(d, d2, amp, || rng.normal());
         if conj {
-            for o in out.iter_mut() {
-                *o = o.conj();
-            }
+            out.map(|o| o.conj())
+        } else {
+            out
         }
-        out
     }
 }
 
-/// An orthonormal basis (e1, e2) of the plane orthogonal to d (any basis if d = 0 is not
-/// asked: d = 0 occurs only at the self-conjugate modes, handled separately).
+/// amp (e1 g1 + e2 g2) with e1, e2 an orthonormal basis of the plane orthogonal to d and
+/// g1, g2 complex normals with E|g|^2 = 1: in distribution, amp P xi for xi a vector of three
+/// such normals, from four real normals instead of six. `d2 = |d|^2 > 0`.
 #[inline]
-fn plane_basis(d: Vec3) -> (Vec3, Vec3) {
-    let n2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    if n2 == 0.0 {
-        // Not reached for stored non-self-conjugate modes; keep P = I consistent anyway by
-        // returning two axes (the third direction is then missing, so callers avoid it).
-        return ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
-    }
-    let inv = 1.0 / n2.sqrt();
-    let n = [d[0] * inv, d[1] * inv, d[2] * inv];
-    // cross with the axis least aligned with n
-    let a = if n[0].abs() <= n[1].abs() && n[0].abs() <= n[2].abs() {
-        0
-    } else if n[1].abs() <= n[2].abs() {
-        1
+fn projected_normals(d: Vec3, d2: f64, amp: f64, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
+    // c = d x e_a with a the axis least aligned with d; |c|^2 = |d|^2 - d_a^2
+    let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
+    let (c, c2) = if ad[0] <= ad[1] && ad[0] <= ad[2] {
+        ([0.0, d[2], -d[1]], d2 - d[0] * d[0])
+    } else if ad[1] <= ad[2] {
+        ([-d[2], 0.0, d[0]], d2 - d[1] * d[1])
     } else {
-        2
+        ([d[1], -d[0], 0.0], d2 - d[2] * d[2])
     };
-    let mut e = [0.0; 3];
-    e[a] = 1.0;
-    let c = [
-        n[1] * e[2] - n[2] * e[1],
-        n[2] * e[0] - n[0] * e[2],
-        n[0] * e[1] - n[1] * e[0],
+    let e = [
+        d[1] * c[2] - d[2] * c[1],
+        d[2] * c[0] - d[0] * c[2],
+        d[0] * c[1] - d[1] * c[0],
     ];
-    let ci = 1.0 / (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
-    let e1 = [c[0] * ci, c[1] * ci, c[2] * ci];
-    let e2 = [
-        n[1] * e1[2] - n[2] * e1[1],
-        n[2] * e1[0] - n[0] * e1[2],
-        n[0] * e1[1] - n[1] * e1[0],
-    ];
-    (e1, e2)
+    // e1 = c / |c|, e2 = (d x c) / (|d| |c|); fold amp / sqrt(2) (complex normal) in
+    let s1 = std::f64::consts::FRAC_1_SQRT_2 * amp / c2.sqrt();
+    let s2 = s1 / d2.sqrt();
+    let g1 = Complex64::new(s1 * normal(), s1 * normal());
+    let g2 = Complex64::new(s2 * normal(), s2 * normal());
+    [
+        g1 * c[0] + g2 * e[0],
+        g1 * c[1] + g2 * e[1],
+        g1 * c[2] + g2 * e[2],
+    ]
 }
 
 #[cfg(test)]
@@ -303,13 +395,32 @@ mod tests {
     }
 
     #[test]
-    fn plane_basis_is_orthonormal_and_orthogonal_to_d() {
+    fn projected_normals_span_the_plane_orthogonal_to_d() {
+        // E[v v^H] = amp^2 P: average over many draws and compare.
         for d in [[1.0, 2.0, -0.5], [0.0, 0.0, 3.0], [1e-3, -2.0, 0.0]] {
-            let (e1, e2) = plane_basis(d);
-            let dot = |a: Vec3, b: Vec3| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-            assert!(dot(e1, d).abs() < 1e-12 && dot(e2, d).abs() < 1e-12);
-            assert!((dot(e1, e1) - 1.0).abs() < 1e-12 && (dot(e2, e2) - 1.0).abs() < 1e-12);
-            assert!(dot(e1, e2).abs() < 1e-12);
+            let d2: f64 = d.iter().map(|x| x * x).sum();
+            let s = Streams::new(5);
+            let n = 40_000;
+            let mut c = [[0.0; 3]; 3];
+            for k in 0..n {
+                let mut r = s.rng(Purpose::Validation, 0, k);
+                let v = projected_normals(d, d2, 1.0, || r.normal());
+                let dv: Complex64 = (0..3).map(|j| v[j] * d[j]).sum();
+                assert!(dv.norm() < 1e-12);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        c[i][j] += (v[i] * v[j].conj()).re / n as f64;
+                    }
+                }
+            }
+            let sym = ModeSymbol { lam: 1.0, d };
+            let p = sym.projection();
+            // entries of a sample covariance of n draws: se <= sqrt(2/n) ~ 0.007; 5 se
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((c[i][j] - p[i][j]).abs() < 0.035, "{d:?} {i}{j}");
+                }
+            }
         }
     }
 }

@@ -1,0 +1,169 @@
+//! `selm bench`: time per step and per stage against the FFT floor (the real FFTs one step
+//! needs: three forward r2c and three inverse c2r transforms of the mesh, timed in the same
+//! process on the same thread pool). Particles are FENE dimers (Table 8.2 spring) at random
+//! positions, dx = 11.25 nm, water at 300 K, dt = 1 ns unless flags say otherwise.
+
+use anyhow::{bail, Result};
+use rustfft::num_complex::Complex64;
+use selm_core::forces::{Bonds, Fene, Force};
+use selm_core::mesh::Fft3;
+use selm_core::noise::Streams;
+use selm_core::timers::Stage;
+use selm_core::{units, Cell, FluidParams, Grid, Simulation, SimulationParams};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Mesh nodes per axis (cubic mesh).
+    #[arg(long, default_value_t = 36)]
+    cells: usize,
+    /// Number of particles (FENE dimers, so even).
+    #[arg(long, default_value_t = 100)]
+    particles: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Timed steps (after 5 warm-up steps).
+    #[arg(long, default_value_t = 0)]
+    steps: usize,
+    /// Mesh spacing [nm].
+    #[arg(long, default_value_t = 11.25)]
+    dx: f64,
+    /// Time step [ns].
+    #[arg(long, default_value_t = 1.0)]
+    dt: f64,
+    /// One JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+pub fn run(a: &Args) -> Result<ExitCode> {
+    if a.cells < 4 {
+        bail!("--cells {}: at least 4 nodes per axis", a.cells);
+    }
+    if a.particles % 2 != 0 {
+        bail!("--particles {}: the benchmark uses dimers, give an even number", a.particles);
+    }
+    if !(a.dx > 0.0 && a.dt > 0.0) {
+        bail!("--dx and --dt must be > 0");
+    }
+    let grid = Grid::new([a.cells; 3], a.dx);
+    let params = SimulationParams {
+        grid,
+        fluid: FluidParams {
+            viscosity: units::WATER_VISCOSITY,
+            density: units::WATER_DENSITY,
+            temperature: 300.0,
+            fluctuations: true,
+        },
+        dt: a.dt,
+        seed: 1,
+        strain: 0.0,
+    };
+    let fene = Fene {
+        stiffness: 8.9796e3,
+        max_extension: 200.0,
+    };
+    let cell = Cell::new(grid.lengths(), 0.0);
+    let (pos, pairs) = selm_core::builders::random_dimers(
+        a.particles / 2,
+        &fene,
+        params.fluid.kt(),
+        &cell,
+        &Streams::new(1),
+        0,
+    );
+    let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs, fene))];
+    let mut sim = Simulation::new(params, pos, terms).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let n = grid.len() as f64;
+    // enough steps for ~2 s of timing, at least 10
+    let steps = if a.steps > 0 {
+        a.steps
+    } else {
+        ((2.0e8 / (n * n.ln())) as usize).clamp(10, 2000)
+    };
+    for _ in 0..5 {
+        sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    sim.reset_timers();
+    let mut step_times = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        let t = Instant::now();
+        sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        step_times.push(t.elapsed().as_secs_f64());
+    }
+    let breakdown: Vec<(&str, f64)> = Stage::ALL
+        .iter()
+        .map(|s| (s.name(), sim.timers().get(*s).as_secs_f64() / steps as f64))
+        .collect();
+    // FFT floor: 3 r2c + 3 c2r on the same mesh
+    let fft = Fft3::new(grid);
+    let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
+    let mut spec: Vec<Vec<Complex64>> =
+        (0..3).map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()]).collect();
+    let mut floor_times = Vec::with_capacity(steps);
+    for i in 0..steps + 3 {
+        let t = Instant::now();
+        for c in 0..3 {
+            fft.forward(&mut real[c], &mut spec[c]);
+        }
+        for c in 0..3 {
+            fft.inverse(&mut spec[c], &mut real[c]);
+        }
+        let el = t.elapsed().as_secs_f64();
+        // untimed: reset the data so repeated round trips do not overflow
+        for r in real.iter_mut() {
+            r.iter_mut().for_each(|v| *v = 0.5);
+        }
+        if i >= 3 {
+            floor_times.push(el);
+        }
+    }
+    let step_median = median(&mut step_times);
+    let floor = median(&mut floor_times);
+    let ratio = step_median / floor;
+    if a.json {
+        let bd: serde_json::Map<String, serde_json::Value> = breakdown
+            .iter()
+            .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+            .collect();
+        let v = serde_json::json!({
+            "cells": a.cells,
+            "particles": a.particles,
+            "threads": rayon::current_num_threads(),
+            "steps": steps,
+            "step_seconds": step_median,
+            "fft_floor_seconds": floor,
+            "ratio": ratio,
+            "breakdown": bd,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "selm bench: {}^3 mesh, {} particles (FENE dimers), {} threads, {} timed steps",
+            a.cells,
+            a.particles,
+            rayon::current_num_threads(),
+            steps
+        );
+        println!("  step (median)          {:>10.4} ms", 1e3 * step_median);
+        println!("  FFT floor (6 real FFTs) {:>9.4} ms", 1e3 * floor);
+        println!("  ratio step / floor     {:>10.3}", ratio);
+        println!("  breakdown (mean per step):");
+        for (k, v) in &breakdown {
+            println!("    {:<14} {:>10.4} ms", k, 1e3 * v);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,131 @@
+//! Output files of a run: `thermo.csv` (time series), `trajectory.xyz` (extended XYZ, read by
+//! OVITO and ASE) and `summary.json`. Every record is flushed when written, so a run that
+//! stops early keeps everything up to its last record.
+
+use anyhow::{Context, Result};
+use selm_core::{Observables, Simulation};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// Creates (or checks) the output directory and proves it writable.
+pub fn prepare_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| {
+        format!(
+            "output directory {} cannot be created; choose another with --out",
+            dir.display()
+        )
+    })?;
+    let probe = dir.join(".selm-write-test");
+    File::create(&probe).with_context(|| {
+        format!(
+            "output directory {} cannot be written; choose another with --out",
+            dir.display()
+        )
+    })?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+pub const THERMO_HEADER: &str = "step,time,strain,shear_rate,potential_energy,\
+energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd";
+
+fn open(dir: &Path, name: &str) -> Result<(PathBuf, BufWriter<File>)> {
+    let path = dir.join(name);
+    let f = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    Ok((path, BufWriter::new(f)))
+}
+
+/// thermo.csv
+pub struct Thermo {
+    w: BufWriter<File>,
+}
+
+impl Thermo {
+    pub fn create(dir: &Path) -> Result<Self> {
+        let (_, mut w) = open(dir, "thermo.csv")?;
+        writeln!(w, "{THERMO_HEADER}")?;
+        w.flush()?;
+        Ok(Thermo { w })
+    }
+    pub fn write(&mut self, o: &Observables) -> Result<()> {
+        writeln!(
+            self.w,
+            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.10e},{:.10e},{:.10e}",
+            o.step,
+            o.time,
+            o.strain,
+            o.shear_rate,
+            o.potential_energy,
+            o.energy_per_particle_kt,
+            o.bonds.count,
+            o.bonds.mean_length_sq,
+            o.bonds.max_ratio,
+            o.msd
+        )?;
+        self.w.flush()?;
+        Ok(())
+    }
+}
+
+/// trajectory.xyz in extended XYZ: the Lattice holds the sheared cell vectors
+/// a1 = (L1, 0, 0), a2 = (0, L2, 0), a3 = (s L3, 0, L3).
+pub struct Trajectory {
+    w: BufWriter<File>,
+}
+
+impl Trajectory {
+    pub fn create(dir: &Path) -> Result<Self> {
+        let (_, w) = open(dir, "trajectory.xyz")?;
+        Ok(Trajectory { w })
+    }
+    pub fn write(&mut self, sim: &Simulation, species: &[String]) -> Result<()> {
+        let c = sim.cell();
+        let [l1, l2, l3] = c.lengths;
+        let x = sim.positions();
+        writeln!(self.w, "{}", x.len())?;
+        writeln!(
+            self.w,
+            "Lattice=\"{l1} 0 0 0 {l2} 0 {} 0 {l3}\" Properties=species:S:1:pos:R:3 \
+             Time={} Step={} Strain={} pbc=\"T T T\" units=\"nm ns\"",
+            c.strain * l3,
+            sim.time(),
+            sim.step_count(),
+            c.strain
+        )?;
+        for (p, s) in x.iter().zip(species) {
+            writeln!(self.w, "{s} {:.8} {:.8} {:.8}", p[0], p[1], p[2])?;
+        }
+        self.w.flush()?;
+        Ok(())
+    }
+}
+
+/// Writes `summary.json` atomically (temporary file, then rename).
+pub fn write_summary(dir: &Path, value: &serde_json::Value) -> Result<()> {
+    let tmp = dir.join("summary.json.tmp");
+    let fin = dir.join("summary.json");
+    {
+        let mut f = File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        serde_json::to_writer_pretty(&mut f, value)?;
+        writeln!(f)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, &fin).with_context(|| format!("cannot write {}", fin.display()))?;
+    Ok(())
+}
+
+pub fn observables_json(o: &Observables) -> serde_json::Value {
+    serde_json::json!({
+        "step": o.step,
+        "time": o.time,
+        "strain": o.strain,
+        "shear_rate": o.shear_rate,
+        "potential_energy": o.potential_energy,
+        "energy_per_particle_kT": o.energy_per_particle_kt,
+        "bonds": o.bonds.count,
+        "mean_bond_length_sq": o.bonds.mean_length_sq,
+        "max_bond_ratio": o.bonds.max_ratio,
+        "msd": o.msd,
+    })
+}

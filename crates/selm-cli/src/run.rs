@@ -1,0 +1,133 @@
+//! `selm run`: reads (or embeds) a case, builds the simulation, steps it with a progress bar
+//! and writes thermo.csv, trajectory.xyz and summary.json. A run that stops on an error
+//! (FENE bond past r0, non-finite state) keeps what it wrote and says why in summary.json.
+
+use crate::case;
+use crate::output::{self, Thermo, Trajectory};
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use selm_core::Simulation;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// The embedded default case (examples/dimers.toml).
+pub const DEFAULT_CASE: &str = include_str!("../../../examples/dimers.toml");
+
+pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
+    let (text, source) = match path {
+        Some(p) => (
+            std::fs::read_to_string(p).with_context(|| format!("cannot read case file {}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => (DEFAULT_CASE.to_string(), "(embedded default: examples/dimers.toml)".to_string()),
+    };
+    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    if let Some(s) = seed {
+        case.seed = s;
+    }
+    let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    for w in &built.warnings {
+        eprintln!("warning: {w}");
+    }
+    output::prepare_dir(out)?;
+    let steps = built.steps;
+    let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
+    let species = built.species.clone();
+    let m = built.positions.len();
+    let mut sim = Simulation::new(built.params, built.positions, built.terms)
+        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let mut thermo = Thermo::create(out)?;
+    let mut traj = Trajectory::create(out)?;
+    let echo = serde_json::to_value(&case)?;
+    let started = Instant::now();
+    let g = sim.params().grid;
+    eprintln!(
+        "selm {}: case '{}', {} particles, mesh {}x{}x{} (dx {} nm), {} steps of {} ns, {} threads",
+        env!("CARGO_PKG_VERSION"),
+        case.name,
+        m,
+        g.n[0],
+        g.n[1],
+        g.n[2],
+        g.dx,
+        steps,
+        sim.params().dt,
+        rayon::current_num_threads()
+    );
+    let bar = ProgressBar::new(steps);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps ({per_sec}, ETA {eta})",
+        )
+        .expect("valid template"),
+    );
+    let write_records = |sim: &Simulation, thermo: &mut Thermo, traj: &mut Trajectory| -> Result<()> {
+        let s = sim.step_count();
+        if thermo_every > 0 && (s % thermo_every == 0 || s == steps) {
+            thermo.write(&sim.observables())?;
+        }
+        if traj_every > 0 && (s % traj_every == 0 || s == steps) {
+            traj.write(sim, &species)?;
+        }
+        Ok(())
+    };
+    write_records(&sim, &mut thermo, &mut traj)?;
+    let mut failure = None;
+    for _ in 0..steps {
+        if let Err(e) = sim.step() {
+            failure = Some(e);
+            break;
+        }
+        write_records(&sim, &mut thermo, &mut traj)?;
+        if sim.step_count() % 16 == 0 {
+            bar.set_position(sim.step_count());
+        }
+    }
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let done = sim.step_count();
+    let timers = sim.timers();
+    let per_step = |d: std::time::Duration| if done > 0 { d.as_secs_f64() / done as f64 } else { 0.0 };
+    let breakdown: serde_json::Map<String, serde_json::Value> = selm_core::timers::Stage::ALL
+        .iter()
+        .map(|s| (s.name().to_string(), serde_json::json!(per_step(timers.get(*s)))))
+        .collect();
+    let summary = serde_json::json!({
+        "selm_version": env!("CARGO_PKG_VERSION"),
+        "units": selm_core::units::UNIT_SYSTEM,
+        "status": if failure.is_some() { "stopped" } else { "completed" },
+        "error": failure.as_ref().map(|e| e.to_string()),
+        "case_source": source,
+        "case": echo,
+        "seed": case.seed,
+        "threads": rayon::current_num_threads(),
+        "particles": m,
+        "steps_requested": steps,
+        "steps_completed": done,
+        "time": sim.time(),
+        "wall_seconds": wall,
+        "seconds_per_step": if done > 0 { wall / done as f64 } else { 0.0 },
+        "stage_seconds_per_step": breakdown,
+        "final": output::observables_json(&sim.observables()),
+        "outputs": ["thermo.csv", "trajectory.xyz", "summary.json"],
+    });
+    output::write_summary(out, &summary)?;
+    match failure {
+        Some(e) => {
+            eprintln!(
+                "error: the run stopped: {e}\n  outputs up to step {done} are in {}",
+                out.display()
+            );
+            Ok(ExitCode::FAILURE)
+        }
+        None => {
+            eprintln!(
+                "done: {done} steps in {wall:.1} s ({:.3} ms/step); outputs in {}",
+                1e3 * wall / done.max(1) as f64,
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
