@@ -52,8 +52,11 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if a.cells < 4 {
         bail!("--cells {}: at least 4 nodes per axis", a.cells);
     }
-    if a.particles % 2 != 0 {
-        bail!("--particles {}: the benchmark uses dimers, give an even number", a.particles);
+    if !a.particles.is_multiple_of(2) {
+        bail!(
+            "--particles {}: the benchmark uses dimers, give an even number",
+            a.particles
+        );
     }
     if !(a.dx > 0.0 && a.dt > 0.0) {
         bail!("--dx and --dt must be > 0");
@@ -110,8 +113,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     // FFT floor: 3 r2c + 3 c2r on the same mesh
     let fft = Fft3::new(grid);
     let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
-    let mut spec: Vec<Vec<Complex64>> =
-        (0..3).map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()]).collect();
+    let mut spec: Vec<Vec<Complex64>> = (0..3)
+        .map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()])
+        .collect();
     let mut floor_times = Vec::with_capacity(steps);
     for i in 0..steps + 3 {
         let t = Instant::now();

@@ -154,8 +154,10 @@ pub struct ParticleGroup {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExternalForceConfig {
-    /// Group indices (into `particles`); all particles when absent.
+    /// Group indices (into `particles`); all particles when neither this nor `particles`.
     pub groups: Option<Vec<i64>>,
+    /// Particle indices (global, in the order the groups are listed).
+    pub particles: Option<Vec<i64>>,
     /// Force on each particle [amu nm ns^-2].
     pub force: [f64; 3],
 }
@@ -205,7 +207,11 @@ pub fn parse(text: &str, overrides: &[String]) -> Result<Case, CaseError> {
             format!("{inner} (see docs/case-file.md)")
         };
         CaseError {
-            path: if path == "." { "(top level)".into() } else { path },
+            path: if path == "." {
+                "(top level)".into()
+            } else {
+                path
+            },
             message,
         }
     })?;
@@ -268,7 +274,6 @@ fn apply_override(root: &mut toml::Value, spec: &str) -> Result<(), CaseError> {
     Ok(())
 }
 
-
 /// A validated case, ready to bind.
 pub struct Built {
     pub params: SimulationParams,
@@ -287,7 +292,10 @@ fn positive(path: &str, v: f64, fix: &str) -> Result<(), CaseError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        err(path, format!("{v} is not allowed: must be a finite number > 0; {fix}"))
+        err(
+            path,
+            format!("{v} is not allowed: must be a finite number > 0; {fix}"),
+        )
     }
 }
 
@@ -298,7 +306,11 @@ enum BondKind {
 
 fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
     let p = format!("bonds.{name}");
-    positive(&format!("{p}.stiffness"), b.stiffness, "give the spring constant K [amu/ns^2]")?;
+    positive(
+        &format!("{p}.stiffness"),
+        b.stiffness,
+        "give the spring constant K [amu/ns^2]",
+    )?;
     match b.kind.as_str() {
         "fene" => {
             if b.rest_length.is_some() {
@@ -328,7 +340,10 @@ fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
             }
             let l = b.rest_length.unwrap_or(0.0);
             if !(l.is_finite() && l >= 0.0) {
-                return err(format!("{p}.rest_length"), format!("{l} is not allowed: must be >= 0"));
+                return err(
+                    format!("{p}.rest_length"),
+                    format!("{l} is not allowed: must be >= 0"),
+                );
             }
             Ok(BondKind::Harmonic(Harmonic {
                 stiffness: b.stiffness,
@@ -364,7 +379,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             );
         }
         if c > 2048 {
-            return err(format!("mesh.cells[{a}]"), format!("{c} is larger than the supported 2048 per axis"));
+            return err(
+                format!("mesh.cells[{a}]"),
+                format!("{c} is larger than the supported 2048 per axis"),
+            );
         }
         n[a] = c as usize;
     }
@@ -374,17 +392,28 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             format!("{n:?} has more than 512^3 nodes (about 10 GiB of fields); use a coarser mesh"),
         );
     }
-    positive("mesh.spacing", case.mesh.spacing, "give the mesh spacing dx [nm]")?;
+    positive(
+        "mesh.spacing",
+        case.mesh.spacing,
+        "give the mesh spacing dx [nm]",
+    )?;
     if case.mesh.kernel != "peskin4" {
         return err(
             "mesh.kernel",
-            format!("unknown kernel \"{}\"; supported: \"peskin4\"", case.mesh.kernel),
+            format!(
+                "unknown kernel \"{}\"; supported: \"peskin4\"",
+                case.mesh.kernel
+            ),
         );
     }
     let grid = Grid::new(n, case.mesh.spacing);
     // fluid
     let f = &case.fluid;
-    positive("fluid.viscosity", f.viscosity, "water is 6.0221e5 amu/(nm ns)")?;
+    positive(
+        "fluid.viscosity",
+        f.viscosity,
+        "water is 6.0221e5 amu/(nm ns)",
+    )?;
     positive("fluid.density", f.density, "water is 602.21 amu/nm^3")?;
     positive(
         "fluid.temperature",
@@ -411,11 +440,18 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             ),
         );
     }
-    positive("integrator.dt", case.integrator.dt, "give the time step [ns]")?;
+    positive(
+        "integrator.dt",
+        case.integrator.dt,
+        "give the time step [ns]",
+    )?;
     if case.integrator.steps < 0 {
         return err(
             "integrator.steps",
-            format!("{} is negative; give the number of steps (>= 0)", case.integrator.steps),
+            format!(
+                "{} is negative; give the number of steps (>= 0)",
+                case.integrator.steps
+            ),
         );
     }
     for (key, v) in [
@@ -423,7 +459,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         ("output.trajectory_every", case.output.trajectory_every),
     ] {
         if v < 0 {
-            return err(key, format!("{v} is negative; use 0 to switch the output off"));
+            return err(
+                key,
+                format!("{v} is negative; use 0 to switch the output off"),
+            );
         }
     }
     let params = SimulationParams {
@@ -458,7 +497,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
     }
     // particles
     if case.particles.is_empty() {
-        return err("particles", "no particle groups; add a [[particles]] table (see docs/case-file.md)");
+        return err(
+            "particles",
+            "no particle groups; add a [[particles]] table (see docs/case-file.md)",
+        );
     }
     let streams = Streams::new(case.seed);
     let mut positions: Vec<Vec3> = Vec::new();
@@ -483,7 +525,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         };
         match grp.builder.as_str() {
             "random_dimers" => {
-                for (key, present) in [("positions", grp.positions.is_some()), ("bonds", grp.bonds.is_some())] {
+                for (key, present) in [
+                    ("positions", grp.positions.is_some()),
+                    ("bonds", grp.bonds.is_some()),
+                ] {
                     if present {
                         return err(
                             format!("{p}.{key}"),
@@ -499,14 +544,27 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                     );
                 }
                 let Some(bname) = bond_name(grp)? else {
-                    return err(format!("{p}.bond"), "missing: random_dimers needs a bond type (a [bonds.NAME] entry)");
+                    return err(
+                        format!("{p}.bond"),
+                        "missing: random_dimers needs a bond type (a [bonds.NAME] entry)",
+                    );
                 };
                 let (pos, pairs) = match &kinds[&bname] {
                     BondKind::Fene(fe) => selm_core::builders::random_dimers(
-                        count as usize, fe, kt, &cell, &streams, start,
+                        count as usize,
+                        fe,
+                        kt,
+                        &cell,
+                        &streams,
+                        start,
                     ),
                     BondKind::Harmonic(h) => selm_core::builders::random_dimers(
-                        count as usize, h, kt, &cell, &streams, start,
+                        count as usize,
+                        h,
+                        kt,
+                        &cell,
+                        &streams,
+                        start,
                     ),
                 };
                 positions.extend(pos);
@@ -515,23 +573,38 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             }
             "explicit" => {
                 if grp.count.is_some() {
-                    return err(format!("{p}.count"), "explicit groups list positions; remove count");
+                    return err(
+                        format!("{p}.count"),
+                        "explicit groups list positions; remove count",
+                    );
                 }
                 let Some(pos) = &grp.positions else {
-                    return err(format!("{p}.positions"), "missing: list the positions [[x, y, z], ...] in nm");
+                    return err(
+                        format!("{p}.positions"),
+                        "missing: list the positions [[x, y, z], ...] in nm",
+                    );
                 };
                 if pos.is_empty() {
-                    return err(format!("{p}.positions"), "is empty; list at least one position");
+                    return err(
+                        format!("{p}.positions"),
+                        "is empty; list at least one position",
+                    );
                 }
                 for (i, x) in pos.iter().enumerate() {
                     if !x.iter().all(|v| v.is_finite()) {
-                        return err(format!("{p}.positions[{i}]"), format!("{x:?} is not finite"));
+                        return err(
+                            format!("{p}.positions[{i}]"),
+                            format!("{x:?} is not finite"),
+                        );
                     }
                 }
                 let bname = bond_name(grp)?;
                 if let Some(bl) = &grp.bonds {
                     let Some(bname) = bname.clone() else {
-                        return err(format!("{p}.bond"), "missing: bonds are listed, so name their type (a [bonds.NAME] entry)");
+                        return err(
+                            format!("{p}.bond"),
+                            "missing: bonds are listed, so name their type (a [bonds.NAME] entry)",
+                        );
                     };
                     for (k, &[i, j]) in bl.iter().enumerate() {
                         for v in [i, j] {
@@ -543,7 +616,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                             }
                         }
                         if i == j {
-                            return err(format!("{p}.bonds[{k}]"), format!("[{i}, {j}] bonds a particle to itself"));
+                            return err(
+                                format!("{p}.bonds[{k}]"),
+                                format!("[{i}, {j}] bonds a particle to itself"),
+                            );
                         }
                         let (a, b) = (start + i as usize, start + j as usize);
                         if let BondKind::Fene(fe) = &kinds[&bname] {
@@ -571,7 +647,9 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             other => {
                 return err(
                     format!("{p}.builder"),
-                    format!("unknown builder \"{other}\"; supported: \"random_dimers\", \"explicit\""),
+                    format!(
+                        "unknown builder \"{other}\"; supported: \"random_dimers\", \"explicit\""
+                    ),
                 )
             }
         }
@@ -588,17 +666,45 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
     for (e, ext) in case.external_force.iter().enumerate() {
         let p = format!("external_force[{e}]");
         if !ext.force.iter().all(|v| v.is_finite()) {
-            return err(format!("{p}.force"), format!("{:?} is not finite", ext.force));
+            return err(
+                format!("{p}.force"),
+                format!("{:?} is not finite", ext.force),
+            );
         }
         let mut idx = Vec::new();
-        match &ext.groups {
-            None => idx.extend(0..positions.len()),
-            Some(gs) => {
+        match (&ext.groups, &ext.particles) {
+            (Some(_), Some(_)) => {
+                return err(
+                    format!("{p}.particles"),
+                    "give either groups or particles, not both",
+                )
+            }
+            (None, None) => idx.extend(0..positions.len()),
+            (None, Some(ps)) => {
+                for (k, &i) in ps.iter().enumerate() {
+                    if i < 0 || i as usize >= positions.len() {
+                        return err(
+                            format!("{p}.particles[{k}]"),
+                            format!(
+                                "particle {i} does not exist: there are {} particles (0..{})",
+                                positions.len(),
+                                positions.len().saturating_sub(1)
+                            ),
+                        );
+                    }
+                    idx.push(i as usize);
+                }
+            }
+            (Some(gs), None) => {
                 for (k, &g) in gs.iter().enumerate() {
                     if g < 0 || g as usize >= group_ranges.len() {
                         return err(
                             format!("{p}.groups[{k}]"),
-                            format!("group {g} does not exist: there are {} particle groups (0..{})", group_ranges.len(), group_ranges.len() - 1),
+                            format!(
+                                "group {g} does not exist: there are {} particle groups (0..{})",
+                                group_ranges.len(),
+                                group_ranges.len() - 1
+                            ),
                         );
                     }
                     idx.extend(group_ranges[g as usize].clone());
@@ -621,7 +727,11 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         .map(|e| e.force.iter().map(|v| v.abs()).sum::<f64>())
         .sum::<f64>()
         * positions.len() as f64;
-    if !backflow && net.iter().any(|v| v.abs() > 1e-12 * scale.max(f64::MIN_POSITIVE)) {
+    if !backflow
+        && net
+            .iter()
+            .any(|v| v.abs() > 1e-12 * scale.max(f64::MIN_POSITIVE))
+    {
         return err(
             "external_force",
             format!(

@@ -13,7 +13,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "selm", version, about = "Stochastic Eulerian-Lagrangian Method: fluctuating hydrodynamics coupled to elastic microstructures")]
+#[command(
+    name = "selm",
+    version,
+    about = "Stochastic Eulerian-Lagrangian Method: fluctuating hydrodynamics coupled to elastic microstructures"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -58,7 +62,10 @@ enum Command {
 /// Runs `f` inside a thread pool of `threads` workers (all cores by default). Running the
 /// whole command on a pool thread keeps each parallel loop of the step free of the
 /// cross-thread hand-off that calls from outside the pool pay.
-fn with_threads<T>(threads: Option<usize>, f: impl FnOnce() -> anyhow::Result<T> + Send) -> anyhow::Result<T>
+fn with_threads<T>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> anyhow::Result<T> + Send,
+) -> anyhow::Result<T>
 where
     T: Send,
 {

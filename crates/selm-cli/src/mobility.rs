@@ -20,7 +20,12 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     strain: f64,
     /// A particle position x,y,z [nm] (repeat for each particle).
-    #[arg(long = "at", value_name = "X,Y,Z", allow_hyphen_values = true, required = true)]
+    #[arg(
+        long = "at",
+        value_name = "X,Y,Z",
+        allow_hyphen_values = true,
+        required = true
+    )]
     at: Vec<String>,
     /// One JSON object with key "mobility" instead of a table.
     #[arg(long)]
@@ -42,9 +47,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         .cells
         .split(',')
         .map(|v| {
-            v.trim()
-                .parse::<usize>()
-                .with_context(|| format!("--cells: '{v}' is not a whole number (write e.g. 16,16,16)"))
+            v.trim().parse::<usize>().with_context(|| {
+                format!("--cells: '{v}' is not a whole number (write e.g. 16,16,16)")
+            })
         })
         .collect::<Result<_>>()?;
     if cells.len() != 3 {
@@ -60,7 +65,10 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         bail!("--viscosity: {} must be a finite number > 0", a.viscosity);
     }
     if !(a.strain.is_finite() && a.strain.abs() <= 0.5) {
-        bail!("--strain: {} must lie in [-1/2, 1/2] (larger strains are remapped)", a.strain);
+        bail!(
+            "--strain: {} must lie in [-1/2, 1/2] (larger strains are remapped)",
+            a.strain
+        );
     }
     let mut pos = Vec::new();
     for s in &a.at {

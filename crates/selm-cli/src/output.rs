@@ -106,7 +106,8 @@ pub fn write_summary(dir: &Path, value: &serde_json::Value) -> Result<()> {
     let tmp = dir.join("summary.json.tmp");
     let fin = dir.join("summary.json");
     {
-        let mut f = File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+        let mut f =
+            File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         serde_json::to_writer_pretty(&mut f, value)?;
         writeln!(f)?;
         f.sync_all()?;

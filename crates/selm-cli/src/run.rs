@@ -17,10 +17,14 @@ pub const DEFAULT_CASE: &str = include_str!("../../../examples/dimers.toml");
 pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
     let (text, source) = match path {
         Some(p) => (
-            std::fs::read_to_string(p).with_context(|| format!("cannot read case file {}", p.display()))?,
+            std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read case file {}", p.display()))?,
             p.display().to_string(),
         ),
-        None => (DEFAULT_CASE.to_string(), "(embedded default: examples/dimers.toml)".to_string()),
+        None => (
+            DEFAULT_CASE.to_string(),
+            "(embedded default: examples/dimers.toml)".to_string(),
+        ),
     };
     let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     if let Some(s) = seed {
@@ -62,16 +66,17 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         )
         .expect("valid template"),
     );
-    let write_records = |sim: &Simulation, thermo: &mut Thermo, traj: &mut Trajectory| -> Result<()> {
-        let s = sim.step_count();
-        if thermo_every > 0 && (s % thermo_every == 0 || s == steps) {
-            thermo.write(&sim.observables())?;
-        }
-        if traj_every > 0 && (s % traj_every == 0 || s == steps) {
-            traj.write(sim, &species)?;
-        }
-        Ok(())
-    };
+    let write_records =
+        |sim: &Simulation, thermo: &mut Thermo, traj: &mut Trajectory| -> Result<()> {
+            let s = sim.step_count();
+            if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
+                thermo.write(&sim.observables())?;
+            }
+            if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
+                traj.write(sim, &species)?;
+            }
+            Ok(())
+        };
     write_records(&sim, &mut thermo, &mut traj)?;
     let mut failure = None;
     for _ in 0..steps {
@@ -86,12 +91,27 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
     }
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    let done = sim.step_count();
+    // a force error is found after the move that caused it: that state was never valid
+    let done = match &failure {
+        Some(selm_core::SimError::Force { .. }) => sim.step_count() - 1,
+        _ => sim.step_count(),
+    };
     let timers = sim.timers();
-    let per_step = |d: std::time::Duration| if done > 0 { d.as_secs_f64() / done as f64 } else { 0.0 };
+    let per_step = |d: std::time::Duration| {
+        if done > 0 {
+            d.as_secs_f64() / done as f64
+        } else {
+            0.0
+        }
+    };
     let breakdown: serde_json::Map<String, serde_json::Value> = selm_core::timers::Stage::ALL
         .iter()
-        .map(|s| (s.name().to_string(), serde_json::json!(per_step(timers.get(*s)))))
+        .map(|s| {
+            (
+                s.name().to_string(),
+                serde_json::json!(per_step(timers.get(*s))),
+            )
+        })
         .collect();
     let summary = serde_json::json!({
         "selm_version": env!("CARGO_PKG_VERSION"),
@@ -109,7 +129,7 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         "wall_seconds": wall,
         "seconds_per_step": if done > 0 { wall / done as f64 } else { 0.0 },
         "stage_seconds_per_step": breakdown,
-        "final": output::observables_json(&sim.observables()),
+        "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
         "outputs": ["thermo.csv", "trajectory.xyz", "summary.json"],
     });
     output::write_summary(out, &summary)?;

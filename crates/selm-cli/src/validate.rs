@@ -8,8 +8,8 @@ pub fn run(quick: bool) -> anyhow::Result<ExitCode> {
     let t = std::time::Instant::now();
     let checks = run_all(size);
     println!(
-        "{:<44} {:>14} {:>14} {:>12}  {}",
-        "check", "measured", "expected", "tolerance", "pass"
+        "{:<44} {:>14} {:>14} {:>12}  pass",
+        "check", "measured", "expected", "tolerance"
     );
     for c in &checks {
         println!(

@@ -63,8 +63,7 @@ impl LengthSampler {
         // grow the range until the tail is negligible
         for _ in 0..60 {
             let d = density(r_max);
-            if pot.eval(r_max * r_max).is_none() || d < 1e-12 * density(0.5 * r_max).max(1e-300)
-            {
+            if pot.eval(r_max * r_max).is_none() || d < 1e-12 * density(0.5 * r_max).max(1e-300) {
                 break;
             }
             r_max *= 1.5;

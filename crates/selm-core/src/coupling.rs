@@ -30,7 +30,12 @@ pub struct Coupling<K: Kernel> {
 
 impl<K: Kernel> Coupling<K> {
     pub fn new(grid: Grid) -> Self {
-        const { assert!(K::SUPPORT == 4, "the coupling is written for 4-point kernels") };
+        const {
+            assert!(
+                K::SUPPORT == 4,
+                "the coupling is written for 4-point kernels"
+            )
+        };
         Coupling {
             grid,
             stencils: Vec::new(),

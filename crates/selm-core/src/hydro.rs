@@ -45,6 +45,7 @@ impl QuasiSteady {
 
     /// out_j = a (H F)_j + noise_j for particles at `positions` in the frame of `cell`.
     /// `forces = None` means no forces this step (the spread and forward FFT are skipped).
+    #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
         positions: &[Vec3],
@@ -74,7 +75,9 @@ impl QuasiSteady {
                 self.fft.inverse(s, r);
             }
         });
-        timers.time(Stage::Interpolate, || self.coupling.interpolate(&self.real, out));
+        timers.time(Stage::Interpolate, || {
+            self.coupling.interpolate(&self.real, out)
+        });
     }
 
     /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column through

@@ -4,6 +4,9 @@
 //! force terms is bound into a [`sim::Simulation`] that owns the mesh buffers, FFT plans and
 //! random streams. See `docs/ARCHITECTURE.md` for the module map and the data flow of a step.
 
+// Index loops over the three components read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod builders;
 pub mod coupling;
 pub mod forces;

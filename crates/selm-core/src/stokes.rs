@@ -103,7 +103,11 @@ impl ModeFactors {
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let inv_mu_lam = if sym.lam > 0.0 { 1.0 / (mu * sym.lam) } else { 0.0 };
+        let inv_mu_lam = if sym.lam > 0.0 {
+            1.0 / (mu * sym.lam)
+        } else {
+            0.0
+        };
         if d2 == 0.0 {
             return ModeFactors {
                 d,
@@ -221,8 +225,9 @@ impl Stokes {
         }
     }
 
-    /// In place over the three component spectra: spec <- a P spec / (mu lam)
-    /// + noise.amplitude P xi / sqrt(mu lam), mode n = 0 set to zero. With `forced == false`
+    /// In place over the three component spectra:
+    /// spec <- a P spec / (mu lam) + b P xi / sqrt(mu lam) with b = `noise.amplitude`,
+    /// mode n = 0 set to zero. With `forced == false`
     /// the input spectra are taken as zero (no forces this step) and only noise is written.
     ///
     /// Random numbers: one keyed stream per (k2, k3) row for the modes 0 < k1 < N1/2, drawn in
@@ -255,8 +260,11 @@ impl Stokes {
             .for_each(|(k3, (((px, py), pz), cache))| {
                 for k2 in 0..n2 {
                     let mut row_rng = noise.map(|nd| {
-                        nd.streams
-                            .rng(Purpose::FluidNoise, nd.step, row_key_base + (k2 + n2 * k3) as u64)
+                        nd.streams.rng(
+                            Purpose::FluidNoise,
+                            nd.step,
+                            row_key_base + (k2 + n2 * k3) as u64,
+                        )
                     });
                     for k1 in 0..nh {
                         let i = k1 + nh * k2;
@@ -331,7 +339,12 @@ impl Stokes {
 /// g1, g2 complex normals with E|g|^2 = 1: in distribution, amp P xi for xi a vector of three
 /// such normals, from four real normals instead of six. `d2 = |d|^2 > 0`.
 #[inline]
-fn projected_normals(d: Vec3, d2: f64, amp: f64, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
+fn projected_normals(
+    d: Vec3,
+    d2: f64,
+    amp: f64,
+    mut normal: impl FnMut() -> f64,
+) -> [Complex64; 3] {
     // c = d x e_a with a the axis least aligned with d; |c|^2 = |d|^2 - d_a^2
     let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
     let (c, c2) = if ad[0] <= ad[1] && ad[0] <= ad[2] {

@@ -60,8 +60,12 @@ impl Check {
 }
 
 /// Reference cell-averaged 6 pi mu dx mu_self (PHYSICS-NOTES sec. 9).
-pub const SELF_MOBILITY_REFERENCE: [(usize, f64); 4] =
-    [(16, 0.621481), (32, 0.708632), (36, 0.718420), (64, 0.752775)];
+pub const SELF_MOBILITY_REFERENCE: [(usize, f64); 4] = [
+    (16, 0.621481),
+    (32, 0.708632),
+    (36, 0.718420),
+    (64, 0.752775),
+];
 /// Hydrodynamic radius of the Peskin 4-point kernel, cell-averaged, in dx.
 pub const HYDRODYNAMIC_RADIUS: f64 = 1.2546;
 /// Hasimoto's coefficient of a/L for a simple cubic lattice.
@@ -187,7 +191,15 @@ pub fn divergence_free() -> Vec<Check> {
             step: 3,
             amplitude: 0.1,
         };
-        qs.solve(&pos, &cell, Some(&f), 1.0, Some(noise), &mut v, &mut StageTimers::default());
+        qs.solve(
+            &pos,
+            &cell,
+            Some(&f),
+            1.0,
+            Some(noise),
+            &mut v,
+            &mut StageTimers::default(),
+        );
         let u = qs.field();
         let [n1, n2, n3] = grid.n;
         let at = |a: usize, m: [i64; 3]| {
@@ -207,8 +219,8 @@ pub fn divergence_free() -> Vec<Check> {
                             - at(a, [m1 - d[0], m2 - d[1], m3 - d[2]]))
                             / 2.0
                     };
-                    let div = c(0, [1, 0, 0]) + c(1, [0, 1, 0]) + c(2, [0, 0, 1])
-                        - s * c(2, [1, 0, 0]);
+                    let div =
+                        c(0, [1, 0, 0]) + c(1, [0, 1, 0]) + c(2, [0, 0, 1]) - s * c(2, [1, 0, 0]);
                     worst = worst.max(div.abs() / umax);
                 }
             }
@@ -324,7 +336,11 @@ pub fn self_mobility_hasimoto(size: Size) -> Vec<Check> {
         data.push((n, y));
     }
     // least-squares fit of a/dx to y(N) = hasimoto(a, N) by golden-section search
-    let cost = |a: f64| data.iter().map(|(n, y)| (hasimoto(a, *n) - y).powi(2)).sum::<f64>();
+    let cost = |a: f64| {
+        data.iter()
+            .map(|(n, y)| (hasimoto(a, *n) - y).powi(2))
+            .sum::<f64>()
+    };
     let (mut lo, mut hi) = (0.8f64, 2.0f64);
     let phi = 0.5 * (5f64.sqrt() - 1.0);
     for _ in 0..100 {
@@ -482,7 +498,9 @@ pub fn fene_dimer_boltzmann(size: Size) -> Vec<Check> {
                 continue;
             }
             for &[i, j] in &pairs {
-                let r = sim.cell().separation(sim.positions()[i], sim.positions()[j]);
+                let r = sim
+                    .cell()
+                    .separation(sim.positions()[i], sim.positions()[j]);
                 let q2 = dot(r, r);
                 let bin = ((q2.sqrt() / q0 / umax * nbins as f64) as usize).min(nbins - 1);
                 counts[bi][bin] += 1.0;
@@ -637,7 +655,11 @@ mod tests {
             );
         }
         for c in checks {
-            assert!(c.pass, "{}: measured {} expected {} tolerance {} ({})", c.name, c.measured, c.expected, c.tolerance, c.detail);
+            assert!(
+                c.pass,
+                "{}: measured {} expected {} tolerance {} ({})",
+                c.name, c.measured, c.expected, c.tolerance, c.detail
+            );
         }
     }
 

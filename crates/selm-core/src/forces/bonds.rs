@@ -66,10 +66,7 @@ impl BondPotential for Fene {
         if x <= 0.0 || !x.is_finite() {
             return None;
         }
-        Some((
-            -0.5 * self.stiffness * r02 * x.ln(),
-            self.stiffness / x,
-        ))
+        Some((-0.5 * self.stiffness * r02 * x.ln(), self.stiffness / x))
     }
     fn reference_length(&self) -> f64 {
         self.max_extension
@@ -104,13 +101,16 @@ impl<P: BondPotential> Force for Bonds<P> {
         for (b, &[i, j]) in self.pairs.iter().enumerate() {
             let r = cell.separation(positions[i], positions[j]);
             let r2 = norm2(r);
-            let (e, g) = self.potential.eval(r2).ok_or_else(|| ForceError::FeneOverstretched {
-                bond: b,
-                i,
-                j,
-                length: r2.sqrt(),
-                r0: self.potential.reference_length(),
-            })?;
+            let (e, g) = self
+                .potential
+                .eval(r2)
+                .ok_or_else(|| ForceError::FeneOverstretched {
+                    bond: b,
+                    i,
+                    j,
+                    length: r2.sqrt(),
+                    r0: self.potential.reference_length(),
+                })?;
             energy += e;
             for k in 0..3 {
                 // force on j is -dphi/dr r_hat = -g r
@@ -165,7 +165,11 @@ mod tests {
                     let eb = bonds.accumulate(&b, &cell, &mut sink).unwrap();
                     let fd = -(ea - eb) / (2.0 * h);
                     let scale = f[p][k].abs().max(1.0);
-                    assert!((fd - f[p][k]).abs() < 1e-6 * scale, "{p} {k}: {fd} vs {}", f[p][k]);
+                    assert!(
+                        (fd - f[p][k]).abs() < 1e-6 * scale,
+                        "{p} {k}: {fd} vs {}",
+                        f[p][k]
+                    );
                 }
             }
             for k in 0..3 {

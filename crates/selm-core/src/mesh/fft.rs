@@ -38,6 +38,13 @@ struct SendPtr(*mut Complex64);
 unsafe impl Send for SendPtr {}
 unsafe impl Sync for SendPtr {}
 
+impl SendPtr {
+    // a method call makes closures capture the whole (Send) wrapper, not the raw field
+    fn get(self) -> *mut Complex64 {
+        self.0
+    }
+}
+
 /// A planned 3-D real FFT for one mesh.
 pub struct Fft3 {
     grid: Grid,
@@ -59,7 +66,11 @@ impl Fft3 {
         let forward_23 = [cp.plan_fft_forward(n2), cp.plan_fft_forward(n3)];
         let inverse_23 = [cp.plan_fft_inverse(n2), cp.plan_fft_inverse(n3)];
         let mut scratch_len = r2c.get_scratch_len().max(c2r.get_scratch_len());
-        for (f, n) in forward_23.iter().chain(inverse_23.iter()).zip([n2, n3, n2, n3]) {
+        for (f, n) in forward_23
+            .iter()
+            .chain(inverse_23.iter())
+            .zip([n2, n3, n2, n3])
+        {
             scratch_len = scratch_len.max(BLOCK * n + f.get_inplace_scratch_len());
         }
         Fft3 {
@@ -145,12 +156,11 @@ impl Fft3 {
             let ptr = SendPtr(spec.as_mut_ptr());
             let blocks = plane.div_ceil(BLOCK);
             (0..blocks).into_par_iter().with_min_len(4).for_each(|bi| {
-                let ptr = ptr;
                 let c0 = bi * BLOCK;
                 let b = BLOCK.min(plane - c0);
                 with_scratch(len, |s| {
                     // SAFETY: blocks of columns are disjoint sets of elements.
-                    unsafe { column_block(ptr.0, n3, plane, c0, b, &*plans[1], s) };
+                    unsafe { column_block(ptr.get(), n3, plane, c0, b, &*plans[1], s) };
                 })
             });
         };

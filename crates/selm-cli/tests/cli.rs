@@ -1,0 +1,421 @@
+//! End-to-end tests of the `selm` command: documented input errors, example cases, outputs,
+//! stopping on a broken state, thread-count independence, and the mobility tool.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn selm() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_selm"))
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("selm-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Every file in tests/bad/ states its expected error on a `#^` line (the lumol idiom).
+#[test]
+fn every_documented_input_error_is_reported_with_its_message() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
+    let doc = std::fs::read_to_string(repo().join("docs/case-file.md")).unwrap();
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let body = std::fs::read_to_string(&path).unwrap();
+        let expected = body
+            .lines()
+            .find_map(|l| l.strip_prefix("#^ "))
+            .unwrap_or_else(|| panic!("{} has no #^ line", path.display()));
+        let out = tmpdir(&format!("bad-{n}"));
+        let o = selm()
+            .arg("run")
+            .arg(&path)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let t = text(&o);
+        assert!(!o.status.success(), "{} was accepted", path.display());
+        assert!(
+            t.contains(expected),
+            "{}:\n  expected: {expected}\n  got: {t}",
+            path.display()
+        );
+        assert!(!t.contains("panicked"), "{t}");
+        // the documentation lists each error
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        assert!(
+            doc.contains(&format!("`{stem}`")),
+            "docs/case-file.md does not list `{stem}`"
+        );
+        n += 1;
+    }
+    assert!(n >= 20, "only {n} bad-input cases");
+}
+
+#[test]
+fn set_overrides_and_unknown_keys_in_overrides_are_checked() {
+    let out = tmpdir("set-bad");
+    let o = selm()
+        .args(["run", "--set", "fluid.viscosty=2.0", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("fluid.viscosty: unknown field `viscosty`"),
+        "{}",
+        text(&o)
+    );
+    let o = selm().args(["run", "--set", "novalue"]).output().unwrap();
+    assert!(text(&o).contains("is not key.path=value"), "{}", text(&o));
+}
+
+#[test]
+fn unwritable_output_directory_is_a_clear_error() {
+    let d = tmpdir("unwritable");
+    let file = d.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let o = selm()
+        .args(["run", "--set", "integrator.steps=2", "--out"])
+        .arg(file.join("sub"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("cannot be created; choose another with --out"),
+        "{t}"
+    );
+}
+
+fn csv_rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect()
+}
+
+/// The embedded default and every example case run (shortened) and write their outputs.
+#[test]
+fn default_and_example_cases_run_and_write_outputs() {
+    let mut cases: Vec<Option<PathBuf>> = vec![None];
+    for e in std::fs::read_dir(repo().join("examples")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            cases.push(Some(p));
+        }
+    }
+    for (k, c) in cases.iter().enumerate() {
+        let out = tmpdir(&format!("example-{k}"));
+        let mut cmd = selm();
+        cmd.arg("run");
+        if let Some(p) = c {
+            cmd.arg(p);
+        }
+        let o = cmd
+            .args([
+                "--set",
+                "integrator.steps=60",
+                "--set",
+                "output.thermo_every=20",
+                "--set",
+                "output.trajectory_every=30",
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{c:?}: {}", text(&o));
+        let rows = csv_rows(&out.join("thermo.csv"));
+        assert_eq!(rows.len(), 1 + 4, "header + steps 0, 20, 40, 60");
+        assert!(rows[0].starts_with("step,time,strain,shear_rate"));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["status"], "completed");
+        assert_eq!(summary["steps_completed"], 60);
+        assert!(summary["case"]["mesh"]["cells"].is_array());
+        assert!(summary["final"]["energy_per_particle_kT"]
+            .as_f64()
+            .unwrap()
+            .is_finite());
+        // extended XYZ: count line, comment with Lattice and Properties, then M lines
+        let xyz = csv_rows(&out.join("trajectory.xyz"));
+        let m: usize = xyz[0].trim().parse().unwrap();
+        assert!(xyz[1].contains("Lattice=\"") && xyz[1].contains("Properties=species:S:1:pos:R:3"));
+        assert_eq!(xyz.len(), 3 * (m + 2), "frames at steps 0, 30, 60");
+    }
+}
+
+/// The same case and seed give the same numbers with one or two threads.
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let mut outs = Vec::new();
+    for t in ["1", "2"] {
+        let out = tmpdir(&format!("threads-{t}"));
+        let o = selm()
+            .args([
+                "run",
+                "--set",
+                "integrator.steps=40",
+                "--set",
+                "output.thermo_every=10",
+                "--threads",
+                t,
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        outs.push((
+            std::fs::read_to_string(out.join("thermo.csv")).unwrap(),
+            std::fs::read_to_string(out.join("trajectory.xyz")).unwrap(),
+        ));
+    }
+    assert_eq!(outs[0], outs[1]);
+    // and a different seed gives different numbers
+    let out = tmpdir("threads-seed");
+    let o = selm()
+        .args([
+            "run",
+            "--set",
+            "integrator.steps=40",
+            "--set",
+            "output.thermo_every=10",
+            "--seed",
+            "5",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_ne!(
+        std::fs::read_to_string(out.join("thermo.csv")).unwrap(),
+        outs[0].0
+    );
+}
+
+const PULLED_DIMER: &str = r#"
+version = 1
+[mesh]
+cells = [8, 8, 8]
+spacing = 10.0
+[fluid]
+fluctuations = false
+[integrator]
+dt = 1.0
+steps = 1000
+[bonds.fene]
+type = "fene"
+stiffness = 1.0e4
+max_extension = 30.0
+[[particles]]
+builder = "explicit"
+positions = [[20.0, 20.0, 20.0], [30.0, 20.0, 20.0]]
+bonds = [[0, 1]]
+bond = "fene"
+[[external_force]]
+particles = [0]
+force = [-2.0e9, 0.0, 0.0]
+[[external_force]]
+particles = [1]
+force = [2.0e9, 0.0, 0.0]
+[output]
+thermo_every = 1
+trajectory_every = 1
+"#;
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// A FENE bond pulled past r0 (equal and opposite forces, net zero) stops the run with the
+/// bond, step and time named; the outputs written so far are kept.
+#[test]
+fn overstretched_fene_bond_stops_the_run_and_keeps_outputs() {
+    let d = tmpdir("fene-stop");
+    let case = d.join("pull.toml");
+    std::fs::write(&case, PULLED_DIMER).unwrap();
+    let out = d.join("out");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("FENE bond 0 (particles 0 and 1)") && t.contains("maximum extension"),
+        "{t}"
+    );
+    assert!(t.contains("step ") && t.contains("(t = "), "{t}");
+    let s = summary(&out);
+    assert_eq!(s["status"], "stopped");
+    let done = s["steps_completed"].as_u64().unwrap();
+    assert!(done < 1000);
+    assert!(s["error"].as_str().unwrap().contains("FENE bond 0"));
+    let rows = csv_rows(&out.join("thermo.csv"));
+    assert_eq!(
+        rows.len() as u64,
+        1 + done + 1,
+        "every completed step is in thermo.csv"
+    );
+    assert!(!std::fs::read_to_string(out.join("thermo.csv"))
+        .unwrap()
+        .contains("NaN"));
+}
+
+/// A state that turns non-finite stops the run with a diagnosis; no NaN is written.
+#[test]
+fn non_finite_state_stops_with_a_diagnosis() {
+    let d = tmpdir("nan-stop");
+    let case = d.join("nan.toml");
+    let body = PULLED_DIMER
+        .replace(
+            "fluctuations = false",
+            "fluctuations = false\nviscosity = 1.0e-300",
+        )
+        .replace("2.0e9", "1.0e300");
+    std::fs::write(&case, body).unwrap();
+    let out = d.join("out");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(t.contains("non-finite displacement"), "{t}");
+    assert_eq!(summary(&out)["status"], "stopped");
+    for f in ["thermo.csv", "trajectory.xyz"] {
+        let c = std::fs::read_to_string(out.join(f)).unwrap().to_lowercase();
+        assert!(
+            !c.contains("nan") && !c.contains("inf"),
+            "{f} holds a non-finite value"
+        );
+    }
+}
+
+/// `selm mobility --json`: one object with a symmetric 3M x 3M matrix whose self block
+/// matches the cell-averaged self mobility within its spread over positions (+-0.7 %).
+#[test]
+fn mobility_tool_prints_the_matrix() {
+    let o = selm()
+        .args([
+            "mobility",
+            "--cells",
+            "16,16,16",
+            "--dx",
+            "1",
+            "--viscosity",
+            "1",
+            "--at",
+            "3.3,4.1,5.7",
+            "--at",
+            "9,9,9",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let h: Vec<Vec<f64>> = serde_json::from_value(v["mobility"].clone()).unwrap();
+    assert_eq!(h.len(), 6);
+    for i in 0..6 {
+        for j in 0..6 {
+            assert!((h[i][j] - h[j][i]).abs() < 1e-12 * h[0][0]);
+        }
+    }
+    let self_avg = 0.621481 / (6.0 * std::f64::consts::PI);
+    let tr = (h[0][0] + h[1][1] + h[2][2]) / 3.0;
+    assert!((tr / self_avg - 1.0).abs() < 0.01, "{tr} vs {self_avg}");
+    // sheared frame accepted; bad input named
+    let o = selm()
+        .args([
+            "mobility",
+            "--cells",
+            "16,3,16",
+            "--dx",
+            "1",
+            "--viscosity",
+            "1",
+            "--at",
+            "1,1,1",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(text(&o).contains("--cells: 3 is too small"), "{}", text(&o));
+    let o = selm()
+        .args([
+            "mobility",
+            "--cells",
+            "8,8,8",
+            "--dx",
+            "1",
+            "--viscosity",
+            "1",
+            "--strain",
+            "-0.3",
+            "--at",
+            "1,1,1",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn bench_reports_step_floor_ratio_and_breakdown() {
+    let o = selm()
+        .args([
+            "bench",
+            "--cells",
+            "12",
+            "--particles",
+            "10",
+            "--steps",
+            "20",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["step_seconds", "fft_floor_seconds", "ratio"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    for s in [
+        "forces",
+        "spread",
+        "fft_forward",
+        "solve_noise",
+        "fft_inverse",
+        "interpolate",
+        "update",
+    ] {
+        assert!(v["breakdown"][s].is_number(), "{s}");
+    }
+}
