@@ -243,17 +243,11 @@ thermo_every = 1
 trajectory_every = 1
 "#;
 
-fn summary(dir: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
-}
-
-/// A FENE bond pulled past r0 (equal and opposite forces, net zero) stops the run with the
-/// bond, step and time named; the outputs written so far are kept.
-#[test]
-fn overstretched_fene_bond_stops_the_run_and_keeps_outputs() {
-    let d = tmpdir("fene-stop");
-    let case = d.join("pull.toml");
-    std::fs::write(&case, PULLED_DIMER).unwrap();
+/// Writes `body` as a case in a fresh directory and runs it; returns the output and its dir.
+fn run_case(name: &str, body: &str) -> (Output, PathBuf) {
+    let d = tmpdir(name);
+    let case = d.join("case.toml");
+    std::fs::write(&case, body).unwrap();
     let out = d.join("out");
     let o = selm()
         .arg("run")
@@ -262,6 +256,18 @@ fn overstretched_fene_bond_stops_the_run_and_keeps_outputs() {
         .arg(&out)
         .output()
         .unwrap();
+    (o, out)
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// A FENE bond pulled past r0 (equal and opposite forces, net zero) stops the run with the
+/// bond, step and time named; the outputs written so far are kept.
+#[test]
+fn overstretched_fene_bond_stops_the_run_and_keeps_outputs() {
+    let (o, out) = run_case("fene-stop", PULLED_DIMER);
     let t = text(&o);
     assert!(!o.status.success(), "{t}");
     assert!(
@@ -288,23 +294,13 @@ fn overstretched_fene_bond_stops_the_run_and_keeps_outputs() {
 /// A state that turns non-finite stops the run with a diagnosis; no NaN is written.
 #[test]
 fn non_finite_state_stops_with_a_diagnosis() {
-    let d = tmpdir("nan-stop");
-    let case = d.join("nan.toml");
     let body = PULLED_DIMER
         .replace(
             "fluctuations = false",
             "fluctuations = false\nviscosity = 1.0e-300",
         )
         .replace("2.0e9", "1.0e300");
-    std::fs::write(&case, body).unwrap();
-    let out = d.join("out");
-    let o = selm()
-        .arg("run")
-        .arg(&case)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let (o, out) = run_case("nan-stop", &body);
     let t = text(&o);
     assert!(!o.status.success(), "{t}");
     assert!(t.contains("non-finite displacement"), "{t}");

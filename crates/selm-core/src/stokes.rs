@@ -135,7 +135,8 @@ impl ModeFactors {
         }
     }
 
-    /// amp (e1 g1 + e2 g2) from four unit normals; see [`projected_normals`].
+    /// amp (e1 g1 + e2 g2) / sqrt(mu lam) with g1, g2 complex normals (E|g|^2 = 1) from four
+    /// unit normals: in distribution amp P xi / sqrt(mu lam) for xi three such normals.
     #[inline]
     fn noise(&self, amp: f64, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
         let d = self.d;
@@ -324,51 +325,13 @@ impl Stokes {
         if partner == k {
             return std::array::from_fn(|_| Complex64::new(amp * rng.normal(), 0.0));
         }
-        let d = sym.d;
-        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let out = projected_normals(d, d2, amp, || rng.normal());
+        let out = ModeFactors::new(sym, self.viscosity).noise(nd.amplitude, || rng.normal());
         if conj {
             out.map(|o| o.conj())
         } else {
             out
         }
     }
-}
-
-/// amp (e1 g1 + e2 g2) with e1, e2 an orthonormal basis of the plane orthogonal to d and
-/// g1, g2 complex normals with E|g|^2 = 1: in distribution, amp P xi for xi a vector of three
-/// such normals, from four real normals instead of six. `d2 = |d|^2 > 0`.
-#[inline]
-fn projected_normals(
-    d: Vec3,
-    d2: f64,
-    amp: f64,
-    mut normal: impl FnMut() -> f64,
-) -> [Complex64; 3] {
-    // c = d x e_a with a the axis least aligned with d; |c|^2 = |d|^2 - d_a^2
-    let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
-    let (c, c2) = if ad[0] <= ad[1] && ad[0] <= ad[2] {
-        ([0.0, d[2], -d[1]], d2 - d[0] * d[0])
-    } else if ad[1] <= ad[2] {
-        ([-d[2], 0.0, d[0]], d2 - d[1] * d[1])
-    } else {
-        ([d[1], -d[0], 0.0], d2 - d[2] * d[2])
-    };
-    let e = [
-        d[1] * c[2] - d[2] * c[1],
-        d[2] * c[0] - d[0] * c[2],
-        d[0] * c[1] - d[1] * c[0],
-    ];
-    // e1 = c / |c|, e2 = (d x c) / (|d| |c|); fold amp / sqrt(2) (complex normal) in
-    let s1 = std::f64::consts::FRAC_1_SQRT_2 * amp / c2.sqrt();
-    let s2 = s1 / d2.sqrt();
-    let g1 = Complex64::new(s1 * normal(), s1 * normal());
-    let g2 = Complex64::new(s2 * normal(), s2 * normal());
-    [
-        g1 * c[0] + g2 * e[0],
-        g1 * c[1] + g2 * e[1],
-        g1 * c[2] + g2 * e[2],
-    ]
 }
 
 #[cfg(test)]
@@ -411,13 +374,13 @@ mod tests {
     fn projected_normals_span_the_plane_orthogonal_to_d() {
         // E[v v^H] = amp^2 P: average over many draws and compare.
         for d in [[1.0, 2.0, -0.5], [0.0, 0.0, 3.0], [1e-3, -2.0, 0.0]] {
-            let d2: f64 = d.iter().map(|x| x * x).sum();
+            let mf = ModeFactors::new(ModeSymbol { lam: 1.0, d }, 1.0);
             let s = Streams::new(5);
             let n = 40_000;
             let mut c = [[0.0; 3]; 3];
             for k in 0..n {
                 let mut r = s.rng(Purpose::Validation, 0, k);
-                let v = projected_normals(d, d2, 1.0, || r.normal());
+                let v = mf.noise(1.0, || r.normal());
                 let dv: Complex64 = (0..3).map(|j| v[j] * d[j]).sum();
                 assert!(dv.norm() < 1e-12);
                 for i in 0..3 {
