@@ -1,7 +1,9 @@
 //! `selm bench`: time per step and per stage against the FFT floor (the real FFTs one step
 //! needs: three forward r2c and three inverse c2r transforms of the mesh, timed in the same
 //! process on the same thread pool). Particles are FENE dimers (Table 8.2 spring) at random
-//! positions, dx = 11.25 nm, water at 300 K, dt = 1 ns unless flags say otherwise.
+//! positions, dx = 11.25 nm, water at 300 K, dt = 1 ns unless flags say otherwise. With
+//! `--shear-rate` the same system under steady shear is timed against the unsheared one in
+//! the same process, in alternating blocks (so drifts of a shared machine hit both alike).
 
 use anyhow::{bail, Result};
 use rustfft::num_complex::Complex64;
@@ -9,7 +11,7 @@ use selm_core::forces::{Bonds, Fene, Force};
 use selm_core::mesh::Fft3;
 use selm_core::noise::Streams;
 use selm_core::timers::Stage;
-use selm_core::{units, Cell, FluidParams, Grid, Simulation, SimulationParams};
+use selm_core::{units, Cell, FluidParams, Grid, ShearProtocol, Simulation, SimulationParams};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -33,9 +35,49 @@ pub struct Args {
     /// Time step [ns].
     #[arg(long, default_value_t = 1.0)]
     dt: f64,
+    /// Steady shear rate [1/ns]; also times the unsheared run and reports the overhead.
+    #[arg(long)]
+    shear_rate: Option<f64>,
     /// One JSON object instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+/// Median step time and mean per-stage times of `steps` timed steps, in `blocks` blocks
+/// alternating between the simulations.
+fn time_steps(
+    sims: &mut [Simulation],
+    steps: usize,
+    blocks: usize,
+) -> Result<Vec<(f64, Vec<(&'static str, f64)>)>> {
+    let mut times: Vec<Vec<f64>> = sims.iter().map(|_| Vec::with_capacity(steps)).collect();
+    for sim in sims.iter_mut() {
+        for _ in 0..5 {
+            sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+        sim.reset_timers();
+    }
+    let per_block = steps.div_ceil(blocks);
+    for b in 0..blocks {
+        for (sim, t) in sims.iter_mut().zip(times.iter_mut()) {
+            for _ in 0..per_block.min(steps - b * per_block) {
+                let t0 = Instant::now();
+                sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+                t.push(t0.elapsed().as_secs_f64());
+            }
+        }
+    }
+    Ok(sims
+        .iter()
+        .zip(times.iter_mut())
+        .map(|(sim, t)| {
+            let bd = Stage::ALL
+                .iter()
+                .map(|s| (s.name(), sim.timers().get(*s).as_secs_f64() / steps as f64))
+                .collect();
+            (median(t), bd)
+        })
+        .collect())
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -72,7 +114,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         },
         dt: a.dt,
         seed: 1,
-        strain: 0.0,
+        shear: ShearProtocol::None,
     };
     let fene = Fene {
         stiffness: 8.9796e3,
@@ -87,8 +129,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         &Streams::new(1),
         0,
     );
-    let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs, fene))];
-    let mut sim = Simulation::new(params, pos, terms).map_err(|e| anyhow::anyhow!("{e}"))?;
     let n = grid.len() as f64;
     // enough steps for ~2 s of timing, at least 10
     let steps = if a.steps > 0 {
@@ -96,20 +136,27 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     } else {
         ((2.0e8 / (n * n.ln())) as usize).clamp(10, 2000)
     };
-    for _ in 0..5 {
-        sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut runs = vec![params];
+    if let Some(rate) = a.shear_rate {
+        let sheared = SimulationParams {
+            shear: ShearProtocol::Steady { rate, start: 0.0 },
+            ..params
+        };
+        sheared
+            .validate()
+            .map_err(|e| anyhow::anyhow!("--shear-rate: {e}"))?;
+        runs.push(sheared);
     }
-    sim.reset_timers();
-    let mut step_times = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        let t = Instant::now();
-        sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
-        step_times.push(t.elapsed().as_secs_f64());
-    }
-    let breakdown: Vec<(&str, f64)> = Stage::ALL
+    let mut sims = runs
         .iter()
-        .map(|s| (s.name(), sim.timers().get(*s).as_secs_f64() / steps as f64))
-        .collect();
+        .map(|p| {
+            let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
+            Simulation::new(*p, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let timed = time_steps(&mut sims, steps, if runs.len() > 1 { 8 } else { 1 })?;
+    let (step_median, breakdown) = timed[0].clone();
+    let sheared = timed.get(1).cloned();
     // FFT floor: 3 r2c + 3 c2r on the same mesh
     let fft = Fft3::new(grid);
     let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
@@ -134,7 +181,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             floor_times.push(el);
         }
     }
-    let step_median = median(&mut step_times);
     let floor = median(&mut floor_times);
     let ratio = step_median / floor;
     if a.json {
@@ -152,6 +198,20 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             "ratio": ratio,
             "breakdown": bd,
         });
+        let mut v = v;
+        if let Some((t, bds)) = &sheared {
+            let bds: serde_json::Map<String, serde_json::Value> = bds
+                .iter()
+                .map(|(k, v)| (k.to_string(), serde_json::json!(v)))
+                .collect();
+            v["shear"] = serde_json::json!({
+                "rate": a.shear_rate,
+                "step_seconds": t,
+                "ratio": t / floor,
+                "overhead": t / step_median - 1.0,
+                "breakdown": bds,
+            });
+        }
         println!("{v}");
     } else {
         println!(
@@ -167,6 +227,21 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         println!("  breakdown (mean per step):");
         for (k, v) in &breakdown {
             println!("    {:<14} {:>10.4} ms", k, 1e3 * v);
+        }
+        if let Some((t, bds)) = &sheared {
+            println!(
+                "  steady shear at {:e} /ns (same process, alternating blocks):",
+                a.shear_rate.unwrap_or(0.0)
+            );
+            println!("  step (median)          {:>10.4} ms", 1e3 * t);
+            println!("  ratio step / floor     {:>10.3}", t / floor);
+            println!(
+                "  overhead of shear      {:>+9.1} %",
+                100.0 * (t / step_median - 1.0)
+            );
+            for (k, v) in bds {
+                println!("    {:<14} {:>10.4} ms", k, 1e3 * v);
+            }
         }
     }
     Ok(ExitCode::SUCCESS)

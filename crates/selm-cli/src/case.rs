@@ -4,8 +4,9 @@
 
 use selm_core::forces::{Bonds, ConstantForce, Fene, Force, Harmonic};
 use selm_core::noise::Streams;
+use selm_core::sim::MAX_FACE_CELLS_PER_STEP;
 use selm_core::units;
-use selm_core::{Cell, FluidParams, Grid, SimulationParams, Vec3};
+use selm_core::{Cell, FluidParams, Grid, ShearProtocol, SimulationParams, Vec3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -47,7 +48,38 @@ pub struct Case {
     #[serde(default)]
     pub external_force: Vec<ExternalForceConfig>,
     #[serde(default)]
+    pub shear: Option<ShearConfig>,
+    #[serde(default)]
     pub output: OutputConfig,
+}
+
+/// The `[shear]` table: Lees-Edwards protocol of the frame.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShearConfig {
+    /// "none", "steady" or "oscillatory".
+    pub protocol: String,
+    /// steady: shear rate gamma_dot [1/ns].
+    pub rate: Option<f64>,
+    /// oscillatory: strain amplitude gamma0.
+    pub amplitude: Option<f64>,
+    /// oscillatory: angular frequency w [rad/ns].
+    pub omega: Option<f64>,
+    /// Time at which the shear starts [ns] (default 0).
+    #[serde(default)]
+    pub start: f64,
+    /// Flow direction; only "x1" is supported.
+    #[serde(default = "x1")]
+    pub flow: String,
+    /// Gradient direction; only "x3" is supported.
+    #[serde(default = "x3")]
+    pub gradient: String,
+}
+fn x1() -> String {
+    "x1".into()
+}
+fn x3() -> String {
+    "x3".into()
 }
 
 fn default_name() -> String {
@@ -357,6 +389,107 @@ fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
     }
 }
 
+/// The shear protocol of the `[shear]` table, checked key by key.
+fn shear_protocol(c: Option<&ShearConfig>, grid: Grid) -> Result<ShearProtocol, CaseError> {
+    let Some(c) = c else {
+        return Ok(ShearProtocol::None);
+    };
+    if c.flow != "x1" || c.gradient != "x3" {
+        let (key, v) = if c.flow != "x1" {
+            ("shear.flow", &c.flow)
+        } else {
+            ("shear.gradient", &c.gradient)
+        };
+        return err(
+            key,
+            format!(
+                "\"{v}\" is not supported: flow is along x1 and the gradient along x3 \
+                 (flow = \"x1\", gradient = \"x3\"); rotate the case's coordinates to match"
+            ),
+        );
+    }
+    let unused = |key: &str, present: bool, protocol: &str| -> Result<(), CaseError> {
+        if present {
+            err(
+                format!("shear.{key}"),
+                format!("is not used by protocol = \"{protocol}\"; remove it"),
+            )
+        } else {
+            Ok(())
+        }
+    };
+    let need = |key: &str, v: Option<f64>, protocol: &str| -> Result<f64, CaseError> {
+        v.map_or_else(
+            || {
+                err(
+                    format!("shear.{key}"),
+                    format!("missing: protocol = \"{protocol}\" needs it"),
+                )
+            },
+            Ok,
+        )
+    };
+    let p = match c.protocol.as_str() {
+        "none" => {
+            unused("rate", c.rate.is_some(), "none")?;
+            unused("amplitude", c.amplitude.is_some(), "none")?;
+            unused("omega", c.omega.is_some(), "none")?;
+            return Ok(ShearProtocol::None);
+        }
+        "steady" => {
+            unused("amplitude", c.amplitude.is_some(), "steady")?;
+            unused("omega", c.omega.is_some(), "steady")?;
+            ShearProtocol::Steady {
+                rate: need("rate", c.rate, "steady")?,
+                start: c.start,
+            }
+        }
+        "oscillatory" => {
+            unused("rate", c.rate.is_some(), "oscillatory")?;
+            ShearProtocol::Oscillatory {
+                amplitude: need("amplitude", c.amplitude, "oscillatory")?,
+                omega: need("omega", c.omega, "oscillatory")?,
+                start: c.start,
+            }
+        }
+        other => {
+            return err(
+                "shear.protocol",
+                format!(
+                    "\"{other}\" is not known; use \"none\", \"steady\" (rate) or \
+                     \"oscillatory\" (amplitude, omega)"
+                ),
+            )
+        }
+    };
+    if let Err((field, v, reason)) = p.validate() {
+        let fix = match field {
+            "shear.rate" => {
+                "give gamma_dot [1/ns] > 0 (the flow is +x1 at x3 > 0; for no shear use \
+                 protocol = \"none\")"
+            }
+            "shear.amplitude" => "give the strain amplitude gamma0 > 0",
+            "shear.omega" => "give the angular frequency w [rad/ns] > 0",
+            _ => "give the start time [ns] >= 0",
+        };
+        return err(field, format!("{v} is not allowed: {reason}; {fix}"));
+    }
+    let [n1, _, n3] = grid.n;
+    if n1 % n3 != 0 {
+        return err(
+            "mesh.cells",
+            format!(
+                "{:?}: under shear N1 must be a multiple of N3 (row m3 of a field moves by \
+                 m3 N1/N3 cells at a remap, which must be whole); use mesh.cells[0] = {} or {}",
+                grid.n,
+                (n1 / n3).max(1) * n3,
+                (n1 / n3 + 1) * n3
+            ),
+        );
+    }
+    Ok(p)
+}
+
 /// Validates the case and builds parameters, particles and force terms.
 pub fn build(case: &Case) -> Result<Built, CaseError> {
     if case.version != CASE_VERSION {
@@ -465,6 +598,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             );
         }
     }
+    let shear = shear_protocol(case.shear.as_ref(), grid)?;
     let params = SimulationParams {
         grid,
         fluid: FluidParams {
@@ -475,8 +609,28 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         },
         dt: case.integrator.dt,
         seed: case.seed,
-        strain: 0.0,
+        shear,
     };
+    let cells = params.face_cells_per_step();
+    if cells > MAX_FACE_CELLS_PER_STEP {
+        return err(
+            "integrator.dt",
+            format!(
+                "{}: at the largest shear rate the sheared face moves {cells:.3} mesh cells per step \
+                 (rate x L3 x dt / dx), past the limit of {MAX_FACE_CELLS_PER_STEP} (the kernel's \
+                 width); use dt <= {:.4e} or a smaller rate",
+                case.integrator.dt,
+                MAX_FACE_CELLS_PER_STEP * case.integrator.dt / cells
+            ),
+        );
+    } else if cells > 1.0 {
+        warnings.push(format!(
+            "at the largest shear rate the sheared face moves {cells:.3} mesh cells per step \
+             (rate x L3 x dt / dx > 1): particles on either side of it pass each other by more \
+             than a cell per step; dt <= {:.4e} keeps it under one cell",
+            case.integrator.dt / cells
+        ));
+    }
     let cell = Cell::new(grid.lengths(), 0.0);
     let kt = params.fluid.kt();
     // bond types

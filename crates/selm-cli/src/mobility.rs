@@ -2,7 +2,7 @@
 //! integrator (PHYSICS-NOTES sec. 2 conventions: nodes at q = m dx, x = phi(q)).
 
 use anyhow::{bail, Context, Result};
-use selm_core::{Cell, Grid, QuasiSteady};
+use selm_core::{Cell, Grid, QuasiSteady, ShearFrame};
 use std::process::ExitCode;
 
 #[derive(clap::Args)]
@@ -16,7 +16,8 @@ pub struct Args {
     /// Viscosity [amu nm^-1 ns^-1].
     #[arg(long)]
     viscosity: f64,
-    /// Strain s of the sheared frame, |s| <= 1/2.
+    /// Total strain s of the sheared frame; |s| > 1/2 is remapped to the frame strain in
+    /// [-c/2, c/2] (c = N1/N3, which must then be whole), as a run would.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     strain: f64,
     /// A particle position x,y,z [nm] (repeat for each particle).
@@ -64,11 +65,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if !(a.viscosity.is_finite() && a.viscosity > 0.0) {
         bail!("--viscosity: {} must be a finite number > 0", a.viscosity);
     }
-    if !(a.strain.is_finite() && a.strain.abs() <= 0.5) {
-        bail!(
-            "--strain: {} must lie in [-1/2, 1/2] (larger strains are remapped)",
-            a.strain
-        );
+    if !a.strain.is_finite() {
+        bail!("--strain: {} must be a finite number", a.strain);
     }
     let mut pos = Vec::new();
     for s in &a.at {
@@ -79,7 +77,20 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         pos.push([v[0], v[1], v[2]]);
     }
     let grid = Grid::new([cells[0], cells[1], cells[2]], a.dx);
-    let cell = Cell::new(grid.lengths(), a.strain);
+    let mut frame_strain = a.strain;
+    if a.strain.abs() > 0.5 {
+        let Some(mut frame) = ShearFrame::new(grid) else {
+            bail!(
+                "--strain: {} needs a remap, which needs N1 a multiple of N3 (got --cells {}); \
+                 give |strain| <= 1/2 or such a mesh",
+                a.strain,
+                a.cells
+            );
+        };
+        frame.update(a.strain);
+        frame_strain = frame.frame_strain(a.strain);
+    }
+    let cell = Cell::new(grid.lengths(), frame_strain);
     let mut qs = QuasiSteady::new(grid, a.viscosity);
     let h = qs.mobility_matrix(&pos, &cell);
     if a.json {
@@ -89,6 +100,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             "dx": a.dx,
             "viscosity": a.viscosity,
             "strain": a.strain,
+            "frame_strain": frame_strain,
             "positions": pos,
         });
         println!("{v}");

@@ -3,7 +3,7 @@
 //! stops early keeps everything up to its last record.
 
 use anyhow::{Context, Result};
-use selm_core::{Observables, Simulation};
+use selm_core::{Observables, ShearProtocol, Simulation};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -27,8 +27,8 @@ pub fn prepare_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-pub const THERMO_HEADER: &str = "step,time,strain,shear_rate,potential_energy,\
-energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd";
+pub const THERMO_HEADER: &str = "step,time,strain,shear_rate,frame_strain,remaps,\
+potential_energy,energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd";
 
 fn open(dir: &Path, name: &str) -> Result<(PathBuf, BufWriter<File>)> {
     let path = dir.join(name);
@@ -51,11 +51,13 @@ impl Thermo {
     pub fn write(&mut self, o: &Observables) -> Result<()> {
         writeln!(
             self.w,
-            "{},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{},{:.10e},{:.10e},{:.10e}",
+            "{},{:.10e},{:.15e},{:.10e},{:.15e},{},{:.10e},{:.10e},{},{:.10e},{:.10e},{:.10e}",
             o.step,
             o.time,
             o.strain,
             o.shear_rate,
+            o.frame_strain,
+            o.remaps,
             o.potential_energy,
             o.energy_per_particle_kt,
             o.bonds.count,
@@ -69,7 +71,8 @@ impl Thermo {
 }
 
 /// trajectory.xyz in extended XYZ: the Lattice holds the sheared cell vectors
-/// a1 = (L1, 0, 0), a2 = (0, L2, 0), a3 = (s L3, 0, L3).
+/// a1 = (L1, 0, 0), a2 = (0, L2, 0), a3 = (s_f L3, 0, L3) with s_f the frame strain (the
+/// positions are wrapped in that frame); `Strain` is the total strain of the protocol.
 pub struct Trajectory {
     w: BufWriter<File>,
 }
@@ -83,15 +86,18 @@ impl Trajectory {
         let c = sim.cell();
         let [l1, l2, l3] = c.lengths;
         let x = sim.positions();
+        let o = sim.observables();
         writeln!(self.w, "{}", x.len())?;
         writeln!(
             self.w,
             "Lattice=\"{l1} 0 0 0 {l2} 0 {} 0 {l3}\" Properties=species:S:1:pos:R:3 \
-             Time={} Step={} Strain={} pbc=\"T T T\" units=\"nm ns\"",
+             Time={} Step={} Strain={} FrameStrain={} Remaps={} pbc=\"T T T\" units=\"nm ns\"",
             c.strain * l3,
             sim.time(),
             sim.step_count(),
-            c.strain
+            o.strain,
+            c.strain,
+            o.remaps
         )?;
         for (p, s) in x.iter().zip(species) {
             writeln!(self.w, "{s} {:.8} {:.8} {:.8}", p[0], p[1], p[2])?;
@@ -122,6 +128,8 @@ pub fn observables_json(o: &Observables) -> serde_json::Value {
         "time": o.time,
         "strain": o.strain,
         "shear_rate": o.shear_rate,
+        "frame_strain": o.frame_strain,
+        "remaps": o.remaps,
         "potential_energy": o.potential_energy,
         "energy_per_particle_kT": o.energy_per_particle_kt,
         "bonds": o.bonds.count,
@@ -129,4 +137,30 @@ pub fn observables_json(o: &Observables) -> serde_json::Value {
         "max_bond_ratio": o.bonds.max_ratio,
         "msd": o.msd,
     })
+}
+
+/// The shear protocol and the frame's state at the current step (kept even when a run
+/// stops, so a stopped run still says how far it was sheared).
+pub fn shear_json(sim: &Simulation) -> serde_json::Value {
+    let o = sim.observables();
+    let protocol = match sim.params().shear {
+        ShearProtocol::None => serde_json::json!({"protocol": "none"}),
+        ShearProtocol::Steady { rate, start } => {
+            serde_json::json!({"protocol": "steady", "rate": rate, "start": start})
+        }
+        ShearProtocol::Oscillatory {
+            amplitude,
+            omega,
+            start,
+        } => serde_json::json!({
+            "protocol": "oscillatory", "amplitude": amplitude, "omega": omega, "start": start
+        }),
+    };
+    let mut v = protocol;
+    v["time"] = serde_json::json!(o.time);
+    v["strain"] = serde_json::json!(o.strain);
+    v["frame_strain"] = serde_json::json!(o.frame_strain);
+    v["shear_rate"] = serde_json::json!(o.shear_rate);
+    v["remaps"] = serde_json::json!(o.remaps);
+    v
 }

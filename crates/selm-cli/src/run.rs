@@ -126,6 +126,7 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         "steps_requested": steps,
         "steps_completed": done,
         "time": sim.time(),
+        "shear": output::shear_json(&sim),
         "wall_seconds": wall,
         "seconds_per_step": if done > 0 { wall / done as f64 } else { 0.0 },
         "stage_seconds_per_step": breakdown,

@@ -9,6 +9,7 @@ use crate::coupling::Coupling;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Peskin4;
 use crate::mesh::{Fft3, Grid};
+use crate::shear::ShearFrame;
 use crate::stokes::{NoiseDraw, Stokes};
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;
@@ -101,6 +102,14 @@ impl QuasiSteady {
             }
         }
         h
+    }
+
+    /// Re-indexes the field of the last solve after a remap by `shift` images, so that
+    /// [`QuasiSteady::field`] stays in the current frame (exact: a permutation).
+    pub fn reindex_field(&mut self, frame: &ShearFrame, shift: i64) {
+        for r in self.real.iter_mut() {
+            frame.reindex_real(self.grid, r, shift);
+        }
     }
 
     /// The mesh velocity field of the last solve (three components, m1 fastest).

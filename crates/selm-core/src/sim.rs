@@ -8,15 +8,20 @@
 //!    every term accumulates (a FENE bond at or past r0 stops the run there);
 //! 2. hydrodynamics: spread, FFT, fused solve + noise, inverse FFT, interpolate
 //!    ([`QuasiSteady::solve`]);
-//! 3. update: add displacements and u_inf dt, wrap into the cell, check for non-finite values.
+//! 3. update: add the displacements and the background flow over the step, exactly
+//!    integrated at frozen x3: (s(t+dt) - s(t)) x3 e1 (= dt u_inf(X) for a constant rate);
+//!    remap the frame if its strain left [-c/2, c/2]; wrap into the cell of the new frame
+//!    with the Lees-Edwards shift; check for non-finite values.
 //!
-//! The step loop allocates nothing. Time is `step * dt`, never an accumulated sum.
+//! The step loop allocates nothing. Time is `step * dt` and the strain the protocol's closed
+//! form at that time, never accumulated sums.
 
 use crate::forces::{BondStats, Force, ForceError};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
 use crate::hydro::QuasiSteady;
 use crate::mesh::Grid;
 use crate::noise::Streams;
+use crate::shear::{ShearFrame, ShearProtocol};
 use crate::stokes::NoiseDraw;
 use crate::timers::{Stage, StageTimers};
 use crate::units::BOLTZMANN;
@@ -49,9 +54,15 @@ pub struct SimulationParams {
     pub dt: f64,
     /// Seed of all random streams.
     pub seed: u64,
-    /// Strain of the frame (fixed in this version: shear protocols come later) [1].
-    pub strain: f64,
+    /// How the frame is sheared in time.
+    pub shear: ShearProtocol,
 }
+
+/// The largest displacement of the sheared face relative to the opposite one per step, in
+/// mesh cells, that is accepted: the kernel's support (4 dx). Past it a particle next to the
+/// face and its neighbour across it pass each other by more than a kernel width in one step,
+/// so their hydrodynamic coupling is not resolved in time. Above 1 cell the CLI warns.
+pub const MAX_FACE_CELLS_PER_STEP: f64 = 4.0;
 
 /// Why parameters were refused or a run stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -113,10 +124,43 @@ impl SimulationParams {
                 return bad(f, v.to_string(), "must be a finite number > 0");
             }
         }
-        if !(self.strain.is_finite() && self.strain.abs() <= 0.5) {
-            return bad("strain", self.strain.to_string(), "must lie in [-1/2, 1/2]");
+        if let Err((field, v, reason)) = self.shear.validate() {
+            return bad(field, v.to_string(), reason);
+        }
+        if self.shear.is_sheared() {
+            let [n1, _, n3] = self.grid.n;
+            if n1 % n3 != 0 {
+                return bad(
+                    "mesh.cells",
+                    format!("{:?}", self.grid.n),
+                    &format!(
+                        "under shear N1 must be a multiple of N3 so that remapped frames have \
+                         aligned meshes; use N1 = {} or {}",
+                        (n1 / n3).max(1) * n3,
+                        (n1 / n3 + 1) * n3
+                    ),
+                );
+            }
+            let cells = self.face_cells_per_step();
+            if cells > MAX_FACE_CELLS_PER_STEP {
+                return bad(
+                    "integrator.dt",
+                    self.dt.to_string(),
+                    &format!(
+                        "the sheared face moves {cells:.3} mesh cells per step (max rate x L3 x dt \
+                         / dx), more than the limit {MAX_FACE_CELLS_PER_STEP}; use dt <= {:.4e}",
+                        MAX_FACE_CELLS_PER_STEP * self.dt / cells
+                    ),
+                );
+            }
         }
         Ok(())
+    }
+
+    /// Displacement of the top face relative to the bottom per step at the largest rate,
+    /// in mesh cells: max |gamma_dot| L3 dt / dx.
+    pub fn face_cells_per_step(&self) -> f64 {
+        self.shear.max_rate() * self.grid.n[2] as f64 * self.dt
     }
 }
 
@@ -125,15 +169,22 @@ impl SimulationParams {
 pub struct Observables {
     pub step: u64,
     pub time: f64,
+    /// Total strain s(t) of the protocol.
     pub strain: f64,
+    /// Strain of the frame after remaps, s - c k, in [-c/2, c/2].
+    pub frame_strain: f64,
+    /// gamma_dot(t) [ns^-1].
     pub shear_rate: f64,
+    /// Remaps performed so far.
+    pub remaps: u64,
     /// Potential energy of all terms [amu nm^2 ns^-2].
     pub potential_energy: f64,
     /// Potential energy over k_B T per particle.
     pub energy_per_particle_kt: f64,
     /// Bond statistics over all bond terms.
     pub bonds: BondStats,
-    /// Mean over particles of |X(t) - X(0)|^2 (unwrapped) [nm^2].
+    /// Mean over particles of |X(t) - X(0)|^2, X unwrapped (under shear this includes the
+    /// advection by u_inf) [nm^2].
     pub msd: f64,
 }
 
@@ -141,9 +192,14 @@ pub struct Observables {
 pub struct Simulation {
     params: SimulationParams,
     cell: Cell,
+    /// Remap bookkeeping; `None` without shear.
+    frame: Option<ShearFrame>,
     solver: QuasiSteady,
     streams: Streams,
     positions: Vec<Vec3>,
+    /// Unwrapped start positions (the wrapped initial positions).
+    origin: Vec<Vec3>,
+    /// Unwrapped displacement since the start.
     displacement: Vec<Vec3>,
     forces: Vec<Vec3>,
     delta: Vec<Vec3>,
@@ -162,7 +218,16 @@ impl Simulation {
         terms: Vec<Box<dyn Force>>,
     ) -> Result<Self, SimError> {
         params.validate()?;
-        let cell = Cell::new(params.grid.lengths(), params.strain);
+        let frame = if params.shear.is_sheared() {
+            ShearFrame::new(params.grid)
+        } else {
+            None
+        };
+        let mut cell = Cell::new(params.grid.lengths(), params.shear.strain(0.0));
+        if let Some(mut f) = frame {
+            f.update(cell.strain);
+            cell.strain = f.frame_strain(cell.strain);
+        }
         for (i, p) in positions.iter().enumerate() {
             if !is_finite(*p) {
                 return Err(SimError::NonFinite {
@@ -179,8 +244,10 @@ impl Simulation {
         let mut sim = Simulation {
             params,
             cell,
+            frame,
             solver: QuasiSteady::new(params.grid, params.fluid.viscosity),
             streams: Streams::new(params.seed),
+            origin: positions.clone(),
             positions,
             displacement: vec![[0.0; 3]; m],
             forces: vec![[0.0; 3]; m],
@@ -199,6 +266,17 @@ impl Simulation {
     }
     pub fn cell(&self) -> &Cell {
         &self.cell
+    }
+    /// The remap state (`None` without shear).
+    pub fn frame(&self) -> Option<&ShearFrame> {
+        self.frame.as_ref()
+    }
+    /// Unwrapped positions: the start positions plus the accumulated displacements.
+    pub fn unwrapped_positions(&self) -> impl Iterator<Item = Vec3> + '_ {
+        self.origin
+            .iter()
+            .zip(&self.displacement)
+            .map(|(a, b)| add(*a, *b))
     }
     pub fn positions(&self) -> &[Vec3] {
         &self.positions
@@ -275,20 +353,30 @@ impl Simulation {
             &mut self.timers,
         );
         let (step, time) = (self.step, self.time());
+        // Background flow over the step at frozen x3: the exact strain increment (a closed
+        // form at both ends, so a long run never accumulates rounded increments).
+        let strain_end = p.shear.strain((self.step + 1) as f64 * p.dt);
+        let ds = strain_end - p.shear.strain(time);
+        let mut new_cell = self.cell;
+        let mut remap = 0;
+        if let Some(f) = self.frame.as_mut() {
+            remap = f.update(strain_end);
+            new_cell.strain = f.frame_strain(strain_end);
+        }
         let Simulation {
             positions,
+            origin,
             displacement,
             delta,
-            cell,
             timers,
             ..
         } = self;
         timers.time(Stage::Update, || {
-            // u_inf = gamma_dot x3 e1 is zero while the frame is not sheared in time.
-            for (i, ((x, d), acc)) in positions
+            for (i, (((x, d), acc), x0)) in positions
                 .iter_mut()
                 .zip(delta.iter())
                 .zip(displacement.iter_mut())
+                .zip(origin.iter())
                 .enumerate()
             {
                 if !is_finite(*d) {
@@ -300,11 +388,21 @@ impl Simulation {
                         value: *d,
                     });
                 }
-                *x = cell.wrap(add(*x, *d));
-                *acc = add(*acc, *d);
+                // u_inf acts on the wrapped height here and on the unwrapped one below: they
+                // differ by whole periods L3, whose images move by exactly ds L3 per step.
+                let moved = [x[0] + d[0] + ds * x[2], x[1] + d[1], x[2] + d[2]];
+                let height = x0[2] + acc[2];
+                *acc = [acc[0] + d[0] + ds * height, acc[1] + d[1], acc[2] + d[2]];
+                *x = new_cell.wrap(moved);
             }
             Ok(())
         })?;
+        self.cell = new_cell;
+        if remap != 0 {
+            if let Some(f) = &self.frame {
+                self.solver.reindex_field(f, remap);
+            }
+        }
         self.step += 1;
         // Forces always belong to the current positions: a bond driven past r0 by this
         // step is reported with this step's number.
@@ -330,8 +428,10 @@ impl Simulation {
         Observables {
             step: self.step,
             time: self.time(),
-            strain: self.cell.strain,
-            shear_rate: 0.0,
+            strain: self.params.shear.strain(self.time()),
+            frame_strain: self.cell.strain,
+            shear_rate: self.params.shear.rate(self.time()),
+            remaps: self.frame.map_or(0, |f| f.remaps()),
             potential_energy: self.energy,
             energy_per_particle_kt: self.energy / (self.params.fluid.kt() * m),
             bonds,

@@ -80,9 +80,13 @@ pub struct Stokes {
     grid: Grid,
     viscosity: f64,
     axes: [AxisTable; 3],
-    /// Strain-dependent per-mode factors, rebuilt when the strain changes.
+    /// Strain-dependent per-mode factors for a frozen strain. A strain that changes every
+    /// step (shear) computes them inline instead: rebuilding a table every step would cost a
+    /// write and a read of 64 bytes per mode, more than computing them in the pass.
     cache: Vec<ModeFactors>,
     cache_strain: Option<f64>,
+    /// Strain of the previous call: a strain seen twice in a row is taken as frozen.
+    last_strain: Option<f64>,
 }
 
 /// What the fused pass needs of one mode at the current strain (no sqrt or division left).
@@ -174,13 +178,21 @@ impl Stokes {
             ],
             cache: Vec::new(),
             cache_strain: None,
+            last_strain: None,
         }
     }
 
-    /// Rebuilds the per-mode factors if the strain changed (allocates only the first time).
-    fn refresh_cache(&mut self, strain: f64) {
+    /// Makes the per-mode table current if the strain looks frozen (the same as in the
+    /// previous call); returns whether the table is valid for `strain`. Allocates only the
+    /// first time it builds.
+    fn refresh_cache(&mut self, strain: f64) -> bool {
+        let repeated = self.last_strain == Some(strain);
+        self.last_strain = Some(strain);
         if self.cache_strain == Some(strain) {
-            return;
+            return true;
+        }
+        if !repeated {
+            return false;
         }
         let [_, n2, _] = self.grid.n;
         let nh = self.grid.n1_half();
@@ -199,6 +211,7 @@ impl Stokes {
             });
         self.cache = cache;
         self.cache_strain = Some(strain);
+        true
     }
 
     pub fn grid(&self) -> Grid {
@@ -243,8 +256,9 @@ impl Stokes {
         forced: bool,
         noise: Option<NoiseDraw>,
     ) {
-        self.refresh_cache(strain);
+        let cached = self.refresh_cache(strain);
         let this = &*self;
+        let mu = self.viscosity;
         let [n1, n2, _] = self.grid.n;
         let nh = self.grid.n1_half();
         let plane = nh * n2;
@@ -256,9 +270,9 @@ impl Stokes {
         sx.par_chunks_mut(plane)
             .zip(sy.par_chunks_mut(plane))
             .zip(sz.par_chunks_mut(plane))
-            .zip(this.cache.par_chunks(plane))
             .enumerate()
-            .for_each(|(k3, (((px, py), pz), cache))| {
+            .for_each(|(k3, ((px, py), pz))| {
+                let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
                 for k2 in 0..n2 {
                     let mut row_rng = noise.map(|nd| {
                         nd.streams.rng(
@@ -275,7 +289,10 @@ impl Stokes {
                             pz[i] = zero;
                             continue;
                         }
-                        let mf = &cache[i];
+                        let mf = match cache {
+                            Some(c) => c[i],
+                            None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
+                        };
                         let d = mf.d;
                         let mut u = [zero; 3];
                         if forced {

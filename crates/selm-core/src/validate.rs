@@ -9,6 +9,7 @@ use crate::hydro::QuasiSteady;
 use crate::kernel::{moment_errors, Peskin4};
 use crate::mesh::Grid;
 use crate::noise::{Purpose, Streams};
+use crate::shear::ShearProtocol;
 use crate::sim::{FluidParams, Simulation, SimulationParams};
 use crate::stokes::NoiseDraw;
 use crate::timers::StageTimers;
@@ -454,7 +455,7 @@ pub fn fene_dimer_boltzmann(size: Size) -> Vec<Check> {
         // comparable to Q there); at 0.25 the error is within the noise.
         dt: 0.25,
         seed: 99,
-        strain: 0.0,
+        shear: ShearProtocol::None,
     };
     let cell = Cell::new(grid.lengths(), 0.0);
     let (pos, pairs) =
@@ -601,7 +602,7 @@ pub fn free_particle_msd(size: Size) -> Check {
         },
         dt: 0.5,
         seed: 7,
-        strain: 0.0,
+        shear: ShearProtocol::None,
     };
     let cell = Cell::new(grid.lengths(), 0.0);
     let m = 6;

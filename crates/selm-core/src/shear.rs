@@ -1,0 +1,337 @@
+//! Lees-Edwards shear in the deforming frame (paper sec. 4, eqs. 4.3-4.14 and 7.4;
+//! PHYSICS-NOTES secs. 2 and 6): the shear protocols, whose strain is the exact integral of
+//! the rate, and the remap that keeps the frame's top-face displacement s L3 within
+//! [-L1/2, L1/2], with the exact re-indexing of mesh fields it implies.
+//!
+//! Flow is along x1, the gradient along x3; the plane x3 = 0 is at rest and the background
+//! flow is u_inf = gamma_dot(t) x3 e1. The total strain s(t) grows without bound under steady
+//! shear; the frame strain s_f = s - c k (c = L1/L3 = N1/N3, k the number of whole remaps)
+//! is what the symbols, the kernel and the wrapping see.
+
+use crate::mesh::Grid;
+use rustfft::num_complex::Complex64;
+
+/// How the frame is sheared in time. The strain is the closed-form integral of the rate.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum ShearProtocol {
+    /// No shear: s = 0 at all times.
+    #[default]
+    None,
+    /// gamma_dot = rate for t >= start; s = rate (t - start).
+    Steady { rate: f64, start: f64 },
+    /// s = amplitude sin(omega (t - start)) for t >= start; gamma_dot = amplitude omega
+    /// cos(omega (t - start)).
+    Oscillatory {
+        amplitude: f64,
+        omega: f64,
+        start: f64,
+    },
+}
+
+/// A shear parameter out of range: (field, value, reason).
+pub type ShearParamError = (&'static str, f64, &'static str);
+
+impl ShearProtocol {
+    /// Total strain s(t) (0 before the start).
+    #[inline]
+    pub fn strain(&self, t: f64) -> f64 {
+        match *self {
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Steady { rate, start } => rate * (t - start).max(0.0),
+            ShearProtocol::Oscillatory {
+                amplitude,
+                omega,
+                start,
+            } => {
+                if t <= start {
+                    0.0
+                } else {
+                    amplitude * (omega * (t - start)).sin()
+                }
+            }
+        }
+    }
+
+    /// Shear rate gamma_dot(t) = ds/dt (the right-hand limit at the start).
+    #[inline]
+    pub fn rate(&self, t: f64) -> f64 {
+        match *self {
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Steady { rate, start } => {
+                if t >= start {
+                    rate
+                } else {
+                    0.0
+                }
+            }
+            ShearProtocol::Oscillatory {
+                amplitude,
+                omega,
+                start,
+            } => {
+                if t >= start {
+                    amplitude * omega * (omega * (t - start)).cos()
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// The largest |gamma_dot| the protocol reaches.
+    pub fn max_rate(&self) -> f64 {
+        match *self {
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Steady { rate, .. } => rate.abs(),
+            ShearProtocol::Oscillatory {
+                amplitude, omega, ..
+            } => (amplitude * omega).abs(),
+        }
+    }
+
+    pub fn is_sheared(&self) -> bool {
+        !matches!(self, ShearProtocol::None)
+    }
+
+    /// Rates, amplitudes and frequencies finite and > 0, start times finite and >= 0.
+    pub fn validate(&self) -> Result<(), ShearParamError> {
+        let positive = |field, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((field, v, "must be a finite number > 0"))
+            }
+        };
+        let start_ok = |v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(("shear.start", v, "must be a finite time >= 0 [ns]"))
+            }
+        };
+        match *self {
+            ShearProtocol::None => Ok(()),
+            ShearProtocol::Steady { rate, start } => {
+                positive("shear.rate", rate)?;
+                start_ok(start)
+            }
+            ShearProtocol::Oscillatory {
+                amplitude,
+                omega,
+                start,
+            } => {
+                positive("shear.amplitude", amplitude)?;
+                positive("shear.omega", omega)?;
+                start_ok(start)
+            }
+        }
+    }
+}
+
+/// The remap state of the frame: s_f = s - period * images, kept within
+/// [-period/2, period/2] (period = L1/L3; the two ends describe the same image lattice).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearFrame {
+    /// c = N1 / N3: the strain by which frames with aligned meshes differ.
+    period: f64,
+    /// Integer c: row m3 of a field shifts by c m3 cells in m1 per unit of `images`.
+    period_cells: usize,
+    /// k: whole remaps applied so far (signed).
+    images: i64,
+    /// Number of remaps performed (each change of k by one counts once).
+    remaps: u64,
+}
+
+impl ShearFrame {
+    /// `None` when N1 is not a multiple of N3 (the meshes of remapped frames would not align).
+    pub fn new(grid: Grid) -> Option<Self> {
+        let [n1, _, n3] = grid.n;
+        (n1 % n3 == 0).then_some(ShearFrame {
+            period: (n1 / n3) as f64,
+            period_cells: n1 / n3,
+            images: 0,
+            remaps: 0,
+        })
+    }
+
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+    pub fn remaps(&self) -> u64 {
+        self.remaps
+    }
+    pub fn images(&self) -> i64 {
+        self.images
+    }
+
+    /// The frame strain belonging to the total strain s with the current remap state.
+    #[inline]
+    pub fn frame_strain(&self, total: f64) -> f64 {
+        total - self.period * self.images as f64
+    }
+
+    /// Remaps if the frame strain of `total` left [-c/2, c/2]; returns the change of k
+    /// (0: no remap). Hysteresis at the ends: s_f = +c/2 is kept, not flipped to -c/2, so an
+    /// oscillation of amplitude exactly c/2 never remaps.
+    pub fn update(&mut self, total: f64) -> i64 {
+        let sf = self.frame_strain(total);
+        if sf.abs() <= 0.5 * self.period {
+            return 0;
+        }
+        let shift = (sf / self.period).round() as i64;
+        self.images += shift;
+        self.remaps += shift.unsigned_abs();
+        shift
+    }
+
+    /// Re-indexes a real mesh field (m1 fastest) after a remap by `shift` images, so that it
+    /// samples the same physical points in the new frame: u'(m1, m2, m3) = u(m1 - shift c m3,
+    /// m2, m3) (indices mod N). Exact: a permutation of values.
+    pub fn reindex_real(&self, grid: Grid, field: &mut [f64], shift: i64) {
+        let [n1, n2, _] = grid.n;
+        for (m3, slab) in field.chunks_mut(n1 * n2).enumerate() {
+            let r = (shift * (self.period_cells * m3) as i64).rem_euclid(n1 as i64) as usize;
+            if r == 0 {
+                continue;
+            }
+            for row in slab.chunks_mut(n1) {
+                row.rotate_right(r);
+            }
+        }
+    }
+
+    /// The same re-indexing on a half spectrum (k1 in 0..=N1/2 fastest, then k2, k3): the
+    /// permutation u_hat'(n1, n2, n3) = u_hat(n1, n2, n3 + shift n1 mod N3). `scratch` holds
+    /// one k3 column (resized once).
+    pub fn reindex_spectrum(
+        &self,
+        grid: Grid,
+        spec: &mut [Complex64],
+        shift: i64,
+        scratch: &mut Vec<Complex64>,
+    ) {
+        let [_, n2, n3] = grid.n;
+        let nh = grid.n1_half();
+        let plane = nh * n2;
+        scratch.resize(n3, Complex64::new(0.0, 0.0));
+        for k1 in 0..nh {
+            let r = (shift * k1 as i64).rem_euclid(n3 as i64) as usize;
+            if r == 0 {
+                continue;
+            }
+            for k2 in 0..n2 {
+                let base = k1 + nh * k2;
+                for (k3, v) in scratch.iter_mut().enumerate() {
+                    *v = spec[base + plane * ((k3 + r) % n3)];
+                }
+                for (k3, v) in scratch.iter().enumerate() {
+                    spec[base + plane * k3] = *v;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Fft3;
+
+    #[test]
+    fn strain_is_the_closed_form_integral_of_the_rate() {
+        let p = ShearProtocol::Oscillatory {
+            amplitude: 0.7,
+            omega: 0.3,
+            start: 2.0,
+        };
+        // trapezoid integral of the rate on a fine grid agrees with the strain
+        let (t0, t1, n) = (0.0, 40.0, 400_000);
+        let h = (t1 - t0) / n as f64;
+        let mut integral = 0.0;
+        for i in 0..n {
+            let (a, b) = (t0 + i as f64 * h, t0 + (i + 1) as f64 * h);
+            integral += 0.5 * h * (p.rate(a) + p.rate(b));
+        }
+        // trapezoid error: h^2 L max|s''| / 12 ~ 2e-9 on the smooth part; the jump of the
+        // rate at the start (0 to 0.21) costs at most h max|rate| = 2.1e-5 in the cell holding it
+        let err = (integral - p.strain(t1)).abs();
+        assert!(err < 3e-5, "{integral} vs {}", p.strain(t1));
+        let st = ShearProtocol::Steady {
+            rate: 1e-3,
+            start: 5.0,
+        };
+        assert_eq!(st.strain(4.0), 0.0);
+        assert_eq!(st.strain(1005.0), 1.0);
+        assert_eq!(st.rate(4.0), 0.0);
+        assert_eq!(st.rate(6.0), 1e-3);
+    }
+
+    #[test]
+    fn remap_keeps_frame_strain_bounded_with_hysteresis() {
+        let mut f = ShearFrame::new(Grid::new([16, 4, 8], 1.0)).unwrap();
+        assert_eq!(f.period(), 2.0);
+        assert_eq!(f.update(1.0), 0); // s_f = +c/2 is kept
+        assert_eq!(f.update(1.0 + 1e-12), 1);
+        assert!((f.frame_strain(1.0 + 1e-12) + 1.0).abs() < 1e-11);
+        assert_eq!(f.update(-0.5), -1); // back through the remap
+        assert_eq!(f.images(), 0);
+        assert_eq!(f.remaps(), 2);
+        assert_eq!(f.update(7.2), 4); // a jump of several periods at once
+        assert_eq!(f.remaps(), 6);
+        assert!(ShearFrame::new(Grid::new([12, 4, 8], 1.0)).is_none());
+    }
+
+    /// The re-indexed field samples the same physical points: a smooth function of x sampled
+    /// at the nodes of frame s equals, after reindexing, the function at the nodes of frame
+    /// s - c. And the spectrum permutation is the FFT of the re-indexed field, exactly.
+    #[test]
+    fn reindexing_is_exact_in_real_and_fourier_space() {
+        for n in [[8usize, 6, 8], [12, 5, 6]] {
+            let grid = Grid::new(n, 0.9);
+            let frame = ShearFrame::new(grid).unwrap();
+            let c = frame.period();
+            let l = grid.lengths();
+            // periodic in x on the sheared lattice of both frames: a function of q for s
+            let field_at = |s: f64| -> Vec<f64> {
+                let mut v = vec![0.0; grid.len()];
+                for m3 in 0..n[2] {
+                    for m2 in 0..n[1] {
+                        for m1 in 0..n[0] {
+                            let x = [
+                                (m1 as f64 + s * m3 as f64) * grid.dx,
+                                m2 as f64 * grid.dx,
+                                m3 as f64 * grid.dx,
+                            ];
+                            // periodic under (L1,0,0), (0,L2,0) and (s L3, 0, L3) for s = 0.3
+                            let q1 = x[0] - 0.3 * x[2];
+                            let tau = std::f64::consts::TAU;
+                            v[m1 + n[0] * (m2 + n[1] * m3)] = (tau * q1 / l[0]).sin()
+                                + (tau * (2.0 * x[2] / l[2] + q1 / l[0])).cos()
+                                + 0.5 * (tau * x[1] / l[1]).sin();
+                        }
+                    }
+                }
+                v
+            };
+            let s = 0.3 + 0.999 * c; // whole-period offsets do not change the lattice
+            for shift in [1i64, -1, 2] {
+                let mut u = field_at(s);
+                let expect = field_at(s - shift as f64 * c);
+                let mut fft = Fft3::new(grid);
+                let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+                fft.forward(&mut u.clone(), &mut spec);
+                frame.reindex_real(grid, &mut u, shift);
+                for (a, b) in u.iter().zip(&expect) {
+                    assert!((a - b).abs() < 1e-12, "{n:?} {shift}: {a} vs {b}");
+                }
+                let mut scratch = Vec::new();
+                frame.reindex_spectrum(grid, &mut spec, shift, &mut scratch);
+                let mut spec2 = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+                fft.forward(&mut u.clone(), &mut spec2);
+                for (a, b) in spec.iter().zip(&spec2) {
+                    assert!((a - b).norm() < 1e-10, "{n:?} {shift}: {a} vs {b}");
+                }
+            }
+        }
+    }
+}
