@@ -317,7 +317,7 @@ mod tests {
             for shift in [1i64, -1, 2] {
                 let mut u = field_at(s);
                 let expect = field_at(s - shift as f64 * c);
-                let mut fft = Fft3::new(grid);
+                let fft = Fft3::new(grid);
                 let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
                 fft.forward(&mut u.clone(), &mut spec);
                 frame.reindex_real(grid, &mut u, shift);
