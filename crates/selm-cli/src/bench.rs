@@ -48,11 +48,7 @@ type Timing = (f64, Vec<(&'static str, f64)>);
 
 /// Median step time and mean per-stage times of `steps` timed steps, in `blocks` blocks
 /// alternating between the simulations.
-fn time_steps(
-    sims: &mut [Simulation],
-    steps: usize,
-    blocks: usize,
-) -> Result<Vec<Timing>> {
+fn time_steps(sims: &mut [Simulation], steps: usize, blocks: usize) -> Result<Vec<Timing>> {
     let mut times: Vec<Vec<f64>> = sims.iter().map(|_| Vec::with_capacity(steps)).collect();
     for sim in sims.iter_mut() {
         for _ in 0..5 {

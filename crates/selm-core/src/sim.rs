@@ -2,14 +2,15 @@
 //! particles and force terms become a [`Simulation`] that owns the mesh buffers, FFT plans and
 //! random streams. One step of the Euler-Maruyama scheme of Regime II (PHYSICS-NOTES sec. 4):
 //!
-//!   X(t+dt) = X + dt (H F + u_inf(X)) + sqrt(2 k_B T dt) R xi,
+//!   X(t+dt) = X + dt H F + sqrt(2 k_B T dt) R xi + integral of u_inf over the step,
 //!
 //! 1. forces (evaluated at the end of the previous step, or at binding): zero the buffer,
 //!    every term accumulates (a FENE bond at or past r0 stops the run there);
 //! 2. hydrodynamics: spread, FFT, fused solve + noise, inverse FFT, interpolate
 //!    ([`QuasiSteady::solve`]);
-//! 3. update: add the displacements and the background flow over the step, exactly
-//!    integrated at frozen x3: (s(t+dt) - s(t)) x3 e1 (= dt u_inf(X) for a constant rate);
+//! 3. update: add the displacements d and the background flow over the step,
+//!    (s(t+dt) - s(t)) (x3 + d3/2) e1: the strain increment is exact (closed form), the
+//!    height is the trapezoid along the step (= dt u_inf(X) at frozen x3 and constant rate);
 //!    remap the frame if its strain left [-c/2, c/2]; wrap into the cell of the new frame
 //!    with the Lees-Edwards shift; check for non-finite values.
 //!
@@ -197,7 +198,7 @@ pub struct Simulation {
     solver: QuasiSteady,
     streams: Streams,
     positions: Vec<Vec3>,
-    /// Unwrapped start positions (the wrapped initial positions).
+    /// Unwrapped start positions: the initial positions as given.
     origin: Vec<Vec3>,
     /// Unwrapped displacement since the start.
     displacement: Vec<Vec3>,
@@ -239,7 +240,10 @@ impl Simulation {
                 });
             }
         }
-        let positions: Vec<Vec3> = positions.iter().map(|p| cell.wrap(*p)).collect();
+        // the positions as given are the unwrapped origin: a structure given whole stays
+        // whole in the unwrapped positions, whichever faces it straddles
+        let origin = positions;
+        let positions: Vec<Vec3> = origin.iter().map(|p| cell.wrap(*p)).collect();
         let m = positions.len();
         let mut sim = Simulation {
             params,
@@ -247,7 +251,7 @@ impl Simulation {
             frame,
             solver: QuasiSteady::new(params.grid, params.fluid.viscosity),
             streams: Streams::new(params.seed),
-            origin: positions.clone(),
+            origin,
             positions,
             displacement: vec![[0.0; 3]; m],
             forces: vec![[0.0; 3]; m],
@@ -271,7 +275,8 @@ impl Simulation {
     pub fn frame(&self) -> Option<&ShearFrame> {
         self.frame.as_ref()
     }
-    /// Unwrapped positions: the start positions plus the accumulated displacements.
+    /// Unwrapped positions: the initial positions as given plus the accumulated
+    /// displacements (under shear, advected with u_inf at their unwrapped height).
     pub fn unwrapped_positions(&self) -> impl Iterator<Item = Vec3> + '_ {
         self.origin
             .iter()
@@ -388,10 +393,14 @@ impl Simulation {
                         value: *d,
                     });
                 }
-                // u_inf acts on the wrapped height here and on the unwrapped one below: they
-                // differ by whole periods L3, whose images move by exactly ds L3 per step.
-                let moved = [x[0] + d[0] + ds * x[2], x[1] + d[1], x[2] + d[2]];
-                let height = x0[2] + acc[2];
+                // Advection at the mean height of the step, x3 + d3/2 (trapezoid along the
+                // straight path of the step): the left-point height would bias <dx1 dx3> of
+                // a diffusing tracer by -1/n after n steps. u_inf acts on the wrapped height
+                // here and on the unwrapped one below: they differ by whole periods L3, whose
+                // images move by exactly ds L3 per step.
+                let mid = 0.5 * d[2];
+                let moved = [x[0] + d[0] + ds * (x[2] + mid), x[1] + d[1], x[2] + d[2]];
+                let height = x0[2] + acc[2] + mid;
                 *acc = [acc[0] + d[0] + ds * height, acc[1] + d[1], acc[2] + d[2]];
                 *x = new_cell.wrap(moved);
             }

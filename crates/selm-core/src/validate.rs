@@ -97,6 +97,7 @@ pub fn run_all(size: Size) -> Vec<Check> {
     out.push(noise_covariance(size));
     out.extend(fene_dimer_boltzmann(size));
     out.push(free_particle_msd(size));
+    out.extend(tracer_in_steady_shear(size));
     out
 }
 
@@ -303,6 +304,40 @@ pub fn cell_averaged_self_mobility(n: usize, g: usize) -> f64 {
         }
     }
     6.0 * PI * acc / (3 * g * g * g) as f64
+}
+
+/// The self-mobility tensor of one particle on an N^3 mesh (dx = 1, mu = 1) at frame strain
+/// `strain`, averaged over a g^3 lattice of positions in a cell, times 6 pi: the blob's
+/// mobility as the frame deforms (PHYSICS-NOTES sec. 9; the isotropic value at s = 0 is
+/// [`cell_averaged_self_mobility`]).
+pub fn cell_averaged_mobility_tensor(n: usize, g: usize, strain: f64) -> [[f64; 3]; 3] {
+    let grid = Grid::new([n, n, n], 1.0);
+    let cell = Cell::new(grid.lengths(), strain);
+    let mut qs = QuasiSteady::new(grid, 1.0);
+    let mut acc = [[0.0; 3]; 3];
+    let mut v = [[0.0; 3]];
+    let mut t = StageTimers::default();
+    for i in 0..g {
+        for j in 0..g {
+            for k in 0..g {
+                let q = [
+                    3.0 + (i as f64 + 0.5) / g as f64,
+                    3.0 + (j as f64 + 0.5) / g as f64,
+                    3.0 + (k as f64 + 0.5) / g as f64,
+                ];
+                let x = cell.to_physical(q);
+                for b in 0..3 {
+                    let mut f = [[0.0; 3]];
+                    f[0][b] = 1.0;
+                    qs.solve(&[x], &cell, Some(&f), 1.0, None, &mut v, &mut t);
+                    for a in 0..3 {
+                        acc[a][b] += v[0][a];
+                    }
+                }
+            }
+        }
+    }
+    acc.map(|row| row.map(|h| 6.0 * PI * h / (g * g * g) as f64))
 }
 
 /// Hasimoto's periodic correction: 6 pi mu dx mu_self as a function of a/dx and N.
@@ -644,6 +679,135 @@ pub fn free_particle_msd(size: Size) -> Check {
     )
 }
 
+/// The strain average over a frame cycle, s in [-1/2, 1/2], of the diagonal of the blob's
+/// cell-averaged mobility tensor (6 pi mu dx H), by Simpson's rule on [0, 1/2] (the diagonal
+/// is even in s, H13 odd).
+pub fn strain_averaged_mobility_diagonal(n: usize, g: usize) -> Vec3 {
+    let nodes = 4;
+    let mut acc = [0.0; 3];
+    for k in 0..=nodes {
+        let s = 0.5 * k as f64 / nodes as f64;
+        let w = if k == 0 || k == nodes {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let h = cell_averaged_mobility_tensor(n, g, s);
+        for a in 0..3 {
+            acc[a] += w * h[a][a] / (3.0 * nodes as f64);
+        }
+    }
+    acc
+}
+
+/// A free tracer in steady shear at k_B T > 0 against Foister and van de Ven
+/// (PHYSICS-NOTES sec. 9): with dX1 measured from the affinely advected start,
+/// <dX1^2> = 2 D1 t + (2/3) D3 gamma_dot^2 t^3, <dX1 dX3> = D3 gamma_dot t^2, <dX3^2> = 2 D3 t.
+///
+/// D_a = k_B T <H_aa>_s is the blob's mobility averaged over the frame strains the run sweeps
+/// (`strain_averaged_mobility_diagonal`): the tensor-product kernel's mobility depends on
+/// the frame strain (H33 is 5 % lower and H13 = 6 % of H11 at |s| = 1/2, N = 16), and
+/// windows that start at strains spread evenly over the cycle (gamma_dot t_w = 1.37 is not
+/// a whole number) average that dependence out exactly, since the moments are linear in H:
+/// the odd H13 drops, the diagonal enters through its strain average. The deviation from
+/// constant D = k_B T mu_self(L) (s = 0) is reported.
+///
+/// Statistics: K non-overlapping windows, each giving the mean over M tracers of the three
+/// products at t_w/2 and t_w; windows are independent (increments of a Markov process whose
+/// law depends on the position only through the grid), so the standard error of each moment
+/// is the spread of the window values over sqrt(K), which includes the hydrodynamic
+/// correlation of the tracers. Tolerance 4 standard errors.
+pub fn tracer_in_steady_shear(size: Size) -> Vec<Check> {
+    let n = 12;
+    let windows = if size == Size::Quick { 1_500 } else { 8_000 };
+    let w = 20u64;
+    let grid = Grid::new([n, n, n], 1.0);
+    let (kt, dt) = (1.0, 0.5);
+    let rate = 1.37 / (w as f64 * dt);
+    let shear = ShearProtocol::Steady { rate, start: 0.0 };
+    let params = SimulationParams {
+        grid,
+        fluid: FluidParams {
+            viscosity: 1.0,
+            density: 1.0,
+            temperature: kt / crate::units::BOLTZMANN,
+            fluctuations: true,
+        },
+        dt,
+        seed: 11,
+        shear,
+    };
+    let cell = Cell::new(grid.lengths(), 0.0);
+    let m = 6;
+    let pos = random_positions(m, &cell, &Streams::new(11), 901);
+    let mut sim = Simulation::new(params, pos, Vec::new()).expect("valid");
+    // per window: [t_w/2, t_w] x [11, 13, 33]
+    let mut vals: Vec<[f64; 6]> = Vec::with_capacity(windows);
+    for _ in 0..windows {
+        let t0 = sim.time();
+        let start: Vec<Vec3> = sim.unwrapped_positions().collect();
+        let mut v = [0.0; 6];
+        for half in 0..2 {
+            for _ in 0..w / 2 {
+                sim.step().expect("stable");
+            }
+            let ds = shear.strain(sim.time()) - shear.strain(t0);
+            for (x, x0) in sim.unwrapped_positions().zip(&start) {
+                let d = [x[0] - x0[0] - ds * x0[2], x[1] - x0[1], x[2] - x0[2]];
+                v[3 * half] += d[0] * d[0] / m as f64;
+                v[3 * half + 1] += d[0] * d[2] / m as f64;
+                v[3 * half + 2] += d[2] * d[2] / m as f64;
+            }
+        }
+        vals.push(v);
+    }
+    let h = strain_averaged_mobility_diagonal(n, 4);
+    let h0 = cell_averaged_self_mobility(n, 4);
+    let (d1, d3, d0) = (
+        kt * h[0] / (6.0 * PI),
+        kt * h[2] / (6.0 * PI),
+        kt * h0 / (6.0 * PI),
+    );
+    let mut out = Vec::new();
+    for half in 0..2 {
+        let t = (half + 1) as f64 * 0.5 * w as f64 * dt;
+        let g = rate;
+        let theory = |d1: f64, d3: f64| {
+            [
+                2.0 * d1 * t + 2.0 / 3.0 * d3 * g * g * t * t * t,
+                d3 * g * t * t,
+                2.0 * d3 * t,
+            ]
+        };
+        let want = theory(d1, d3);
+        let plain = theory(d0, d0);
+        for (c, name) in ["<dx1^2>", "<dx1 dx3>", "<dx3^2>"].iter().enumerate() {
+            let k = 3 * half + c;
+            let mean = vals.iter().map(|v| v[k]).sum::<f64>() / windows as f64;
+            let var =
+                vals.iter().map(|v| (v[k] - mean).powi(2)).sum::<f64>() / (windows - 1) as f64;
+            let se = (var / windows as f64).sqrt();
+            out.push(Check::abs(
+                &format!("tracer in shear {name}, gamma t = {:.3}", g * t),
+                mean,
+                want[c],
+                4.0 * se,
+                format!(
+                    "Foister-van de Ven with D1, D3 = {:.4}, {:.4} x kT mu_self(L); {windows}                      windows x {m} tracers, N = {n}; 4 s.e.; deviation {:+.2} % (s.e. {:.2} %);                      against constant D = kT mu_self(L): {:+.2} %",
+                    d1 / d0,
+                    d3 / d0,
+                    100.0 * (mean / want[c] - 1.0),
+                    100.0 * se / want[c],
+                    100.0 * (mean / plain[c] - 1.0),
+                ),
+            ));
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -662,6 +826,11 @@ mod tests {
                 c.name, c.measured, c.expected, c.tolerance, c.detail
             );
         }
+    }
+
+    #[test]
+    fn tracer_in_steady_shear_follows_foister_van_de_ven() {
+        assert_pass(&tracer_in_steady_shear(Size::Quick));
     }
 
     #[test]
