@@ -465,12 +465,12 @@ fn shear_protocol(c: Option<&ShearConfig>, grid: Grid) -> Result<ShearProtocol, 
     if let Err((field, v, reason)) = p.validate() {
         let fix = match field {
             "shear.rate" => {
-                "give gamma_dot [1/ns] > 0 (the flow is +x1 at x3 > 0; for no shear use \
-                 protocol = \"none\")"
+                "give gamma_dot [1/ns] > 0: the flow is +x1 at x3 > 0 (to shear the other \
+                 way, mirror the case along x1); for no shear use protocol = \"none\""
             }
             "shear.amplitude" => "give the strain amplitude gamma0 > 0",
             "shear.omega" => "give the angular frequency w [rad/ns] > 0",
-            _ => "give the start time [ns] >= 0",
+            _ => "the shear starts at that time (0: with the first step)",
         };
         return err(field, format!("{v} is not allowed: {reason}; {fix}"));
     }

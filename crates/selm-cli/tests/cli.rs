@@ -415,3 +415,135 @@ fn bench_reports_step_floor_ratio_and_breakdown() {
         assert!(v["breakdown"][s].is_number(), "{s}");
     }
 }
+
+const SHEARED: &str = r#"
+version = 1
+seed = 5
+[mesh]
+cells = [16, 8, 8]
+spacing = 10.0
+[integrator]
+dt = 1.0
+steps = 300
+[bonds.spring]
+type = "harmonic"
+stiffness = 2.0e4
+rest_length = 15.0
+[[particles]]
+builder = "explicit"
+positions = [[10.0, 10.0, 75.0], [20.0, 12.0, 85.0], [40.0, 40.0, 2.0]]
+bonds = [[0, 1]]
+bond = "spring"
+[shear]
+protocol = "steady"
+rate = 1.0e-2
+start = 20.0
+[output]
+thermo_every = 10
+trajectory_every = 100
+"#;
+
+/// thermo.csv and summary.json carry time, strain, frame strain, rate and remaps; the
+/// strain is the closed form rate (t - start), the remap count follows it (c = N1/N3 = 2).
+#[test]
+fn sheared_run_reports_strain_rate_and_remaps() {
+    let (o, out) = run_case("sheared", SHEARED);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = csv_rows(&out.join("thermo.csv"));
+    let head: Vec<&str> = rows[0].split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (ct, cs, cr, cf, cm) = (
+        col("time"),
+        col("strain"),
+        col("shear_rate"),
+        col("frame_strain"),
+        col("remaps"),
+    );
+    let mut last_remaps = 0;
+    for r in &rows[1..] {
+        let v: Vec<f64> = r.split(',').map(|x| x.parse().unwrap()).collect();
+        let t = v[ct];
+        let want = 1.0e-2 * (t - 20.0).max(0.0);
+        assert!((v[cs] - want).abs() <= 1e-14 * want.max(1.0), "{r}");
+        assert_eq!(v[cr], if t >= 20.0 { 1.0e-2 } else { 0.0 });
+        // s = s_f + 2 k with s_f in [-1, 1]
+        assert!(v[cf].abs() <= 1.0);
+        assert!((v[cs] - v[cf] - 2.0 * v[cm]).abs() < 1e-12, "{r}");
+        assert!(v[cm] as u64 >= last_remaps);
+        last_remaps = v[cm] as u64;
+    }
+    assert_eq!(last_remaps, 1, "strain 2.8 with period 2 remaps once");
+    let s = summary(&out);
+    assert_eq!(s["shear"]["protocol"], "steady");
+    assert_eq!(s["shear"]["remaps"], 1);
+    assert!((s["shear"]["strain"].as_f64().unwrap() - 2.8).abs() < 1e-12);
+    assert_eq!(s["final"]["remaps"], 1);
+    // the trajectory's lattice is the frame's: a3 = (s_f L3, 0, L3)
+    let xyz = csv_rows(&out.join("trajectory.xyz"));
+    let last = &xyz[xyz.len() - 4];
+    assert!(
+        last.contains("Strain=2.8") && last.contains("Remaps=1"),
+        "{last}"
+    );
+}
+
+#[test]
+fn a_face_moving_more_than_a_cell_per_step_is_warned_about() {
+    let body = SHEARED.replace("rate = 1.0e-2", "rate = 0.2");
+    let (o, _) = run_case("shear-warn", &body.replace("steps = 300", "steps = 5"));
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains(
+            "warning: at the largest shear rate the sheared face moves 1.600 mesh cells per step"
+        ),
+        "{}",
+        text(&o)
+    );
+}
+
+/// `--strain` past 1/2 is remapped as a run would: 0.7 on a cubic mesh is the frame -0.3.
+#[test]
+fn mobility_at_a_large_strain_is_the_remapped_frame() {
+    let h_at = |strain: &str, cells: &str| {
+        let o = selm()
+            .args([
+                "mobility",
+                "--cells",
+                cells,
+                "--dx",
+                "1",
+                "--viscosity",
+                "1",
+                "--strain",
+                strain,
+                "--at",
+                "1.2,2.5,3.7",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        (o.status.success(), text(&o), o.stdout)
+    };
+    let (ok1, t1, a) = h_at("0.7", "8,8,8");
+    let (ok2, t2, b) = h_at("-0.3", "8,8,8");
+    assert!(ok1 && ok2, "{t1} {t2}");
+    let a: serde_json::Value = serde_json::from_slice(&a).unwrap();
+    let b: serde_json::Value = serde_json::from_slice(&b).unwrap();
+    assert!((a["frame_strain"].as_f64().unwrap() + 0.3).abs() < 1e-15);
+    let (ha, hb): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
+        serde_json::from_value(a["mobility"].clone()).unwrap(),
+        serde_json::from_value(b["mobility"].clone()).unwrap(),
+    );
+    for (ra, rb) in ha.iter().zip(&hb) {
+        for (x, y) in ra.iter().zip(rb) {
+            assert!((x - y).abs() < 1e-12 * ha[0][0]);
+        }
+    }
+    // the strain-dependent blob: H13 is non-zero in a sheared frame
+    assert!(ha[0][2].abs() > 1e-3 * ha[0][0]);
+    let (ok, t, _) = h_at("0.7", "12,8,8");
+    assert!(
+        !ok && t.contains("needs a remap, which needs N1 a multiple of N3"),
+        "{t}"
+    );
+}
