@@ -190,6 +190,38 @@ fn results_do_not_depend_on_the_thread_count() {
         ));
     }
     assert_eq!(outs[0], outs[1]);
+    // under shear, through a remap (strain 0.8 at 40 steps)
+    let sheared = repo().join("examples/dimers-steady-shear.toml");
+    let mut sh = Vec::new();
+    for t in ["1", "2"] {
+        let out = tmpdir(&format!("threads-shear-{t}"));
+        let o = selm()
+            .arg("run")
+            .arg(&sheared)
+            .args([
+                "--set",
+                "integrator.steps=40",
+                "--set",
+                "shear.rate=0.02",
+                "--set",
+                "output.thermo_every=10",
+                "--set",
+                "output.trajectory_every=20",
+                "--threads",
+                t,
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        sh.push((
+            std::fs::read_to_string(out.join("thermo.csv")).unwrap(),
+            std::fs::read_to_string(out.join("trajectory.xyz")).unwrap(),
+        ));
+    }
+    assert!(sh[0].0.lines().last().unwrap().contains(",1,"), "one remap");
+    assert_eq!(sh[0], sh[1]);
     // and a different seed gives different numbers
     let out = tmpdir("threads-seed");
     let o = selm()
