@@ -104,15 +104,19 @@ struct ModeFactors {
 }
 
 impl ModeFactors {
+    /// One division and two square roots per mode (it runs once per mode and step under
+    /// shear): with r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2, 1/d2 = r mu lam c2,
+    /// s2 = sqrt(r/2) and s1 = s2 |d|.
+    #[inline]
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let inv_mu_lam = if sym.lam > 0.0 {
-            1.0 / (mu * sym.lam)
-        } else {
-            0.0
-        };
         if d2 == 0.0 {
+            let inv_mu_lam = if sym.lam > 0.0 {
+                1.0 / (mu * sym.lam)
+            } else {
+                0.0
+            };
             return ModeFactors {
                 d,
                 inv_mu_lam,
@@ -127,14 +131,18 @@ impl ModeFactors {
         } else {
             2
         };
+        // c2 >= 2 d2 / 3 > 0 (the axis of the smallest |d_i| is left out), and lam > 0
+        // wherever d != 0
         let c2 = d2 - d[axis] * d[axis];
-        let s1 = std::f64::consts::FRAC_1_SQRT_2 * inv_mu_lam.sqrt() / c2.sqrt();
+        let mu_lam = mu * sym.lam;
+        let r = 1.0 / (mu_lam * c2 * d2);
+        let s2 = (0.5 * r).sqrt();
         ModeFactors {
             d,
-            inv_d2: 1.0 / d2,
-            inv_mu_lam,
-            s1,
-            s2: s1 / d2.sqrt(),
+            inv_d2: r * mu_lam * c2,
+            inv_mu_lam: r * c2 * d2,
+            s1: s2 * d2.sqrt(),
+            s2,
             axis: axis as u8,
         }
     }
