@@ -466,7 +466,7 @@ pub fn noise_covariance(size: Size) -> Check {
 ///   four standard deviations of the estimate, sd(X^2/g) = sqrt(2(k-1) + 4 lambda).
 pub fn fene_dimer_boltzmann(size: Size) -> Vec<Check> {
     let (dimers, steps) = match size {
-        Size::Quick => (64, 60_000u64),
+        Size::Quick => (64, 100_000u64),
         Size::Full => (64, 200_000u64),
     };
     let grid = Grid::new([16, 16, 16], 1.0);
