@@ -368,7 +368,7 @@ mod tests {
     fn symbols_are_consistent_at_all_strains() {
         for n in [[8, 8, 8], [6, 5, 7]] {
             let st = Stokes::new(Grid::new(n, 1.3), 1.0);
-            for &s in &[-0.5, -0.3, 0.0, 0.25, 0.49] {
+            for &s in &[-0.5, -0.3, 0.0, 0.25, 0.49, 0.5] {
                 for k3 in 0..n[2] {
                     for k2 in 0..n[1] {
                         for k1 in 0..n[0] / 2 + 1 {

@@ -94,7 +94,7 @@ pub fn run_all(size: Size) -> Vec<Check> {
     out.extend(divergence_free());
     out.extend(mobility_symmetric_psd(size));
     out.extend(self_mobility_hasimoto(size));
-    out.push(noise_covariance(size));
+    out.extend(noise_covariance(size));
     out.extend(fene_dimer_boltzmann(size));
     out.push(free_particle_msd(size));
     out.extend(tracer_in_steady_shear(size));
@@ -404,10 +404,18 @@ pub fn self_mobility_hasimoto(size: Size) -> Vec<Check> {
 /// C^_ab = (1/K) sum x_a x_b has variance (C_aa C_bb + C_ab^2) / K; the check reports the
 /// largest |C^_ab - C_ab| in units of that standard error. 21 distinct entries at 4.5 sigma
 /// give a family-wise false-alarm rate below 21 * 6.8e-6 = 1.4e-4.
-pub fn noise_covariance(size: Size) -> Check {
+pub fn noise_covariance(size: Size) -> Vec<Check> {
+    [0.0, 0.5]
+        .iter()
+        .map(|&s| noise_covariance_at(size, s))
+        .collect()
+}
+
+/// The covariance of the noise displacements of two particles at frame strain `s`.
+fn noise_covariance_at(size: Size, strain: f64) -> Check {
     let samples = if size == Size::Quick { 6_000 } else { 40_000 };
     let grid = Grid::new([12, 12, 12], 1.0);
-    let cell = Cell::new(grid.lengths(), 0.0);
+    let cell = Cell::new(grid.lengths(), strain);
     let pos = vec![[2.3, 4.1, 5.7], [4.0, 5.2, 7.9]];
     let (kt, dt, mu) = (1.3, 0.5, 0.8);
     let mut qs = QuasiSteady::new(grid, mu);
@@ -441,10 +449,13 @@ pub fn noise_covariance(size: Size) -> Check {
         }
     }
     Check::below(
-        "noise covariance = 2 kT dt H (36 entries)",
+        &format!("noise covariance = 2 kT dt H (36 entries), s = {strain}"),
         worst,
         4.5,
-        format!("largest |C^ - 2 kT dt H| in standard errors, {samples} samples, two particles"),
+        format!(
+            "largest |C^ - 2 kT dt H| in standard errors, {samples} samples, two particles; \
+             4.5 s.e. for the largest of 21 distinct entries"
+        ),
     )
 }
 
@@ -795,7 +806,9 @@ pub fn tracer_in_steady_shear(size: Size) -> Vec<Check> {
                 want[c],
                 4.0 * se,
                 format!(
-                    "Foister-van de Ven with D1, D3 = {:.4}, {:.4} x kT mu_self(L); {windows}                      windows x {m} tracers, N = {n}; 4 s.e.; deviation {:+.2} % (s.e. {:.2} %);                      against constant D = kT mu_self(L): {:+.2} %",
+                    "Foister-van de Ven with D1, D3 = {:.4}, {:.4} x kT mu_self(L); {windows} \
+                     windows x {m} tracers, N = {n}; 4 s.e.; deviation {:+.2} % (s.e. {:.2} %); \
+                     against constant D = kT mu_self(L): {:+.2} %",
                     d1 / d0,
                     d3 / d0,
                     100.0 * (mean / want[c] - 1.0),
@@ -853,7 +866,7 @@ mod tests {
 
     #[test]
     fn noise_covariance_is_two_kt_dt_h() {
-        assert_pass(&[noise_covariance(Size::Quick)]);
+        assert_pass(&noise_covariance(Size::Quick));
     }
 
     #[test]
