@@ -17,13 +17,14 @@
 //! The step loop allocates nothing. Time is `step * dt` and the strain the protocol's closed
 //! form at that time, never accumulated sums.
 
-use crate::forces::{BondStats, Force, ForceError};
+use crate::forces::{BondStats, BrokenTuple, Force, ForceError, Mat3};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
 use crate::hydro::QuasiSteady;
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::shear::{ShearFrame, ShearProtocol};
 use crate::stokes::NoiseDraw;
+use crate::stress::Stress;
 use crate::timers::{Stage, StageTimers};
 use crate::units::BOLTZMANN;
 
@@ -187,6 +188,18 @@ pub struct Observables {
     /// Mean over particles of |X(t) - X(0)|^2, X unwrapped (under shear this includes the
     /// advection by u_inf) [nm^2].
     pub msd: f64,
+    /// Mean over all active pair bonds of r r^T [nm^2] (the dimers' <z z^T>, fig. 8.2).
+    pub extension: Mat3,
+    /// Tuples broken so far.
+    pub broken: u64,
+}
+
+/// A change of topology: a tuple left its term.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TopologyEvent {
+    pub step: u64,
+    pub time: f64,
+    pub broken: BrokenTuple,
 }
 
 /// The bound state of a run.
@@ -208,6 +221,10 @@ pub struct Simulation {
     step: u64,
     energy: f64,
     timers: StageTimers,
+    /// Breakings not yet taken by the caller, and the running count.
+    events: Vec<TopologyEvent>,
+    broken_count: u64,
+    broken_scratch: Vec<BrokenTuple>,
 }
 
 impl Simulation {
@@ -260,7 +277,11 @@ impl Simulation {
             step: 0,
             energy: 0.0,
             timers: StageTimers::default(),
+            events: Vec::new(),
+            broken_count: 0,
+            broken_scratch: Vec::new(),
         };
+        sim.update_topology();
         sim.compute_forces()?;
         Ok(sim)
     }
@@ -413,9 +434,57 @@ impl Simulation {
             }
         }
         self.step += 1;
+        self.update_topology();
         // Forces always belong to the current positions: a bond driven past r0 by this
         // step is reported with this step's number.
         self.compute_forces()
+    }
+
+    /// Breaks what the current positions break (irreversibly), drops the tuples that
+    /// depended on it, and logs each breaking with this step's number and time.
+    fn update_topology(&mut self) {
+        let (step, time) = (self.step, self.time());
+        let Simulation {
+            terms,
+            positions,
+            cell,
+            broken_scratch,
+            events,
+            broken_count,
+            ..
+        } = self;
+        broken_scratch.clear();
+        for t in terms.iter_mut() {
+            t.break_tuples(positions, cell, broken_scratch);
+        }
+        for b in broken_scratch.drain(..) {
+            for t in terms.iter_mut() {
+                t.on_broken(&b);
+            }
+            *broken_count += 1;
+            events.push(TopologyEvent {
+                step,
+                time,
+                broken: b,
+            });
+        }
+    }
+
+    /// The breakings since the last call (the event log's new records).
+    pub fn take_events(&mut self) -> Vec<TopologyEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// The microstructure stress at the current positions, split by term (eq. 8.6/8.16):
+    /// computed only when asked for, O(tuples).
+    pub fn stress(&self) -> Result<Stress, SimError> {
+        crate::stress::stress(&self.terms, &self.positions, &self.cell).map_err(|source| {
+            SimError::Force {
+                step: self.step,
+                time: self.time(),
+                source,
+            }
+        })
     }
 
     /// Observables of the current state.
@@ -427,10 +496,19 @@ impl Simulation {
                 weighted += b.mean_length_sq * b.count as f64;
                 bonds.count += b.count;
                 bonds.max_ratio = bonds.max_ratio.max(b.max_ratio);
+                for a in 0..3 {
+                    for c in 0..3 {
+                        bonds.extension_sum[a][c] += b.extension_sum[a][c];
+                    }
+                }
             }
         }
+        let mut extension = [[0.0; 3]; 3];
         if bonds.count > 0 {
             bonds.mean_length_sq = weighted / bonds.count as f64;
+            extension = bonds
+                .extension_sum
+                .map(|row| row.map(|v| v / bonds.count as f64));
         }
         let m = self.positions.len().max(1) as f64;
         let msd = self.displacement.iter().map(|d| norm2(*d)).sum::<f64>() / m;
@@ -445,6 +523,8 @@ impl Simulation {
             energy_per_particle_kt: self.energy / (self.params.fluid.kt() * m),
             bonds,
             msd,
+            extension,
+            broken: self.broken_count,
         }
     }
 }

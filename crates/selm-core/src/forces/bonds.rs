@@ -1,9 +1,12 @@
-//! Pair bonds: the harmonic spring (paper eq. 8.11, phi = K/2 (r - l)^2) and the FENE spring
-//! (eq. 8.8 with the sign fixed in PHYSICS-NOTES sec. 8: phi = -(1/2) K r0^2 ln(1 - r^2/r0^2)).
-//! Bond vectors use the minimum image in the sheared frame (PHYSICS-NOTES sec. 6).
+//! Pair bonds: the harmonic spring (paper eqs. 8.11, 8.17: phi = K/2 (r - l)^2, with a rest
+//! length per bond for the vesicle), the FENE spring (eq. 8.8 with the sign fixed in
+//! PHYSICS-NOTES sec. 8: phi = -(1/2) K r0^2 ln(1 - r^2/r0^2)) and the breakable Gaussian
+//! well of the gel (eq. 8.19, attractive: phi = -sigma^2 K exp(-(r - r0)^2 / (2 sigma^2)),
+//! broken irreversibly once |r - r0| > 3 sigma). Bond vectors use the minimum image in the
+//! sheared frame (PHYSICS-NOTES sec. 6).
 
-use super::{BondStats, Force, ForceError};
-use crate::geom::{norm2, Cell, Vec3};
+use super::{BondStats, BrokenTuple, Force, ForceError};
+use crate::geom::{add, norm2, Cell, Vec3};
 
 /// A pair potential phi(r).
 pub trait BondPotential: Send + Sync {
@@ -12,6 +15,10 @@ pub trait BondPotential: Send + Sync {
     fn eval(&self, r2: f64) -> Option<(f64, f64)>;
     /// The length that `BondStats::max_ratio` divides by.
     fn reference_length(&self) -> f64;
+    /// Whether a bond of length r breaks (irreversibly).
+    fn breaks(&self, _r: f64) -> bool {
+        false
+    }
 }
 
 /// phi = K/2 (r - l)^2.
@@ -73,22 +80,123 @@ impl BondPotential for Fene {
     }
 }
 
-/// A set of pair bonds with one potential.
+/// phi = -sigma^2 K exp(-(r - r0)^2 / (2 sigma^2)): harmonic with stiffness K near r0,
+/// a well of depth sigma^2 K; the bond breaks once |r - r0| > `break_at` sigma.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaussianWell {
+    /// K [amu ns^-2].
+    pub stiffness: f64,
+    /// r0 [nm].
+    pub rest_length: f64,
+    /// sigma [nm].
+    pub width: f64,
+    /// Breaking threshold in units of sigma (the paper's 3).
+    pub break_at: f64,
+}
+
+impl BondPotential for GaussianWell {
+    const NAME: &'static str = "gaussian_well";
+    #[inline]
+    fn eval(&self, r2: f64) -> Option<(f64, f64)> {
+        let r = r2.sqrt();
+        let x = r - self.rest_length;
+        let s2 = self.width * self.width;
+        let ex = (-0.5 * x * x / s2).exp();
+        let e = -s2 * self.stiffness * ex;
+        if r == 0.0 {
+            return Some((e, 0.0));
+        }
+        // dphi/dr = K (r - r0) exp(...)
+        Some((e, self.stiffness * x * ex / r))
+    }
+    fn reference_length(&self) -> f64 {
+        self.rest_length
+    }
+    fn breaks(&self, r: f64) -> bool {
+        (r - self.rest_length).abs() > self.break_at * self.width
+    }
+}
+
+/// A set of pair bonds, each with its own potential (of one kind); broken bonds stay in the
+/// list, inactive, so bond indices are stable for the event log.
 #[derive(Clone, Debug)]
 pub struct Bonds<P: BondPotential> {
-    pub pairs: Vec<[usize; 2]>,
-    pub potential: P,
+    name: String,
+    pairs: Vec<[usize; 2]>,
+    potentials: Vec<P>,
+    active: Vec<bool>,
+}
+
+impl<P: BondPotential + Clone> Bonds<P> {
+    /// Bonds sharing one potential, named after it.
+    pub fn new(pairs: Vec<[usize; 2]>, potential: P) -> Self {
+        let n = pairs.len();
+        Bonds::each(pairs, vec![potential; n])
+    }
 }
 
 impl<P: BondPotential> Bonds<P> {
-    pub fn new(pairs: Vec<[usize; 2]>, potential: P) -> Self {
-        Bonds { pairs, potential }
+    /// Bonds with a potential each (e.g. the vesicle's rest lengths).
+    pub fn each(pairs: Vec<[usize; 2]>, potentials: Vec<P>) -> Self {
+        assert_eq!(pairs.len(), potentials.len(), "one potential per bond");
+        let n = pairs.len();
+        Bonds {
+            name: P::NAME.to_string(),
+            pairs,
+            potentials,
+            active: vec![true; n],
+        }
+    }
+    /// The name used in outputs (stress columns, events).
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = name.to_string();
+        self
+    }
+    pub fn pairs(&self) -> &[[usize; 2]] {
+        &self.pairs
+    }
+    pub fn potentials(&self) -> &[P] {
+        &self.potentials
+    }
+    pub fn is_active(&self, bond: usize) -> bool {
+        self.active[bond]
+    }
+
+    fn active_bonds(&self) -> impl Iterator<Item = (usize, [usize; 2], &P)> {
+        self.pairs
+            .iter()
+            .zip(&self.potentials)
+            .enumerate()
+            .filter(|(b, _)| self.active[*b])
+            .map(|(b, (pair, p))| (b, *pair, p))
+    }
+
+    /// r = x_j - x_i, its potential's (energy, dphi/dr / r), or the overstretch error.
+    #[inline]
+    fn eval(
+        &self,
+        b: usize,
+        [i, j]: [usize; 2],
+        p: &P,
+        positions: &[Vec3],
+        cell: &Cell,
+    ) -> Result<(Vec3, f64, f64), ForceError> {
+        let r = cell.separation(positions[i], positions[j]);
+        let r2 = norm2(r);
+        let (e, g) = p.eval(r2).ok_or_else(|| ForceError::FeneOverstretched {
+            bond: b,
+            i,
+            j,
+            length: r2.sqrt(),
+            r0: p.reference_length(),
+        })?;
+        Ok((r, e, g))
     }
 }
 
 impl<P: BondPotential> Force for Bonds<P> {
     fn name(&self) -> &str {
-        P::NAME
+        &self.name
     }
 
     fn accumulate(
@@ -98,22 +206,12 @@ impl<P: BondPotential> Force for Bonds<P> {
         forces: &mut [Vec3],
     ) -> Result<f64, ForceError> {
         let mut energy = 0.0;
-        for (b, &[i, j]) in self.pairs.iter().enumerate() {
-            let r = cell.separation(positions[i], positions[j]);
-            let r2 = norm2(r);
-            let (e, g) = self
-                .potential
-                .eval(r2)
-                .ok_or_else(|| ForceError::FeneOverstretched {
-                    bond: b,
-                    i,
-                    j,
-                    length: r2.sqrt(),
-                    r0: self.potential.reference_length(),
-                })?;
+        for (b, pair, p) in self.active_bonds() {
+            let (r, e, g) = self.eval(b, pair, p, positions, cell)?;
+            let [i, j] = pair;
             energy += e;
             for k in 0..3 {
-                // force on j is -dphi/dr r_hat = -g r
+                // force on i is +dphi/dr r_hat = g r, on j the opposite
                 forces[i][k] += g * r[k];
                 forces[j][k] -= g * r[k];
             }
@@ -122,21 +220,65 @@ impl<P: BondPotential> Force for Bonds<P> {
     }
 
     fn bond_stats(&self, positions: &[Vec3], cell: &Cell) -> Option<BondStats> {
-        let mut st = BondStats {
-            count: self.pairs.len(),
-            ..Default::default()
-        };
-        if self.pairs.is_empty() {
-            return Some(st);
-        }
-        let refl = self.potential.reference_length();
-        for &[i, j] in &self.pairs {
-            let r2 = norm2(cell.separation(positions[i], positions[j]));
+        let mut st = BondStats::default();
+        for (_, [i, j], p) in self.active_bonds() {
+            let r = cell.separation(positions[i], positions[j]);
+            let r2 = norm2(r);
+            st.count += 1;
             st.mean_length_sq += r2;
-            st.max_ratio = st.max_ratio.max(r2.sqrt() / refl);
+            st.max_ratio = st.max_ratio.max(r2.sqrt() / p.reference_length());
+            for a in 0..3 {
+                for c in 0..3 {
+                    st.extension_sum[a][c] += r[a] * r[c];
+                }
+            }
         }
-        st.mean_length_sq /= self.pairs.len() as f64;
+        if st.count > 0 {
+            st.mean_length_sq /= st.count as f64;
+        }
         Some(st)
+    }
+
+    fn for_each_tuple(
+        &self,
+        positions: &[Vec3],
+        cell: &Cell,
+        visit: &mut dyn FnMut(&[usize], &[Vec3], &[Vec3]),
+    ) -> Result<(), ForceError> {
+        for (b, pair, p) in self.active_bonds() {
+            let (r, _, g) = self.eval(b, pair, p, positions, cell)?;
+            let xi = positions[pair[0]];
+            let fi = [g * r[0], g * r[1], g * r[2]];
+            visit(&pair, &[xi, add(xi, r)], &[fi, [-fi[0], -fi[1], -fi[2]]]);
+        }
+        Ok(())
+    }
+
+    fn has_virial(&self) -> bool {
+        true
+    }
+
+    fn break_tuples(&mut self, positions: &[Vec3], cell: &Cell, out: &mut Vec<BrokenTuple>) {
+        for b in 0..self.pairs.len() {
+            if !self.active[b] {
+                continue;
+            }
+            let [i, j] = self.pairs[b];
+            let r = norm2(cell.separation(positions[i], positions[j])).sqrt();
+            if self.potentials[b].breaks(r) {
+                self.active[b] = false;
+                out.push(BrokenTuple {
+                    term: self.name.clone(),
+                    tuple: b,
+                    particles: vec![i, j],
+                    length: r,
+                });
+            }
+        }
+    }
+
+    fn active_tuples(&self) -> usize {
+        self.active.iter().filter(|a| **a).count()
     }
 }
 
@@ -144,39 +286,56 @@ impl<P: BondPotential> Force for Bonds<P> {
 mod tests {
     use super::*;
 
+    use crate::forces::check_gradient;
+
     /// Forces equal minus the central-difference gradient of the energy, including for a
     /// bond that straddles the sheared face, and the forces sum to zero.
     fn check_fd<P: BondPotential + Clone>(pot: P) {
-        for &s in &[-0.49, 0.0, 0.3] {
+        for &s in &[-0.49, 0.0, 0.3, 0.5] {
             let cell = Cell::new([40.0, 40.0, 40.0], s);
             let pos = vec![[3.0, 5.0, 39.0], [6.0, 3.0, 2.5], [12.0, 9.0, 6.0]];
             let bonds = Bonds::new(vec![[0, 1], [1, 2]], pot.clone());
-            let mut f = vec![[0.0; 3]; 3];
-            bonds.accumulate(&pos, &cell, &mut f).unwrap();
-            let h = 1e-5;
-            for p in 0..3 {
-                for k in 0..3 {
-                    let mut a = pos.clone();
-                    let mut b = pos.clone();
-                    a[p][k] += h;
-                    b[p][k] -= h;
-                    let mut sink = vec![[0.0; 3]; 3];
-                    let ea = bonds.accumulate(&a, &cell, &mut sink).unwrap();
-                    let eb = bonds.accumulate(&b, &cell, &mut sink).unwrap();
-                    let fd = -(ea - eb) / (2.0 * h);
-                    let scale = f[p][k].abs().max(1.0);
-                    assert!(
-                        (fd - f[p][k]).abs() < 1e-6 * scale,
-                        "{p} {k}: {fd} vs {}",
-                        f[p][k]
-                    );
-                }
-            }
-            for k in 0..3 {
-                let sum: f64 = f.iter().map(|v| v[k]).sum();
-                assert!(sum.abs() < 1e-9);
-            }
+            check_gradient(&bonds, &pos, &cell, 1e-5, 1e-7);
         }
+    }
+
+    #[test]
+    fn gaussian_well_is_minus_gradient_and_breaks_past_three_widths() {
+        let well = GaussianWell {
+            stiffness: 2.0,
+            rest_length: 3.0,
+            width: 0.5,
+            break_at: 3.0,
+        };
+        check_fd(well);
+        // harmonic with stiffness K near r0: phi(r0 + x) + sigma^2 K ~ K x^2 / 2
+        let (e0, _) = well.eval(9.0).unwrap();
+        let (e1, _) = well.eval(3.01f64.powi(2)).unwrap();
+        assert!(((e1 - e0) - 0.5 * 2.0 * 1e-4).abs() < 1e-7);
+        let cell = Cell::new([40.0; 3], 0.2);
+        let mut bonds = Bonds::new(vec![[0, 1], [1, 2]], well).named("link");
+        // bond 0 at r0 + 1.4 (intact) across the sheared face x3 = L3, bond 1 at r0 + 1.6
+        // > 3 sigma (breaks)
+        let x0 = [1.0, 1.0, 39.0];
+        let x1 = cell.wrap(add(x0, [0.0, 0.0, 4.4]));
+        let pos = vec![x0, x1, add(x1, [4.6, 0.0, 0.0])];
+        let r01 = norm2(cell.separation(x0, x1)).sqrt();
+        assert!((r01 - 4.4).abs() < 1e-12, "{r01}");
+        let mut out = Vec::new();
+        bonds.break_tuples(&pos, &cell, &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].term, "link");
+        assert_eq!(out[0].tuple, 1);
+        assert_eq!(out[0].particles, vec![1, 2]);
+        assert!((out[0].length - 4.6).abs() < 1e-12);
+        assert_eq!(bonds.active_tuples(), 1);
+        // broken for good: no force, no energy, even back at rest length
+        let back = vec![pos[0], x1, add(x1, [3.0, 0.0, 0.0])];
+        let mut f = vec![[0.0; 3]; 3];
+        bonds.accumulate(&back, &cell, &mut f).unwrap();
+        assert_eq!(f[2], [0.0; 3]);
+        bonds.break_tuples(&back, &cell, &mut out);
+        assert_eq!(out.len(), 1);
     }
 
     #[test]
@@ -189,6 +348,23 @@ mod tests {
             stiffness: 3.0,
             rest_length: 0.0,
         });
+        // a rest length per bond
+        let cell = Cell::new([40.0; 3], -0.3);
+        let pos = vec![[3.0, 5.0, 39.0], [6.0, 3.0, 2.5], [12.0, 9.0, 6.0]];
+        let each = Bonds::each(
+            vec![[0, 1], [1, 2]],
+            vec![
+                Harmonic {
+                    stiffness: 3.0,
+                    rest_length: 1.0,
+                },
+                Harmonic {
+                    stiffness: 5.0,
+                    rest_length: 7.0,
+                },
+            ],
+        );
+        check_gradient(&each, &pos, &cell, 1e-5, 1e-7);
     }
 
     #[test]
