@@ -5,7 +5,7 @@
 //! broken irreversibly once |r - r0| > 3 sigma). Bond vectors use the minimum image in the
 //! sheared frame (PHYSICS-NOTES sec. 6).
 
-use super::{BondStats, BrokenTuple, Force, ForceError};
+use super::{BondStats, BrokenTuple, Force, ForceError, TupleVisitor};
 use crate::geom::{add, norm2, Cell, Vec3};
 
 /// A pair potential phi(r).
@@ -243,7 +243,7 @@ impl<P: BondPotential> Force for Bonds<P> {
         &self,
         positions: &[Vec3],
         cell: &Cell,
-        visit: &mut dyn FnMut(&[usize], &[Vec3], &[Vec3]),
+        visit: TupleVisitor<'_>,
     ) -> Result<(), ForceError> {
         for (b, pair, p) in self.active_bonds() {
             let (r, _, g) = self.eval(b, pair, p, positions, cell)?;

@@ -21,6 +21,10 @@ pub use triples::{CosineAngle, TangentBending, TriplePotential, Triples};
 
 use crate::geom::{Cell, Vec3};
 
+/// Called with (member indices, member positions unwrapped within the tuple, member forces)
+/// for each tuple of a term.
+pub type TupleVisitor<'a> = &'a mut dyn FnMut(&[usize], &[Vec3], &[Vec3]);
+
 /// A 3x3 tensor, row index first.
 pub type Mat3 = [[f64; 3]; 3];
 
@@ -81,7 +85,7 @@ pub trait Force: Send + Sync {
         &self,
         _positions: &[Vec3],
         _cell: &Cell,
-        _visit: &mut dyn FnMut(&[usize], &[Vec3], &[Vec3]),
+        _visit: TupleVisitor<'_>,
     ) -> Result<(), ForceError> {
         Ok(())
     }

@@ -7,7 +7,7 @@
 //! A triple can depend on a bond of another term (the gel's angle at a binding site depends
 //! on the inter-chain bond): when that bond breaks, the triple is dropped with it.
 
-use super::{BrokenTuple, Force, ForceError};
+use super::{BrokenTuple, Force, ForceError, TupleVisitor};
 use crate::geom::{add, dot, norm2, scale, sub, Cell, Vec3};
 
 /// A potential of the two arms a = X_i - X_j, c = X_k - X_j of a triple.
@@ -171,7 +171,7 @@ impl<P: TriplePotential> Force for Triples<P> {
         &self,
         positions: &[Vec3],
         cell: &Cell,
-        visit: &mut dyn FnMut(&[usize], &[Vec3], &[Vec3]),
+        visit: TupleVisitor<'_>,
     ) -> Result<(), ForceError> {
         for (t, &tr) in self.triples.iter().enumerate() {
             if !self.active[t] {
