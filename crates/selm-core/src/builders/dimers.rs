@@ -1,4 +1,4 @@
-//! Structure builders. `random_dimers`: first bead uniform in the cell, bond vector with a
+//! `random_dimers`: first bead uniform in the cell, bond vector with a
 //! uniformly random orientation and a length drawn from the equilibrium distribution
 //! P(r) dr ~ r^2 exp(-phi(r)/k_B T) dr of the bond potential (rejection sampling against its
 //! maximum located on a fine grid), so a run starts at equilibrium.
