@@ -15,6 +15,7 @@ pub mod hydro;
 pub mod kernel;
 pub mod mesh;
 pub mod noise;
+pub mod rheology;
 pub mod shear;
 pub mod sim;
 pub mod stokes;
