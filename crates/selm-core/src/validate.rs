@@ -3,7 +3,7 @@
 //! tolerance, with the statistical tolerances derived from the sample size in the comments.
 
 use crate::coupling::Coupling;
-use crate::forces::{Bonds, Fene, Force};
+use crate::forces::{Bonds, Fene, Force, Harmonic};
 use crate::geom::{dot, Cell, Vec3};
 use crate::hydro::QuasiSteady;
 use crate::kernel::{moment_errors, Peskin4};
@@ -98,6 +98,7 @@ pub fn run_all(size: Size) -> Vec<Check> {
     out.extend(fene_dimer_boltzmann(size));
     out.push(free_particle_msd(size));
     out.extend(tracer_in_steady_shear(size));
+    out.extend(hookean_dumbbell_rheology(size));
     out
 }
 
@@ -821,6 +822,126 @@ pub fn tracer_in_steady_shear(size: Size) -> Vec<Check> {
     out
 }
 
+/// Hookean dumbbells (harmonic, rest length 0): Green-Kubo at equilibrium against the
+/// non-equilibrium viscosity at small Wi, and eta_p at two small Wi against each other.
+///
+/// Units mu = dx = k_B T = 1 on a 16^3 mesh with M = 100 dumbbells, H chosen so that the
+/// free-draining relaxation time lambda_H = zeta/(4 H), zeta = 1/mu_self(L), is 10 (rms
+/// extension 2 dx). Stresses are sampled every step (dt = 0.5). Green-Kubo:
+/// eta = (V/kT) integral_0^{t_cut} <sigma_ab(t) sigma_ab(0)>, t_cut = 8 lambda_H, averaged
+/// over the three off-diagonal components, error from 20 segments. NEMD: eta_p =
+/// <sigma_13>/gamma_dot after a transient of 10 lambda_H, error by blocking. The two must
+/// agree within 3 combined standard errors; so must eta_p at Wi = 0.1 and 0.2 (a Hookean
+/// dumbbell's viscosity does not depend on the rate without hydrodynamic interaction; with
+/// it, it thins at order Wi^2: measured -13 % from Wi 0.2 to 0.5, where the interaction's
+/// doubling of the relaxation time makes the effective Wi 0.4 and 1). Reported: the ratio
+/// Psi_1 / (2 eta_p^2 / (n k_B T)), which is 1 for a single relaxation time (pre-averaged
+/// interaction), and eta_p / (n k_B T lambda_H).
+pub fn hookean_dumbbell_rheology(size: Size) -> Vec<Check> {
+    let n = 16;
+    let grid = Grid::new([n, n, n], 1.0);
+    let (kt, dt, dimers) = (1.0, 0.5, 100);
+    let zeta = 6.0 * PI / cell_averaged_self_mobility(n, 4);
+    let lambda = 10.0;
+    let spring = Harmonic {
+        stiffness: zeta / (4.0 * lambda),
+        rest_length: 0.0,
+    };
+    let (eq_steps, ne_steps) = match size {
+        Size::Quick => (40_000usize, 24_000usize),
+        Size::Full => (200_000, 100_000),
+    };
+    let volume = grid.cell_volume() * grid.len() as f64;
+    let number_density = dimers as f64 / volume;
+    let run = |shear: ShearProtocol, steps: usize, seed: u64| -> Vec<[f64; 6]> {
+        let params = SimulationParams {
+            grid,
+            fluid: FluidParams {
+                viscosity: 1.0,
+                density: 1.0,
+                temperature: kt / crate::units::BOLTZMANN,
+                fluctuations: true,
+            },
+            dt,
+            seed,
+            shear,
+        };
+        let cell = Cell::new(grid.lengths(), 0.0);
+        let (pos, pairs) =
+            crate::builders::random_dimers(dimers, &spring, kt, &cell, &Streams::new(seed), 0);
+        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs, spring))];
+        let mut sim = Simulation::new(params, pos, terms).expect("valid");
+        (0..steps)
+            .map(|_| {
+                sim.step().expect("stable");
+                crate::stress::voigt(&sim.stress().expect("finite").total)
+            })
+            .collect()
+    };
+    let eq = run(ShearProtocol::None, eq_steps, 21);
+    let comps: Vec<Vec<f64>> = [3usize, 4, 5]
+        .iter()
+        .map(|&c| eq.iter().map(|v| v[c]).collect())
+        .collect();
+    let refs: Vec<&[f64]> = comps.iter().map(|c| c.as_slice()).collect();
+    let gk = crate::rheology::green_kubo_viscosity(&refs, dt, volume, kt, 8.0 * lambda, 20);
+    let skip = (10.0 * lambda / dt) as usize;
+    let nemd = |wi: f64, seed: u64| {
+        let rate = wi / lambda;
+        let s = run(ShearProtocol::Steady { rate, start: 0.0 }, ne_steps, seed);
+        let s13: Vec<f64> = s[skip..].iter().map(|v| v[4]).collect();
+        let n1: Vec<f64> = s[skip..].iter().map(|v| v[0] - v[2]).collect();
+        crate::rheology::steady_shear(&s13, &n1, rate)
+    };
+    // Wi = gamma_dot lambda_H; hydrodynamic interaction about doubles the relaxation time
+    // at this extension (measured), so these are effective Wi of about 0.2 and 0.4, where
+    // the interaction's shear thinning (13 % between effective Wi 0.4 and 1, measured) is
+    // a few percent at most
+    let lo = nemd(0.1, 22);
+    let hi = nemd(0.2, 23);
+    let nkt_lambda = number_density * kt * lambda;
+    let ratio = |r: &crate::rheology::SteadyShear| {
+        r.psi_1.mean / (2.0 * r.eta_p.mean * r.eta_p.mean / (number_density * kt))
+    };
+    let combined = |a: f64, b: f64| (a * a + b * b).sqrt();
+    vec![
+        Check::abs(
+            "Green-Kubo eta_p = NEMD eta_p (Wi 0.1)",
+            gk.mean / nkt_lambda,
+            lo.eta_p.mean / nkt_lambda,
+            3.0 * combined(gk.se, lo.eta_p.se) / nkt_lambda,
+            format!(
+                "Hookean dumbbells, 100 in 16^3, in units n kT lambda_H: Green-Kubo {:.4} +- \
+                 {:.4} ({eq_steps} steps, t_cut 8 lambda_H), NEMD {:.4} +- {:.4} \
+                 ({ne_steps} steps); 3 combined s.e.",
+                gk.mean / nkt_lambda,
+                gk.se / nkt_lambda,
+                lo.eta_p.mean / nkt_lambda,
+                lo.eta_p.se / nkt_lambda
+            ),
+        ),
+        Check::abs(
+            "Hookean eta_p independent of rate (Wi 0.2 vs 0.1)",
+            hi.eta_p.mean / nkt_lambda,
+            lo.eta_p.mean / nkt_lambda,
+            3.0 * combined(hi.eta_p.se, lo.eta_p.se) / nkt_lambda,
+            format!(
+                "eta_p / (n kT lambda_H) = {:.4} +- {:.4} at Wi 0.2, {:.4} +- {:.4} at Wi 0.1; \
+                 Psi_1 / (2 eta_p^2 / (n kT)) = {:.3} +- {:.3} at Wi 0.1, {:.3} +- {:.3} at \
+                 Wi 0.2 (1 for one relaxation time); 3 combined s.e.",
+                hi.eta_p.mean / nkt_lambda,
+                hi.eta_p.se / nkt_lambda,
+                lo.eta_p.mean / nkt_lambda,
+                lo.eta_p.se / nkt_lambda,
+                ratio(&lo),
+                ratio(&lo) * combined(lo.psi_1.se / lo.psi_1.mean, 2.0 * lo.eta_p.se / lo.eta_p.mean),
+                ratio(&hi),
+                ratio(&hi) * combined(hi.psi_1.se / hi.psi_1.mean, 2.0 * hi.eta_p.se / hi.eta_p.mean),
+            ),
+        ),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -839,6 +960,11 @@ mod tests {
                 c.name, c.measured, c.expected, c.tolerance, c.detail
             );
         }
+    }
+
+    #[test]
+    fn hookean_dumbbells_green_kubo_matches_nemd() {
+        assert_pass(&hookean_dumbbell_rheology(Size::Quick));
     }
 
     #[test]
