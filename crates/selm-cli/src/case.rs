@@ -2,7 +2,9 @@
 //! keys rejected, `--set key.path=value` overrides, validation with errors that name the key
 //! path, the bad value and the fix, and the build of a `selm_core::Simulation`.
 
-use selm_core::forces::{Bonds, ConstantForce, Fene, Force, Harmonic};
+use selm_core::forces::{
+    Bonds, ConstantForce, CosineAngle, Fene, Force, GaussianWell, Harmonic, TangentBending, Triples,
+};
 use selm_core::noise::Streams;
 use selm_core::sim::MAX_FACE_CELLS_PER_STEP;
 use selm_core::units;
@@ -43,6 +45,9 @@ pub struct Case {
     pub integrator: IntegratorConfig,
     #[serde(default)]
     pub bonds: BTreeMap<String, BondConfig>,
+    /// Three-body types: tangent bending or cosine bond angle.
+    #[serde(default)]
+    pub angles: BTreeMap<String, AngleConfig>,
     #[serde(default)]
     pub particles: Vec<ParticleGroup>,
     #[serde(default)]
@@ -51,6 +56,30 @@ pub struct Case {
     pub shear: Option<ShearConfig>,
     #[serde(default)]
     pub output: OutputConfig,
+    #[serde(default)]
+    pub analysis: Option<AnalysisConfig>,
+}
+
+/// The `[analysis]` table: rheology from the stress series at the end of the run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisConfig {
+    /// Samples before start + transient are left out [ns].
+    #[serde(default)]
+    pub transient: f64,
+}
+
+/// A three-body interaction type.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AngleConfig {
+    /// "bending" (phi = K/2 |tau_ij - tau_jk|^2) or "cosine" (phi = -K cos(theta - theta0)).
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// K [amu nm^2 ns^-2].
+    pub stiffness: f64,
+    /// cosine only: theta0 [degrees].
+    pub angle: Option<f64>,
 }
 
 /// The `[shear]` table: Lees-Edwards protocol of the frame.
@@ -164,8 +193,12 @@ pub struct BondConfig {
     pub stiffness: f64,
     /// FENE only: maximum extension r0.
     pub max_extension: Option<f64>,
-    /// Harmonic only: rest length (default 0).
+    /// Harmonic: rest length (default 0); gaussian_well: r0 (required).
     pub rest_length: Option<f64>,
+    /// gaussian_well only: width sigma [nm].
+    pub width: Option<f64>,
+    /// gaussian_well only: breaks once |r - r0| > break_at x width (default 3).
+    pub break_at: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -181,6 +214,30 @@ pub struct ParticleGroup {
     pub positions: Option<Vec<[f64; 3]>>,
     /// explicit: bonded pairs, indices within this group.
     pub bonds: Option<Vec<[i64; 2]>>,
+    /// explicit: triples (i, j, k) with vertex j, indices within this group.
+    pub triples: Option<Vec<[i64; 3]>>,
+    /// Name of an `[angles.NAME]` entry: the triples' type (explicit), the bending of the
+    /// vesicle or of the gel's chains.
+    pub angle: Option<String>,
+    /// vesicle: refinement level (default 2: 162 vertices).
+    pub level: Option<i64>,
+    /// vesicle: diameter [nm].
+    pub diameter: Option<f64>,
+    /// vesicle: centre [nm] (default the cell's centre).
+    pub center: Option<[f64; 3]>,
+    /// gel: number of chains.
+    pub chains: Option<i64>,
+    /// gel: points per chain (default 5).
+    pub points: Option<i64>,
+    /// gel: binding sites, indices within a chain (default [1, 3]).
+    pub sites: Option<Vec<i64>>,
+    /// gel: the `[bonds.NAME]` (gaussian_well) of the inter-chain links.
+    pub link: Option<String>,
+    /// gel: the `[angles.NAME]` (cosine) at each end of a link.
+    pub link_angle: Option<String>,
+    /// gel: smallest distance between points at the start [nm] (default half the bond
+    /// rest length).
+    pub min_distance: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -201,6 +258,9 @@ pub struct OutputConfig {
     pub thermo_every: i64,
     #[serde(default = "thousand")]
     pub trajectory_every: i64,
+    /// stress.csv record interval in steps (0 = off).
+    #[serde(default)]
+    pub stress_every: i64,
 }
 fn hundred() -> i64 {
     100
@@ -213,6 +273,7 @@ impl Default for OutputConfig {
         OutputConfig {
             thermo_every: 100,
             trajectory_every: 1000,
+            stress_every: 0,
         }
     }
 }
@@ -314,6 +375,9 @@ pub struct Built {
     pub steps: u64,
     pub thermo_every: u64,
     pub trajectory_every: u64,
+    pub stress_every: u64,
+    /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
+    pub analysis_transient: Option<f64>,
     /// Species label per particle (for the trajectory).
     pub species: Vec<String>,
     /// Non-fatal remarks for the user.
@@ -334,6 +398,57 @@ fn positive(path: &str, v: f64, fix: &str) -> Result<(), CaseError> {
 enum BondKind {
     Fene(Fene),
     Harmonic(Harmonic),
+    Gaussian(GaussianWell),
+}
+
+enum AngleKind {
+    Bending(TangentBending),
+    Cosine(CosineAngle),
+}
+
+fn angle_kind(name: &str, a: &AngleConfig) -> Result<AngleKind, CaseError> {
+    let p = format!("angles.{name}");
+    positive(
+        &format!("{p}.stiffness"),
+        a.stiffness,
+        "give K [amu nm^2/ns^2] (an energy)",
+    )?;
+    match a.kind.as_str() {
+        "bending" => {
+            if a.angle.is_some() {
+                return err(
+                    format!("{p}.angle"),
+                    "tangent bending has no preferred angle (it prefers a straight i-j-k); \
+                     remove the key or use type = \"cosine\"",
+                );
+            }
+            Ok(AngleKind::Bending(TangentBending {
+                stiffness: a.stiffness,
+            }))
+        }
+        "cosine" => {
+            let Some(deg) = a.angle else {
+                return err(
+                    format!("{p}.angle"),
+                    "missing: a cosine angle needs its preferred angle theta0 [degrees]",
+                );
+            };
+            if !(deg.is_finite() && (0.0..=180.0).contains(&deg)) {
+                return err(
+                    format!("{p}.angle"),
+                    format!("{deg} is not allowed: give theta0 in degrees, 0 to 180"),
+                );
+            }
+            Ok(AngleKind::Cosine(CosineAngle {
+                stiffness: a.stiffness,
+                angle: deg.to_radians(),
+            }))
+        }
+        other => err(
+            format!("{p}.type"),
+            format!("unknown angle type \"{other}\"; supported: \"bending\", \"cosine\""),
+        ),
+    }
 }
 
 fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
@@ -343,7 +458,52 @@ fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
         b.stiffness,
         "give the spring constant K [amu/ns^2]",
     )?;
+    if b.kind != "gaussian_well" {
+        for (key, present) in [
+            ("width", b.width.is_some()),
+            ("break_at", b.break_at.is_some()),
+        ] {
+            if present {
+                return err(
+                    format!("{p}.{key}"),
+                    format!(
+                        "only a gaussian_well bond has a {key}; remove the key or use type = \"gaussian_well\""
+                    ),
+                );
+            }
+        }
+    }
     match b.kind.as_str() {
+        "gaussian_well" => {
+            if b.max_extension.is_some() {
+                return err(
+                    format!("{p}.max_extension"),
+                    "a gaussian_well bond has no maximum extension (it breaks at break_at x width); remove the key",
+                );
+            }
+            let Some(r0) = b.rest_length else {
+                return err(
+                    format!("{p}.rest_length"),
+                    "missing: a gaussian_well bond needs its rest length r0 [nm]",
+                );
+            };
+            positive(&format!("{p}.rest_length"), r0, "give r0 [nm]")?;
+            let Some(w) = b.width else {
+                return err(
+                    format!("{p}.width"),
+                    "missing: a gaussian_well bond needs its width sigma [nm] (the paper's gel: 5)",
+                );
+            };
+            positive(&format!("{p}.width"), w, "give sigma [nm]")?;
+            let at = b.break_at.unwrap_or(3.0);
+            positive(&format!("{p}.break_at"), at, "give the breaking extension in widths (the paper: 3)")?;
+            Ok(BondKind::Gaussian(GaussianWell {
+                stiffness: b.stiffness,
+                rest_length: r0,
+                width: w,
+                break_at: at,
+            }))
+        }
         "fene" => {
             if b.rest_length.is_some() {
                 return err(
@@ -384,7 +544,7 @@ fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
         }
         other => err(
             format!("{p}.type"),
-            format!("unknown bond type \"{other}\"; supported: \"fene\", \"harmonic\""),
+            format!("unknown bond type \"{other}\"; supported: \"fene\", \"harmonic\", \"gaussian_well\""),
         ),
     }
 }
@@ -590,6 +750,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
     for (key, v) in [
         ("output.thermo_every", case.output.thermo_every),
         ("output.trajectory_every", case.output.trajectory_every),
+        ("output.stress_every", case.output.stress_every),
     ] {
         if v < 0 {
             return err(
@@ -657,19 +818,95 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         );
     }
     let streams = Streams::new(case.seed);
+    let mut angle_kinds = BTreeMap::new();
+    for (name, a) in &case.angles {
+        angle_kinds.insert(name.clone(), angle_kind(name, a)?);
+    }
     let mut positions: Vec<Vec3> = Vec::new();
     let mut species = Vec::new();
     let mut group_ranges = Vec::new();
     let mut pairs_by_bond: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
+    let mut triples_by_angle: BTreeMap<String, Vec<[usize; 3]>> = BTreeMap::new();
+    // terms of structure builders (their own rest lengths, dependencies); a type that
+    // several groups use gets the group's index in the builder's term name, so every term
+    // has its own name (stress columns, the events log, the gel's bond-angle dependency)
+    let mut structure_terms: Vec<Box<dyn Force>> = Vec::new();
+    let mut uses: BTreeMap<&str, usize> = BTreeMap::new();
+    for grp in &case.particles {
+        for n in [&grp.bond, &grp.angle, &grp.link, &grp.link_angle]
+            .into_iter()
+            .flatten()
+        {
+            *uses.entry(n.as_str()).or_default() += 1;
+        }
+    }
+    let term_name = |ty: &str, g: usize| {
+        if uses.get(ty).copied().unwrap_or(0) > 1 {
+            format!("{ty}_g{g}")
+        } else {
+            ty.to_string()
+        }
+    };
     for (g, grp) in case.particles.iter().enumerate() {
         let p = format!("particles[{g}]");
         let start = positions.len();
-        let bond_name = |grp: &ParticleGroup| -> Result<Option<String>, CaseError> {
-            match &grp.bond {
+        let allowed: &[&str] = match grp.builder.as_str() {
+            "random_dimers" => &["count", "bond"],
+            "explicit" => &["positions", "bonds", "bond", "triples", "angle"],
+            "vesicle" => &["level", "diameter", "center", "bond", "angle"],
+            "gel" => &[
+                "chains",
+                "points",
+                "sites",
+                "bond",
+                "angle",
+                "link",
+                "link_angle",
+                "min_distance",
+            ],
+            other => {
+                return err(
+                    format!("{p}.builder"),
+                    format!(
+                        "unknown builder \"{other}\"; supported: \"random_dimers\", \"explicit\", \
+                         \"vesicle\", \"gel\""
+                    ),
+                )
+            }
+        };
+        for (key, present) in [
+            ("count", grp.count.is_some()),
+            ("bond", grp.bond.is_some()),
+            ("positions", grp.positions.is_some()),
+            ("bonds", grp.bonds.is_some()),
+            ("triples", grp.triples.is_some()),
+            ("angle", grp.angle.is_some()),
+            ("level", grp.level.is_some()),
+            ("diameter", grp.diameter.is_some()),
+            ("center", grp.center.is_some()),
+            ("chains", grp.chains.is_some()),
+            ("points", grp.points.is_some()),
+            ("sites", grp.sites.is_some()),
+            ("link", grp.link.is_some()),
+            ("link_angle", grp.link_angle.is_some()),
+            ("min_distance", grp.min_distance.is_some()),
+        ] {
+            if present && !allowed.contains(&key) {
+                return err(
+                    format!("{p}.{key}"),
+                    format!(
+                        "is not used by builder = \"{}\" (it takes {allowed:?}); remove it",
+                        grp.builder
+                    ),
+                );
+            }
+        }
+        let bond_type = |key: &str, name: &Option<String>| -> Result<Option<String>, CaseError> {
+            match name {
                 None => Ok(None),
                 Some(b) if kinds.contains_key(b) => Ok(Some(b.clone())),
                 Some(b) => err(
-                    format!("{p}.bond"),
+                    format!("{p}.{key}"),
                     format!(
                         "\"{b}\" is not defined; add a [bonds.{b}] table or use one of {:?}",
                         kinds.keys().collect::<Vec<_>>()
@@ -677,19 +914,24 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                 ),
             }
         };
+        let angle_type = |key: &str, name: &Option<String>| -> Result<Option<String>, CaseError> {
+            match name {
+                None => Ok(None),
+                Some(a) if angle_kinds.contains_key(a) => Ok(Some(a.clone())),
+                Some(a) => err(
+                    format!("{p}.{key}"),
+                    format!(
+                        "\"{a}\" is not defined; add an [angles.{a}] table or use one of {:?}",
+                        angle_kinds.keys().collect::<Vec<_>>()
+                    ),
+                ),
+            }
+        };
+        let required = |key: &str, v: Option<String>, what: &str| -> Result<String, CaseError> {
+            v.map_or_else(|| err(format!("{p}.{key}"), format!("missing: {what}")), Ok)
+        };
         match grp.builder.as_str() {
             "random_dimers" => {
-                for (key, present) in [
-                    ("positions", grp.positions.is_some()),
-                    ("bonds", grp.bonds.is_some()),
-                ] {
-                    if present {
-                        return err(
-                            format!("{p}.{key}"),
-                            "random_dimers builds its own positions and bonds; remove the key or use builder = \"explicit\"",
-                        );
-                    }
-                }
                 let count = grp.count.unwrap_or(0);
                 if count < 1 {
                     return err(
@@ -697,41 +939,28 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                         format!("{count} dimers: give count >= 1"),
                     );
                 }
-                let Some(bname) = bond_name(grp)? else {
-                    return err(
-                        format!("{p}.bond"),
-                        "missing: random_dimers needs a bond type (a [bonds.NAME] entry)",
-                    );
-                };
+                let bname = required(
+                    "bond",
+                    bond_type("bond", &grp.bond)?,
+                    "random_dimers needs a bond type (a [bonds.NAME] entry)",
+                )?;
+                let c = count as usize;
                 let (pos, pairs) = match &kinds[&bname] {
-                    BondKind::Fene(fe) => selm_core::builders::random_dimers(
-                        count as usize,
-                        fe,
-                        kt,
-                        &cell,
-                        &streams,
-                        start,
-                    ),
-                    BondKind::Harmonic(h) => selm_core::builders::random_dimers(
-                        count as usize,
-                        h,
-                        kt,
-                        &cell,
-                        &streams,
-                        start,
-                    ),
+                    BondKind::Fene(b) => {
+                        selm_core::builders::random_dimers(c, b, kt, &cell, &streams, start)
+                    }
+                    BondKind::Harmonic(b) => {
+                        selm_core::builders::random_dimers(c, b, kt, &cell, &streams, start)
+                    }
+                    BondKind::Gaussian(b) => {
+                        selm_core::builders::random_dimers(c, b, kt, &cell, &streams, start)
+                    }
                 };
                 positions.extend(pos);
                 pairs_by_bond.entry(bname).or_default().extend(pairs);
-                species.extend(std::iter::repeat_n("D".to_string(), 2 * count as usize));
+                species.extend(std::iter::repeat_n("D".to_string(), 2 * c));
             }
             "explicit" => {
-                if grp.count.is_some() {
-                    return err(
-                        format!("{p}.count"),
-                        "explicit groups list positions; remove count",
-                    );
-                }
                 let Some(pos) = &grp.positions else {
                     return err(
                         format!("{p}.positions"),
@@ -752,7 +981,20 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                         );
                     }
                 }
-                let bname = bond_name(grp)?;
+                let index = |key: String, v: i64| -> Result<usize, CaseError> {
+                    if v < 0 || v as usize >= pos.len() {
+                        return err(
+                            key,
+                            format!(
+                                "index {v} is out of range: the group has {} positions (indices 0..{})",
+                                pos.len(),
+                                pos.len() - 1
+                            ),
+                        );
+                    }
+                    Ok(start + v as usize)
+                };
+                let bname = bond_type("bond", &grp.bond)?;
                 if let Some(bl) = &grp.bonds {
                     let Some(bname) = bname.clone() else {
                         return err(
@@ -761,21 +1003,16 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                         );
                     };
                     for (k, &[i, j]) in bl.iter().enumerate() {
-                        for v in [i, j] {
-                            if v < 0 || v as usize >= pos.len() {
-                                return err(
-                                    format!("{p}.bonds[{k}]"),
-                                    format!("index {v} is out of range: the group has {} positions (indices 0..{})", pos.len(), pos.len() - 1),
-                                );
-                            }
-                        }
+                        let (a, b) = (
+                            index(format!("{p}.bonds[{k}]"), i)?,
+                            index(format!("{p}.bonds[{k}]"), j)?,
+                        );
                         if i == j {
                             return err(
                                 format!("{p}.bonds[{k}]"),
                                 format!("[{i}, {j}] bonds a particle to itself"),
                             );
                         }
-                        let (a, b) = (start + i as usize, start + j as usize);
                         if let BondKind::Fene(fe) = &kinds[&bname] {
                             let r = cell.separation(pos[i as usize], pos[j as usize]);
                             let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
@@ -795,27 +1032,248 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                 } else if bname.is_some() {
                     return err(format!("{p}.bonds"), "a bond type is named but no bonds are listed; add bonds = [[i, j], ...] or remove bond");
                 }
+                let aname = angle_type("angle", &grp.angle)?;
+                if let Some(tl) = &grp.triples {
+                    let aname = required(
+                        "angle",
+                        aname,
+                        "triples are listed, so name their type (an [angles.NAME] entry)",
+                    )?;
+                    for (k, t) in tl.iter().enumerate() {
+                        let key = format!("{p}.triples[{k}]");
+                        let idx = [
+                            index(key.clone(), t[0])?,
+                            index(key.clone(), t[1])?,
+                            index(key.clone(), t[2])?,
+                        ];
+                        if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
+                            return err(key, format!("{t:?} repeats a particle"));
+                        }
+                        triples_by_angle.entry(aname.clone()).or_default().push(idx);
+                    }
+                } else if aname.is_some() {
+                    return err(format!("{p}.triples"), "an angle type is named but no triples are listed; add triples = [[i, j, k], ...] or remove angle");
+                }
                 positions.extend(pos.iter().copied());
                 species.extend(std::iter::repeat_n("P".to_string(), pos.len()));
             }
-            other => {
-                return err(
-                    format!("{p}.builder"),
-                    format!(
-                        "unknown builder \"{other}\"; supported: \"random_dimers\", \"explicit\""
-                    ),
-                )
+            "vesicle" => {
+                let level = grp.level.unwrap_or(2);
+                if !(0..=5).contains(&level) {
+                    return err(
+                        format!("{p}.level"),
+                        format!("{level} is not allowed: give 0 to 5 refinements (2 gives 162 vertices)"),
+                    );
+                }
+                let Some(d) = grp.diameter else {
+                    return err(
+                        format!("{p}.diameter"),
+                        "missing: give the vesicle's diameter [nm] (the paper: 50)",
+                    );
+                };
+                positive(&format!("{p}.diameter"), d, "give the diameter [nm]")?;
+                let l = grid.lengths();
+                if d >= 0.5 * l.iter().cloned().fold(f64::INFINITY, f64::min) {
+                    return err(
+                        format!("{p}.diameter"),
+                        format!("{d} nm is not below half the shortest cell length; the vesicle would meet its periodic image: use a larger cell"),
+                    );
+                }
+                let center = grp.center.unwrap_or([0.5 * l[0], 0.5 * l[1], 0.5 * l[2]]);
+                if !center.iter().all(|v| v.is_finite()) {
+                    return err(format!("{p}.center"), format!("{center:?} is not finite"));
+                }
+                let bname = required("bond", bond_type("bond", &grp.bond)?, "the vesicle's edges need a harmonic bond type (its stiffness is K1; rest lengths come from the sphere)")?;
+                let BondKind::Harmonic(h) = &kinds[&bname] else {
+                    return err(
+                        format!("{p}.bond"),
+                        format!("bonds.{bname} must be of type \"harmonic\" for a vesicle"),
+                    );
+                };
+                let aname = required(
+                    "angle",
+                    angle_type("angle", &grp.angle)?,
+                    "the vesicle needs a bending type (an [angles.NAME] of type \"bending\")",
+                )?;
+                let AngleKind::Bending(bend) = &angle_kinds[&aname] else {
+                    return err(
+                        format!("{p}.angle"),
+                        format!("angles.{aname} must be of type \"bending\" for a vesicle"),
+                    );
+                };
+                let v = selm_core::builders::vesicle(level as usize, d, center);
+                let shift = |t: &[usize]| t.iter().map(|i| start + i).collect::<Vec<_>>();
+                let edges: Vec<[usize; 2]> = v
+                    .edges
+                    .iter()
+                    .map(|e| [start + e[0], start + e[1]])
+                    .collect();
+                let springs = v
+                    .rest_lengths
+                    .iter()
+                    .map(|&r| Harmonic {
+                        stiffness: h.stiffness,
+                        rest_length: r,
+                    })
+                    .collect();
+                structure_terms.push(Box::new(
+                    Bonds::each(edges, springs).named(&term_name(&bname, g)),
+                ));
+                let triples: Vec<[usize; 3]> = v
+                    .bending
+                    .iter()
+                    .map(|t| {
+                        let s = shift(t);
+                        [s[0], s[1], s[2]]
+                    })
+                    .collect();
+                structure_terms.push(Box::new(
+                    Triples::new(triples, *bend).named(&term_name(&aname, g)),
+                ));
+                positions.extend(v.positions.iter().map(|x| cell.wrap(*x)));
+                species.extend(std::iter::repeat_n("V".to_string(), v.positions.len()));
             }
+            "gel" => {
+                let chains = grp.chains.unwrap_or(0);
+                if chains < 1 {
+                    return err(
+                        format!("{p}.chains"),
+                        format!("{chains} chains: give chains >= 1 (the paper: 110)"),
+                    );
+                }
+                let points = grp.points.unwrap_or(5);
+                if points < 2 {
+                    return err(
+                        format!("{p}.points"),
+                        format!("{points} points per chain: give >= 2 (the paper: 5)"),
+                    );
+                }
+                let sites: Vec<i64> = grp.sites.clone().unwrap_or_else(|| vec![1, 3]);
+                if sites.is_empty() || sites.iter().any(|&s| s < 0 || s >= points) {
+                    return err(format!("{p}.sites"), format!("{sites:?}: give binding-site indices within a chain of {points} points"));
+                }
+                let bname = required(
+                    "bond",
+                    bond_type("bond", &grp.bond)?,
+                    "the chains need a harmonic bond type (its rest length is the bond length)",
+                )?;
+                let BondKind::Harmonic(h) = &kinds[&bname] else {
+                    return err(
+                        format!("{p}.bond"),
+                        format!("bonds.{bname} must be of type \"harmonic\" for the gel's chains"),
+                    );
+                };
+                if h.rest_length <= 0.0 {
+                    return err(
+                        format!("bonds.{bname}.rest_length"),
+                        "the gel's chain bonds need a rest length > 0 (the paper: 30 nm)",
+                    );
+                }
+                let aname = required(
+                    "angle",
+                    angle_type("angle", &grp.angle)?,
+                    "the chains need a bending type (an [angles.NAME] of type \"bending\")",
+                )?;
+                let AngleKind::Bending(_) = &angle_kinds[&aname] else {
+                    return err(
+                        format!("{p}.angle"),
+                        format!("angles.{aname} must be of type \"bending\" for the gel's chains"),
+                    );
+                };
+                let lname = required(
+                    "link",
+                    bond_type("link", &grp.link)?,
+                    "the gel needs a gaussian_well bond type for its links",
+                )?;
+                let BondKind::Gaussian(well) = &kinds[&lname] else {
+                    return err(
+                        format!("{p}.link"),
+                        format!(
+                            "bonds.{lname} must be of type \"gaussian_well\" for the gel's links"
+                        ),
+                    );
+                };
+                let laname = required(
+                    "link_angle",
+                    angle_type("link_angle", &grp.link_angle)?,
+                    "the gel needs a cosine angle type at its links",
+                )?;
+                let AngleKind::Cosine(cosang) = &angle_kinds[&laname] else {
+                    return err(
+                        format!("{p}.link_angle"),
+                        format!("angles.{laname} must be of type \"cosine\" for the gel's links"),
+                    );
+                };
+                let min_distance = grp.min_distance.unwrap_or(0.5 * h.rest_length);
+                positive(
+                    &format!("{p}.min_distance"),
+                    min_distance,
+                    "give the smallest distance between points at the start [nm]",
+                )?;
+                let gp = selm_core::builders::GelParams {
+                    chains: chains as usize,
+                    points: points as usize,
+                    sites: sites.iter().map(|&s| s as usize).collect(),
+                    bond_length: h.rest_length,
+                    link_length: well.rest_length,
+                    link_angle: cosang.angle,
+                    min_distance,
+                };
+                let gel = selm_core::builders::gel_network(&gp, &cell, &streams).map_err(|e| {
+                    CaseError {
+                        path: p.clone(),
+                        message: e.to_string(),
+                    }
+                })?;
+                let sh2 = |v: &[[usize; 2]]| {
+                    v.iter()
+                        .map(|e| [start + e[0], start + e[1]])
+                        .collect::<Vec<_>>()
+                };
+                let sh3 = |v: &[[usize; 3]]| {
+                    v.iter()
+                        .map(|e| [start + e[0], start + e[1], start + e[2]])
+                        .collect::<Vec<_>>()
+                };
+                pairs_by_bond
+                    .entry(bname.clone())
+                    .or_default()
+                    .extend(sh2(&gel.chain_bonds));
+                triples_by_angle
+                    .entry(aname.clone())
+                    .or_default()
+                    .extend(sh3(&gel.chain_bending));
+                let link_term = term_name(&lname, g);
+                structure_terms.push(Box::new(
+                    Bonds::new(sh2(&gel.links), *well).named(&link_term),
+                ));
+                structure_terms.push(Box::new(
+                    Triples::new(sh3(&gel.link_angles), *cosang)
+                        .named(&term_name(&laname, g))
+                        .depending_on(&link_term, gel.angle_link.clone()),
+                ));
+                positions.extend(gel.positions.iter().copied());
+                species.extend(std::iter::repeat_n("G".to_string(), gel.positions.len()));
+            }
+            _ => unreachable!("builder names checked above"),
         }
         group_ranges.push(start..positions.len());
     }
     let mut terms: Vec<Box<dyn Force>> = Vec::new();
     for (name, pairs) in pairs_by_bond {
         match &kinds[&name] {
-            BondKind::Fene(fe) => terms.push(Box::new(Bonds::new(pairs, *fe))),
-            BondKind::Harmonic(h) => terms.push(Box::new(Bonds::new(pairs, *h))),
+            BondKind::Fene(fe) => terms.push(Box::new(Bonds::new(pairs, *fe).named(&name))),
+            BondKind::Harmonic(h) => terms.push(Box::new(Bonds::new(pairs, *h).named(&name))),
+            BondKind::Gaussian(w) => terms.push(Box::new(Bonds::new(pairs, *w).named(&name))),
         }
     }
+    for (name, triples) in triples_by_angle {
+        match &angle_kinds[&name] {
+            AngleKind::Bending(b) => terms.push(Box::new(Triples::new(triples, *b).named(&name))),
+            AngleKind::Cosine(c) => terms.push(Box::new(Triples::new(triples, *c).named(&name))),
+        }
+    }
+    terms.extend(structure_terms);
     let mut net = [0.0; 3];
     for (e, ext) in case.external_force.iter().enumerate() {
         let p = format!("external_force[{e}]");
@@ -895,6 +1353,28 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             ),
         );
     }
+    let analysis_transient = match &case.analysis {
+        None => None,
+        Some(a) => {
+            if !(a.transient.is_finite() && a.transient >= 0.0) {
+                return err(
+                    "analysis.transient",
+                    format!(
+                        "{} is not allowed: give the time to leave out [ns], >= 0",
+                        a.transient
+                    ),
+                );
+            }
+            if case.output.stress_every <= 0 {
+                return err(
+                    "analysis",
+                    "the rheology is computed from the stress series: set output.stress_every > 0 \
+                     (e.g. 10)",
+                );
+            }
+            Some(a.transient)
+        }
+    };
     // the core checks its own invariants too; map its message to the case
     params.validate().map_err(|e| CaseError {
         path: "(case)".into(),
@@ -907,6 +1387,8 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         steps: case.integrator.steps as u64,
         thermo_every: case.output.thermo_every as u64,
         trajectory_every: case.output.trajectory_every as u64,
+        stress_every: case.output.stress_every as u64,
+        analysis_transient,
         species,
         warnings,
     })

@@ -1,6 +1,7 @@
 //! `selm`: the command line of the SELM simulator. It owns case files, outputs, progress
 //! display and the validation and benchmark front ends; the physics lives in `selm-core`.
 
+mod analysis;
 mod bench;
 mod case;
 mod mobility;

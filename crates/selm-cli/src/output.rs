@@ -3,7 +3,8 @@
 //! stops early keeps everything up to its last record.
 
 use anyhow::{Context, Result};
-use selm_core::{Observables, ShearProtocol, Simulation};
+use selm_core::stress::{voigt, Stress};
+use selm_core::{Observables, ShearProtocol, Simulation, TopologyEvent};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -136,6 +137,8 @@ pub fn observables_json(o: &Observables) -> serde_json::Value {
         "mean_bond_length_sq": o.bonds.mean_length_sq,
         "max_bond_ratio": o.bonds.max_ratio,
         "msd": o.msd,
+        "extension_moments": o.extension,
+        "broken_tuples": o.broken,
     })
 }
 
@@ -163,4 +166,83 @@ pub fn shear_json(sim: &Simulation) -> serde_json::Value {
     v["shear_rate"] = serde_json::json!(o.shear_rate);
     v["remaps"] = serde_json::json!(o.remaps);
     v
+}
+
+/// stress.csv: the microstructure stress of every internal term and the total, six
+/// components each (xx, yy, zz, xy, xz, yz), on the steps an output interval selects.
+pub struct StressLog {
+    w: BufWriter<File>,
+}
+
+impl StressLog {
+    pub fn create(dir: &Path, sim: &Simulation) -> Result<Self> {
+        let (_, mut w) = open(dir, "stress.csv")?;
+        let names: Vec<String> = sim
+            .terms()
+            .iter()
+            .filter(|t| t.has_virial())
+            .map(|t| t.name().to_string())
+            .collect();
+        let mut head = vec![
+            "step".to_string(),
+            "time".into(),
+            "strain".into(),
+            "shear_rate".into(),
+        ];
+        for n in names.iter().map(|s| s.as_str()).chain(["total"]) {
+            for c in ["xx", "yy", "zz", "xy", "xz", "yz"] {
+                head.push(format!("{n}_{c}"));
+            }
+        }
+        writeln!(w, "{}", head.join(","))?;
+        w.flush()?;
+        Ok(StressLog { w })
+    }
+    pub fn write(&mut self, o: &Observables, s: &Stress) -> Result<()> {
+        let mut line = format!(
+            "{},{:.10e},{:.15e},{:.10e}",
+            o.step, o.time, o.strain, o.shear_rate
+        );
+        for m in s.parts.iter().map(|p| &p.1).chain([&s.total]) {
+            for v in voigt(m) {
+                line.push_str(&format!(",{v:.10e}"));
+            }
+        }
+        writeln!(self.w, "{line}")?;
+        self.w.flush()?;
+        Ok(())
+    }
+}
+
+/// events.csv: one line per broken tuple.
+pub struct EventLog {
+    w: BufWriter<File>,
+}
+
+impl EventLog {
+    pub fn create(dir: &Path) -> Result<Self> {
+        let (_, mut w) = open(dir, "events.csv")?;
+        writeln!(w, "step,time,event,term,tuple,particles,length")?;
+        w.flush()?;
+        Ok(EventLog { w })
+    }
+    pub fn write(&mut self, events: &[TopologyEvent]) -> Result<()> {
+        for e in events {
+            let parts: Vec<String> = e.broken.particles.iter().map(|p| p.to_string()).collect();
+            writeln!(
+                self.w,
+                "{},{:.10e},break,{},{},{},{:.10e}",
+                e.step,
+                e.time,
+                e.broken.term,
+                e.broken.tuple,
+                parts.join(" "),
+                e.broken.length
+            )?;
+        }
+        if !events.is_empty() {
+            self.w.flush()?;
+        }
+        Ok(())
+    }
 }

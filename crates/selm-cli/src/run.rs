@@ -2,8 +2,9 @@
 //! and writes thermo.csv, trajectory.xyz and summary.json. A run that stops on an error
 //! (FENE bond past r0, non-finite state) keeps what it wrote and says why in summary.json.
 
+use crate::analysis::Analysis;
 use crate::case;
-use crate::output::{self, Thermo, Trajectory};
+use crate::output::{self, EventLog, StressLog, Thermo, Trajectory};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use selm_core::Simulation;
@@ -37,12 +38,22 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
     output::prepare_dir(out)?;
     let steps = built.steps;
     let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
+    let stress_every = built.stress_every;
+    let mut analysis = built
+        .analysis_transient
+        .map(|t| Analysis::new(built.params.shear, t));
     let species = built.species.clone();
     let m = built.positions.len();
     let mut sim = Simulation::new(built.params, built.positions, built.terms)
         .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let mut thermo = Thermo::create(out)?;
     let mut traj = Trajectory::create(out)?;
+    let mut stress_log = if stress_every > 0 {
+        Some(StressLog::create(out, &sim)?)
+    } else {
+        None
+    };
+    let mut events = EventLog::create(out)?;
     let echo = serde_json::to_value(&case)?;
     let started = Instant::now();
     let g = sim.params().grid;
@@ -66,30 +77,47 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         )
         .expect("valid template"),
     );
-    let write_records =
-        |sim: &Simulation, thermo: &mut Thermo, traj: &mut Trajectory| -> Result<()> {
-            let s = sim.step_count();
-            if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
-                thermo.write(&sim.observables())?;
+    let mut write_records = |sim: &mut Simulation,
+                             thermo: &mut Thermo,
+                             traj: &mut Trajectory,
+                             stress_log: &mut Option<StressLog>|
+     -> Result<()> {
+        let s = sim.step_count();
+        events.write(&sim.take_events())?;
+        if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
+            thermo.write(&sim.observables())?;
+        }
+        if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
+            traj.write(sim, &species)?;
+        }
+        if let Some(log) = stress_log {
+            if s.is_multiple_of(stress_every) || s == steps {
+                // only on these steps: the stress is an O(tuples) pass of its own
+                let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
+                let o = sim.observables();
+                log.write(&o, &st)?;
+                if let Some(a) = analysis.as_mut() {
+                    a.record(&o, &st);
+                }
             }
-            if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
-                traj.write(sim, &species)?;
-            }
-            Ok(())
-        };
-    write_records(&sim, &mut thermo, &mut traj)?;
+        }
+        Ok(())
+    };
+    write_records(&mut sim, &mut thermo, &mut traj, &mut stress_log)?;
     let mut failure = None;
     for _ in 0..steps {
         if let Err(e) = sim.step() {
             failure = Some(e);
             break;
         }
-        write_records(&sim, &mut thermo, &mut traj)?;
+        write_records(&mut sim, &mut thermo, &mut traj, &mut stress_log)?;
         if sim.step_count() % 16 == 0 {
             bar.set_position(sim.step_count());
         }
     }
     bar.finish_and_clear();
+    // breakings of a step that then failed are part of the record too
+    events.write(&sim.take_events())?;
     let wall = started.elapsed().as_secs_f64();
     // a force error is found after the move that caused it: that state was never valid
     let done = match &failure {
@@ -113,6 +141,10 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
             )
         })
         .collect();
+    let mut outputs = vec!["thermo.csv", "trajectory.xyz", "events.csv", "summary.json"];
+    if stress_every > 0 {
+        outputs.insert(2, "stress.csv");
+    }
     let summary = serde_json::json!({
         "selm_version": env!("CARGO_PKG_VERSION"),
         "units": selm_core::units::UNIT_SYSTEM,
@@ -131,7 +163,9 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         "seconds_per_step": if done > 0 { wall / done as f64 } else { 0.0 },
         "stage_seconds_per_step": breakdown,
         "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
-        "outputs": ["thermo.csv", "trajectory.xyz", "summary.json"],
+        "broken_tuples": sim.observables().broken,
+        "analysis": analysis.as_ref().map(|a| a.results()),
+        "outputs": outputs,
     });
     output::write_summary(out, &summary)?;
     match failure {

@@ -151,7 +151,12 @@ pub fn oscillatory_moduli(
     let inv = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
     let weight = |k: usize, s: f64, c: f64| n as f64 * (inv[k][0] * s + inv[k][1] * c);
     let fit: Vec<f64> = (0..2)
-        .map(|k| pts.iter().map(|&(s, c, y)| weight(k, s, c) * y).sum::<f64>() / n as f64)
+        .map(|k| {
+            pts.iter()
+                .map(|&(s, c, y)| weight(k, s, c) * y)
+                .sum::<f64>()
+                / n as f64
+        })
         .collect();
     // the error of sum_i w_i eps_i from the residuals r_i (the fit itself carries none)
     let estimate = |k: usize| {
@@ -164,7 +169,12 @@ pub fn oscillatory_moduli(
             se: blocking(&z).se,
         }
     };
-    let span = t.iter().filter(|x| **x >= t_min).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+    let span = t
+        .iter()
+        .filter(|x| **x >= t_min)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        });
     Moduli {
         storage: estimate(0),
         loss: estimate(1),
@@ -182,8 +192,7 @@ pub fn replica_mean(replicas: &[Vec<f64>]) -> Vec<Estimate> {
         .map(|i| {
             let mean = replicas.iter().map(|v| v[i]).sum::<f64>() / r as f64;
             let se = if r > 1 {
-                (replicas.iter().map(|v| (v[i] - mean).powi(2)).sum::<f64>()
-                    / ((r - 1) * r) as f64)
+                (replicas.iter().map(|v| (v[i] - mean).powi(2)).sum::<f64>() / ((r - 1) * r) as f64)
                     .sqrt()
             } else {
                 f64::NAN
@@ -229,7 +238,8 @@ pub fn green_kubo_viscosity(
         values.push(volume / kt * integral);
     }
     let mean = values.iter().sum::<f64>() / values.len() as f64;
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1).max(1) as f64;
+    let var =
+        values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1).max(1) as f64;
     Estimate {
         mean,
         se: (var / values.len() as f64).sqrt(),

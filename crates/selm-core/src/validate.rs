@@ -934,9 +934,17 @@ pub fn hookean_dumbbell_rheology(size: Size) -> Vec<Check> {
                 lo.eta_p.mean / nkt_lambda,
                 lo.eta_p.se / nkt_lambda,
                 ratio(&lo),
-                ratio(&lo) * combined(lo.psi_1.se / lo.psi_1.mean, 2.0 * lo.eta_p.se / lo.eta_p.mean),
+                ratio(&lo)
+                    * combined(
+                        lo.psi_1.se / lo.psi_1.mean,
+                        2.0 * lo.eta_p.se / lo.eta_p.mean
+                    ),
                 ratio(&hi),
-                ratio(&hi) * combined(hi.psi_1.se / hi.psi_1.mean, 2.0 * hi.eta_p.se / hi.eta_p.mean),
+                ratio(&hi)
+                    * combined(
+                        hi.psi_1.se / hi.psi_1.mean,
+                        2.0 * hi.eta_p.se / hi.eta_p.mean
+                    ),
             ),
         ),
     ]
