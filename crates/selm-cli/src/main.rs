@@ -45,6 +45,10 @@ enum Command {
         /// Print the embedded default case and exit.
         #[arg(long)]
         print_default: bool,
+        /// Run R independent replicas (in DIR/replica-K, seeds derived from the case seed)
+        /// and average the stress response over them (DIR/replicas.csv, DIR/replicas.json).
+        #[arg(long, default_value_t = 1)]
+        replicas: u64,
     },
     /// The 3M x 3M mobility H for particles at given positions.
     Mobility(mobility::Args),
@@ -93,12 +97,21 @@ fn main() -> ExitCode {
             seed,
             threads,
             print_default,
+            replicas,
         } => {
             if print_default {
                 print!("{}", run::DEFAULT_CASE);
                 return ExitCode::SUCCESS;
             }
-            with_threads(threads, || run::run(case.as_deref(), &out, &set, seed))
+            if replicas > 1 {
+                with_threads(threads, || {
+                    run::run_replicas(case.as_deref(), &out, &set, seed, replicas)
+                })
+            } else if replicas == 0 {
+                Err(anyhow::anyhow!("--replicas 0: give at least 1"))
+            } else {
+                with_threads(threads, || run::run(case.as_deref(), &out, &set, seed))
+            }
         }
         Command::Mobility(args) => mobility::run(&args),
         Command::Validate { quick, threads } => with_threads(threads, || validate::run(quick)),

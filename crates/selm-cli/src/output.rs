@@ -108,19 +108,31 @@ impl Trajectory {
     }
 }
 
-/// Writes `summary.json` atomically (temporary file, then rename).
-pub fn write_summary(dir: &Path, value: &serde_json::Value) -> Result<()> {
-    let tmp = dir.join("summary.json.tmp");
-    let fin = dir.join("summary.json");
+/// Writes a file atomically: a temporary file, synced, then renamed over the target.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
     {
         let mut f =
             File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-        serde_json::to_writer_pretty(&mut f, value)?;
-        writeln!(f)?;
+        f.write_all(bytes)?;
         f.sync_all()?;
     }
-    std::fs::rename(&tmp, &fin).with_context(|| format!("cannot write {}", fin.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
+}
+
+/// Writes `summary.json` atomically.
+pub fn write_summary(dir: &Path, value: &serde_json::Value) -> Result<()> {
+    write_summary_as(dir, "summary.json", value)
+}
+
+/// Writes pretty JSON to `dir/name` atomically.
+pub fn write_summary_as(dir: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)?;
+    bytes.push(b'\n');
+    write_atomic(&dir.join(name), &bytes)
 }
 
 pub fn observables_json(o: &Observables) -> serde_json::Value {

@@ -579,3 +579,202 @@ fn mobility_at_a_large_strain_is_the_remapped_frame() {
         "{t}"
     );
 }
+
+/// A small gel sheared hard: links break, each breaking is logged once with a length past
+/// r0 + 3 sigma, the count matches summary.json, and stress.csv has a column block per term.
+#[test]
+fn gel_links_break_and_are_logged() {
+    let gel = std::fs::read_to_string(repo().join("examples/gel-shear.toml")).unwrap();
+    let d = tmpdir("gel-break");
+    let case = d.join("gel.toml");
+    std::fs::write(&case, gel).unwrap();
+    let out = d.join("out");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args([
+            "--set",
+            "mesh.cells=[24, 24, 24]",
+            "--set",
+            "particles[0].chains=12",
+            "--set",
+            "shear.rate=0.02",
+            "--set",
+            "integrator.steps=300",
+            "--set",
+            "output.stress_every=10",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let ev = csv_rows(&out.join("events.csv"));
+    assert_eq!(ev[0], "step,time,event,term,tuple,particles,length");
+    let n = ev.len() - 1;
+    assert!(n >= 3, "only {n} links broke");
+    let mut tuples = std::collections::BTreeSet::new();
+    for r in &ev[1..] {
+        let f: Vec<&str> = r.split(',').collect();
+        assert_eq!(f[2], "break");
+        assert_eq!(f[3], "link");
+        assert!(tuples.insert(f[4].to_string()), "link {} broke twice", f[4]);
+        let len: f64 = f[6].parse().unwrap();
+        assert!(len > 45.0, "{r}");
+    }
+    assert_eq!(summary(&out)["broken_tuples"], n as u64);
+    let head = csv_rows(&out.join("stress.csv"))[0].clone();
+    for t in ["chain", "chain_bending", "link", "link_angle", "total"] {
+        assert!(
+            head.contains(&format!(",{t}_xz,")) || head.ends_with(&format!("{t}_yz")),
+            "{head}"
+        );
+    }
+}
+
+/// Steady shear with [analysis]: eta_p in summary.json is the mean sigma_13 of stress.csv
+/// after the transient over the rate, with a positive error; oscillatory shear gives G', G''.
+#[test]
+fn analysis_gives_viscosity_and_moduli() {
+    let sheared = repo().join("examples/dimers-steady-shear.toml");
+    let d = tmpdir("analysis-steady");
+    let o = selm()
+        .arg("run")
+        .arg(&sheared)
+        .args([
+            "--set",
+            "integrator.steps=400",
+            "--set",
+            "shear.rate=2e-3",
+            "--set",
+            "analysis.transient=100.0",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = csv_rows(&d.join("stress.csv"));
+    let head: Vec<&str> = rows[0].split(',').collect();
+    let (ct, cxz) = (
+        head.iter().position(|h| *h == "time").unwrap(),
+        head.iter().position(|h| *h == "total_xz").unwrap(),
+    );
+    let vals: Vec<f64> = rows[1..]
+        .iter()
+        .map(|r| {
+            r.split(',')
+                .map(|x| x.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .filter(|v| v[ct] >= 100.0)
+        .map(|v| v[cxz])
+        .collect();
+    assert_eq!(vals.len(), 31, "samples at t = 100, 110, ..., 400");
+    let eta = vals.iter().sum::<f64>() / vals.len() as f64 / 2e-3;
+    let a = &summary(&d)["analysis"];
+    let got = a["eta_p"]["mean"].as_f64().unwrap();
+    assert!((got - eta).abs() <= 1e-6 * eta.abs(), "{got} vs {eta}");
+    assert!(a["eta_p"]["se"].as_f64().unwrap() > 0.0);
+    assert!(a["psi_1"]["mean"].as_f64().unwrap().is_finite());
+    assert_eq!(a["samples"], 31);
+    let ves = repo().join("examples/vesicle-oscillatory.toml");
+    let d = tmpdir("analysis-osc");
+    let o = selm()
+        .arg("run")
+        .arg(&ves)
+        .args([
+            "--set",
+            "integrator.steps=600",
+            "--set",
+            "analysis.transient=0.0",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let a = &summary(&d)["analysis"];
+    for k in ["storage_modulus", "loss_modulus"] {
+        assert!(a[k]["mean"].as_f64().unwrap().is_finite(), "{a}");
+        assert!(a[k]["se"].as_f64().unwrap() > 0.0, "{a}");
+    }
+    assert!(a["extension_moments"]["xx"]["mean"].as_f64().unwrap() > 0.0);
+}
+
+/// --replicas R: R runs with distinct derived seeds, each reproducible on its own, and the
+/// pointwise replica average of sigma_13 and eta_p(t) in replicas.csv.
+#[test]
+fn replicas_average_the_time_dependent_viscosity() {
+    let case = repo().join("examples/dimers-steady-shear.toml");
+    let d = tmpdir("replicas");
+    let args = [
+        "--set",
+        "integrator.steps=200",
+        "--set",
+        "shear.rate=2e-3",
+        "--set",
+        "analysis.transient=50.0",
+        "--set",
+        "output.trajectory_every=0",
+    ];
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args(args)
+        .args(["--replicas", "3", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("replicas.json")).unwrap()).unwrap();
+    let seeds: Vec<u64> = serde_json::from_value(j["seeds"].clone()).unwrap();
+    assert_eq!(seeds.len(), 3);
+    assert!(seeds[0] != seeds[1] && seeds[1] != seeds[2] && seeds[0] != seeds[2]);
+    assert_eq!(j["eta_p"]["replicas"], 3);
+    let rows = csv_rows(&d.join("replicas.csv"));
+    assert_eq!(rows.len(), 1 + 21, "stress every 10 steps, 0..200");
+    // the average at the last record equals the mean of the replicas' own values
+    let last_xz = |k: usize| -> f64 {
+        let r = csv_rows(&d.join(format!("replica-{k}/stress.csv")));
+        let head: Vec<&str> = r[0].split(',').collect();
+        let c = head.iter().position(|h| *h == "total_xz").unwrap();
+        r.last()
+            .unwrap()
+            .split(',')
+            .nth(c)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let mean = (0..3).map(last_xz).sum::<f64>() / 3.0;
+    let f: Vec<f64> = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!(
+        (f[3] - mean).abs() <= 1e-9 * mean.abs(),
+        "{} vs {mean}",
+        f[3]
+    );
+    assert!((f[5] - mean / 2e-3).abs() <= 1e-9 * (mean / 2e-3).abs());
+    assert!(f[4] > 0.0 && f[6] > 0.0);
+    // replica 1 alone, with its seed, is the same run
+    let alone = tmpdir("replica-alone");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args(args)
+        .args(["--seed", &seeds[1].to_string(), "--out"])
+        .arg(&alone)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read_to_string(alone.join("stress.csv")).unwrap(),
+        std::fs::read_to_string(d.join("replica-1/stress.csv")).unwrap()
+    );
+}

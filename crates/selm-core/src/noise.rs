@@ -42,6 +42,16 @@ impl Streams {
         self.seed
     }
 
+    /// The seed of replica `k` of a run with this seed: replica 0 keeps the seed, the others
+    /// get hashed seeds, so replicas are independent and each is reproducible on its own.
+    pub fn replica_seed(&self, k: u64) -> u64 {
+        if k == 0 {
+            self.seed
+        } else {
+            fmix(fmix(self.seed ^ 0x7265_706c_6963_6100) ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+        }
+    }
+
     /// The generator for one (purpose, step, item) triple.
     #[inline]
     pub fn rng(&self, purpose: Purpose, step: u64, item: u64) -> Draws {
