@@ -14,7 +14,10 @@
 //!    remap the frame if its strain left [-c/2, c/2]; wrap into the cell of the new frame
 //!    with the Lees-Edwards shift; check for non-finite values.
 //!
-//! The step loop allocates nothing. Time is `step * dt` and the strain the protocol's closed
+//! 4. topology: breakable bonds past their limit leave (with the angles that depend on
+//!    them), each breaking logged.
+//!
+//! The step loop allocates nothing (a breaking allocates its log record). Time is `step * dt` and the strain the protocol's closed
 //! form at that time, never accumulated sums.
 
 use crate::forces::{BondStats, BrokenTuple, Force, ForceError, Mat3};
