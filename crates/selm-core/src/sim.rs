@@ -12,13 +12,13 @@
 //!    (s(t+dt) - s(t)) (x3 + d3/2) e1: the strain increment is exact (closed form), the
 //!    height is the trapezoid along the step (= dt u_inf(X) at frozen x3 and constant rate);
 //!    remap the frame if its strain left [-c/2, c/2]; wrap into the cell of the new frame
-//!    with the Lees-Edwards shift; check for non-finite values.
-//!
+//!    with the Lees-Edwards shift; check for non-finite values;
 //! 4. topology: breakable bonds past their limit leave (with the angles that depend on
-//!    them), each breaking logged.
+//!    them), each breaking logged; then the forces of step 1 for the next step.
 //!
-//! The step loop allocates nothing (a breaking allocates its log record). Time is `step * dt` and the strain the protocol's closed
-//! form at that time, never accumulated sums.
+//! The step loop allocates nothing (a breaking allocates its log record). Time is
+//! `step * dt` and the strain the protocol's closed form at that time, never accumulated
+//! sums. The stress ([`Simulation::stress`]) is computed only when asked for.
 
 use crate::forces::{BondStats, BrokenTuple, Force, ForceError, Mat3};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
