@@ -12,6 +12,11 @@ use selm_core::{Cell, FluidParams, Grid, ShearProtocol, SimulationParams, Vec3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+/// Most particles a case may have (memory: about 0.5 kB each with stencils and buffers).
+pub const MAX_PARTICLES: u64 = 10_000_000;
+/// Most chains of one gel group.
+pub const MAX_GEL_CHAINS: u64 = 20_000;
+
 /// The case-file format version this build reads.
 pub const CASE_VERSION: i64 = 1;
 
@@ -847,6 +852,32 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             ty.to_string()
         }
     };
+    // what the builders would make, checked before any of them runs
+    let mut planned: u64 = 0;
+    for (g, grp) in case.particles.iter().enumerate() {
+        let n = match grp.builder.as_str() {
+            "random_dimers" => 2 * grp.count.unwrap_or(0).max(0) as u64,
+            "gel" => {
+                let c = grp.chains.unwrap_or(0).max(0) as u64;
+                if c > MAX_GEL_CHAINS {
+                    return err(
+                        format!("particles[{g}].chains"),
+                        format!("{c} is more than the {MAX_GEL_CHAINS} chains the gel builder places (it checks every new point against all others)"),
+                    );
+                }
+                c * grp.points.unwrap_or(5).max(0) as u64
+            }
+            "vesicle" => 10 * 4u64.pow(grp.level.unwrap_or(2).clamp(0, 5) as u32) + 2,
+            _ => grp.positions.as_ref().map_or(0, |p| p.len() as u64),
+        };
+        planned = planned.saturating_add(n);
+    }
+    if planned > MAX_PARTICLES {
+        return err(
+            "particles",
+            format!("{planned} particles in all: more than the {MAX_PARTICLES} a case may have"),
+        );
+    }
     for (g, grp) in case.particles.iter().enumerate() {
         let p = format!("particles[{g}]");
         let start = positions.len();

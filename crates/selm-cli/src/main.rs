@@ -1,13 +1,7 @@
 //! `selm`: the command line of the SELM simulator. It owns case files, outputs, progress
 //! display and the validation and benchmark front ends; the physics lives in `selm-core`.
 
-mod analysis;
-mod bench;
-mod case;
-mod mobility;
-mod output;
-mod run;
-mod validate;
+use selm_cli::{bench, mobility, run, validate};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

@@ -41,55 +41,92 @@ pub fn random_dimers<P: BondPotential>(
     (pos, pairs)
 }
 
+/// Samples r from P(r) ~ r^2 exp(-phi(r)/k_B T) by rejection in log space on the support
+/// where the log-density is within 40 of its maximum (found on a grid of 4000 points), so
+/// no parameter overflows it. A density narrower than the grid (a bond too stiff to have any
+/// thermal spread at this resolution) is not sampled: after 10^5 rejections the bond takes
+/// its most probable length.
 struct LengthSampler {
-    r_max: f64,
-    p_max: f64,
+    lo: f64,
+    hi: f64,
+    log_max: f64,
+    mode: f64,
 }
 
 impl LengthSampler {
+    fn log_density<P: BondPotential>(pot: &P, kt: f64, r: f64) -> f64 {
+        match pot.eval(r * r) {
+            Some((e, _)) if r > 0.0 => {
+                let v = 2.0 * r.ln() - e / kt;
+                if v.is_nan() {
+                    f64::NEG_INFINITY
+                } else {
+                    v
+                }
+            }
+            _ => f64::NEG_INFINITY,
+        }
+    }
+
     fn new<P: BondPotential>(pot: &P, kt: f64) -> Self {
-        if kt <= 0.0 {
+        let mut r_max = pot.reference_length().max(f64::MIN_POSITIVE);
+        if !(kt > 0.0 && r_max.is_finite()) {
             return LengthSampler {
-                r_max: 0.0,
-                p_max: 0.0,
+                lo: 0.0,
+                hi: 0.0,
+                log_max: 0.0,
+                mode: 0.0,
             };
         }
-        // the support: up to where the Boltzmann factor is negligible (or r0 for FENE)
-        let mut r_max = pot.reference_length();
-        let density = |r: f64| match pot.eval(r * r) {
-            Some((e, _)) => r * r * (-e / kt).exp(),
-            None => 0.0,
-        };
-        // grow the range until the tail is negligible
+        // grow the range until the tail is negligible (or the potential ends, FENE)
         for _ in 0..60 {
-            let d = density(r_max);
-            if pot.eval(r_max * r_max).is_none() || d < 1e-12 * density(0.5 * r_max).max(1e-300) {
+            let tail = Self::log_density(pot, kt, r_max);
+            let mid = Self::log_density(pot, kt, 0.5 * r_max);
+            if pot.eval(r_max * r_max).is_none() || tail < mid - 40.0 {
                 break;
             }
             r_max *= 1.5;
         }
         let grid = 4000;
-        let mut p_max: f64 = 0.0;
-        for k in 0..=grid {
-            p_max = p_max.max(density(r_max * k as f64 / grid as f64));
+        let h = r_max / grid as f64;
+        let logs: Vec<f64> = (0..=grid)
+            .map(|k| Self::log_density(pot, kt, h * k as f64))
+            .collect();
+        let (kmax, log_max) = logs
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |acc, (k, &v)| if v > acc.1 { (k, v) } else { acc });
+        if !log_max.is_finite() {
+            return LengthSampler {
+                lo: 0.0,
+                hi: 0.0,
+                log_max: 0.0,
+                mode: 0.0,
+            };
         }
+        let inside: Vec<usize> = (0..=grid).filter(|&k| logs[k] > log_max - 40.0).collect();
+        let lo = h * inside.first().copied().unwrap_or(kmax).saturating_sub(1) as f64;
+        let hi = (h * (inside.last().copied().unwrap_or(kmax) + 1) as f64).min(r_max);
         LengthSampler {
-            r_max,
-            p_max: p_max * 1.05,
+            lo,
+            hi,
+            // 5 % margin for a maximum between grid points
+            log_max: log_max + 0.05,
+            mode: h * kmax as f64,
         }
     }
 
     fn sample<P: BondPotential>(&self, pot: &P, kt: f64, u: &mut impl FnMut() -> f64) -> f64 {
-        if self.p_max <= 0.0 {
-            return 0.0; // T = 0: the bond at its minimum (zero length for FENE)
+        if self.hi <= self.lo {
+            return self.mode; // T = 0 or no density: the bond at its minimum
         }
-        loop {
-            let r = u() * self.r_max;
-            if let Some((e, _)) = pot.eval(r * r) {
-                if u() * self.p_max < r * r * (-e / kt).exp() {
-                    return r;
-                }
+        for _ in 0..100_000 {
+            let r = self.lo + u() * (self.hi - self.lo);
+            if u().ln() < Self::log_density(pot, kt, r) - self.log_max {
+                return r;
             }
         }
+        self.mode
     }
 }
+

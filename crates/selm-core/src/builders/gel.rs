@@ -87,6 +87,8 @@ pub enum GelError {
 }
 
 const ATTEMPTS: usize = 2000;
+/// Distance checks allowed in all (a crowded cell fails in seconds, not hours).
+const WORK: u64 = 4_000_000_000;
 
 /// Builds the network in `cell` with random choices from `streams`.
 pub fn gel_network(p: &GelParams, cell: &Cell, streams: &Streams) -> Result<Gel, GelError> {
@@ -141,10 +143,19 @@ pub fn gel_network(p: &GelParams, cell: &Cell, streams: &Streams) -> Result<Gel,
                 .all(|(b, y)| Some((a, b)) == skip || norm2(cell.separation(*x, *y)) >= d2)
         })
     };
+    let mut work = 0u64;
     for c in 0..p.chains {
         let base = c * p.points;
         let mut placed = None;
         for attempt in 0..ATTEMPTS {
+            work += (p.points * pos.len()) as u64;
+            if work > WORK {
+                return Err(GelError::Crowded {
+                    chain: c,
+                    min_distance: p.min_distance,
+                    attempts: attempt,
+                });
+            }
             let mut r = streams.rng(Purpose::Builder, 1_000_000 + c as u64, attempt as u64);
             if c == 0 {
                 let origin = cell.to_physical([

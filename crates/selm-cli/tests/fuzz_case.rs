@@ -1,0 +1,229 @@
+//! Hostile input: a property over generated case files. Each case starts from a seed of the
+//! corpus (`tests/fuzz-corpus/`, the examples, the bad-input files) and is mutated, either
+//! structurally (keys deleted, values replaced by extreme or wrongly typed ones, unknown keys
+//! added, arrays resized) or as raw text (bytes flipped, cut, duplicated). The property: the
+//! parser and validator never panic and answer within a time limit; a case they accept on a
+//! small mesh also binds and steps a few times without panicking (errors are fine).
+//!
+//! In the suite: `fast_cases` runs 300 cases. The long run (documented in
+//! docs/case-file.md) is the ignored `long_run`:
+//!   SELM_FUZZ_SECONDS=1800 cargo test --release -p selm-cli --test fuzz_case -- --ignored
+
+use proptest::prelude::*;
+use selm_cli::case;
+use selm_core::noise::{Purpose, Streams};
+use selm_core::Simulation;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+fn corpus() -> Vec<String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files: Vec<PathBuf> = Vec::new();
+    for dir in [
+        root.join("tests/fuzz-corpus"),
+        root.join("tests/bad"),
+        root.join("../../examples"),
+    ] {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+        .iter()
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect()
+}
+
+struct Gen(selm_core::noise::Draws);
+
+impl Gen {
+    fn below(&mut self, n: usize) -> usize {
+        ((self.0.uniform() * n as f64) as usize).min(n.saturating_sub(1))
+    }
+    fn value(&mut self) -> toml::Value {
+        use toml::Value as V;
+        let ints = [0i64, 1, -1, 2, 3, 4, 7, 8, 1 << 31, i64::MAX, i64::MIN, 100_000, 1 << 40];
+        let floats = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            1e-300,
+            1e300,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            2.5e6,
+            30.0,
+        ];
+        match self.below(9) {
+            0 => V::Integer(ints[self.below(ints.len())]),
+            1 => V::Float(floats[self.below(floats.len())]),
+            2 => V::Float((self.0.normal() * 10.0).exp()),
+            3 => V::Boolean(self.below(2) == 1),
+            4 => V::String(
+                ["", "x", "peskin4", "steady", "gel", "fene", "\u{1F600}", "a.b[0]", "none"]
+                    [self.below(9)]
+                .into(),
+            ),
+            5 => V::Array((0..self.below(5)).map(|_| V::Float(self.0.normal() * 50.0)).collect()),
+            6 => V::Array(
+                (0..self.below(4))
+                    .map(|_| V::Array((0..3).map(|_| V::Integer(self.below(6) as i64 - 1)).collect()))
+                    .collect(),
+            ),
+            7 => V::Table(toml::Table::new()),
+            _ => V::Integer(self.below(40) as i64 - 5),
+        }
+    }
+}
+
+/// A leaf or table somewhere in the document, by a random walk.
+fn mutate(v: &mut toml::Value, g: &mut Gen, depth: usize) {
+    match v {
+        toml::Value::Table(t) if !t.is_empty() && depth < 6 => {
+            let keys: Vec<String> = t.keys().cloned().collect();
+            let k = keys[g.below(keys.len())].clone();
+            match g.below(6) {
+                0 => {
+                    t.remove(&k);
+                }
+                1 => {
+                    let names = ["count", "rate", "cells", "dt", "width", "level", "zzz", "angle", "chains", "steps"];
+                    t.insert(names[g.below(names.len())].into(), g.value());
+                }
+                2 => {
+                    t.insert(k, g.value());
+                }
+                _ => mutate(t.get_mut(&k).unwrap(), g, depth + 1),
+            }
+        }
+        toml::Value::Array(a) if !a.is_empty() && depth < 6 => match g.below(4) {
+            0 => {
+                a.pop();
+            }
+            1 => {
+                let c = a[g.below(a.len())].clone();
+                a.push(c);
+            }
+            _ => {
+                let i = g.below(a.len());
+                mutate(&mut a[i], g, depth + 1)
+            }
+        },
+        _ => *v = g.value(),
+    }
+}
+
+fn generate(seed: u64, corpus: &[String]) -> String {
+    let mut g = Gen(Streams::new(seed).rng(Purpose::Validation, 0, 0));
+    let base = &corpus[g.below(corpus.len())];
+    if g.below(5) == 0 {
+        // raw text: flip, cut or duplicate bytes (the TOML parser must cope)
+        let mut b = base.as_bytes().to_vec();
+        for _ in 0..1 + g.below(4) {
+            if b.is_empty() {
+                break;
+            }
+            let i = g.below(b.len());
+            match g.below(3) {
+                0 => {
+                    let junk = b"=[]\"'#.,\n0x-";
+                    b[i] = junk[g.below(junk.len())]
+                }
+                1 => b.truncate(i),
+                _ => {
+                    let piece = b[i..(i + 20).min(b.len())].to_vec();
+                    b.splice(i..i, piece);
+                }
+            }
+        }
+        return String::from_utf8_lossy(&b).into_owned();
+    }
+    let mut doc: toml::Value = match base.parse::<toml::Table>() {
+        Ok(t) => toml::Value::Table(t),
+        Err(_) => return base.clone(),
+    };
+    for _ in 0..1 + g.below(3) {
+        mutate(&mut doc, &mut g, 0);
+    }
+    toml::to_string(&doc).unwrap_or_else(|_| base.clone())
+}
+
+/// The property for one generated case; returns whether it was accepted.
+fn check(text: &str) -> bool {
+    let t0 = Instant::now();
+    let Ok(c) = case::parse(text, &[]) else {
+        return false;
+    };
+    let built = case::build(&c);
+    assert!(t0.elapsed() < Duration::from_secs(20), "slow case:\n{text}");
+    let Ok(b) = built else {
+        return false;
+    };
+    if b.params.grid.len() <= 4096 && b.positions.len() <= 5000 {
+        if let Ok(mut sim) = Simulation::new(b.params, b.positions, b.terms) {
+            for _ in 0..b.steps.min(3) {
+                if sim.step().is_err() {
+                    break;
+                }
+                let _ = sim.stress();
+                let _ = sim.observables();
+            }
+        }
+    }
+    true
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
+    #[test]
+    fn fast_cases(seed in any::<u64>()) {
+        let corpus = corpus();
+        let text = generate(seed, &corpus);
+        check(&text);
+    }
+}
+
+/// The long run: as many cases as fit in SELM_FUZZ_SECONDS (default 60), counted.
+#[test]
+#[ignore]
+fn long_run() {
+    let secs: u64 = std::env::var("SELM_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    let corpus = corpus();
+    let start = Instant::now();
+    let (mut n, mut accepted) = (0u64, 0u64);
+    let base: u64 = std::env::var("SELM_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x5e1f);
+    while start.elapsed() < Duration::from_secs(secs) {
+        let text = generate(base.wrapping_add(n.wrapping_mul(0x9e37_79b9)), &corpus);
+        let r = std::panic::catch_unwind(|| check(&text));
+        match r {
+            Ok(a) => accepted += a as u64,
+            Err(_) => {
+                std::fs::write("fuzz-failure.toml", &text).unwrap();
+                panic!("case {n} panicked; input written to fuzz-failure.toml");
+            }
+        }
+        n += 1;
+        if n % 5000 == 0 {
+            eprintln!("{n} cases, {accepted} accepted, {:.0} s", start.elapsed().as_secs_f64());
+        }
+    }
+    eprintln!(
+        "fuzz: {n} cases in {:.0} s, {accepted} accepted, no panic, none slower than 20 s",
+        start.elapsed().as_secs_f64()
+    );
+}
