@@ -37,6 +37,22 @@ impl Analysis {
         }
     }
 
+    /// The samples kept so far (what a checkpoint stores).
+    pub fn samples(&self) -> crate::checkpoint::Samples {
+        (
+            self.time.clone(),
+            self.stress.clone(),
+            self.extension.clone(),
+        )
+    }
+
+    /// Continues from a checkpoint's samples.
+    pub fn restore(&mut self, (time, stress, extension): crate::checkpoint::Samples) {
+        self.time = time;
+        self.stress = stress;
+        self.extension = extension;
+    }
+
     pub fn record(&mut self, o: &Observables, s: &Stress) {
         if o.time < self.t_min {
             return;

@@ -63,6 +63,16 @@ pub struct Case {
     pub output: OutputConfig,
     #[serde(default)]
     pub analysis: Option<AnalysisConfig>,
+    #[serde(default)]
+    pub checkpoint: Option<CheckpointConfig>,
+}
+
+/// The `[checkpoint]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointConfig {
+    /// Steps between checkpoints (0: only at the end of the run).
+    pub every: i64,
 }
 
 /// The `[analysis]` table: rheology from the stress series at the end of the run.
@@ -381,6 +391,8 @@ pub struct Built {
     pub thermo_every: u64,
     pub trajectory_every: u64,
     pub stress_every: u64,
+    /// Steps between checkpoints (0: only at the end).
+    pub checkpoint_every: u64,
     /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
     pub analysis_transient: Option<f64>,
     /// Species label per particle (for the trajectory).
@@ -1384,6 +1396,19 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             ),
         );
     }
+    let checkpoint_every = match &case.checkpoint {
+        None => 0,
+        Some(c) if c.every < 0 => {
+            return err(
+                "checkpoint.every",
+                format!(
+                    "{} is negative; give the steps between checkpoints (0: only at the end)",
+                    c.every
+                ),
+            )
+        }
+        Some(c) => c.every as u64,
+    };
     let analysis_transient = match &case.analysis {
         None => None,
         Some(a) => {
@@ -1419,6 +1444,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         thermo_every: case.output.thermo_every as u64,
         trajectory_every: case.output.trajectory_every as u64,
         stress_every: case.output.stress_every as u64,
+        checkpoint_every,
         analysis_transient,
         species,
         warnings,

@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod case;
+pub mod checkpoint;
 pub mod mobility;
 pub mod output;
 pub mod run;

@@ -39,6 +39,13 @@ enum Command {
         /// Print the embedded default case and exit.
         #[arg(long)]
         print_default: bool,
+        /// Continue the run in DIR from its checkpoint (DIR/checkpoint.selm) with the same
+        /// case; outputs written after the checkpoint are cut back and written again.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+        /// Stop after this many steps of this invocation, with a checkpoint (resume later).
+        #[arg(long, value_name = "STEPS")]
+        stop_after: Option<u64>,
         /// Run R independent replicas (in DIR/replica-K, seeds derived from the case seed)
         /// and average the stress response over them (DIR/replicas.csv, DIR/replicas.json).
         #[arg(long, default_value_t = 1)]
@@ -92,6 +99,8 @@ fn main() -> ExitCode {
             threads,
             print_default,
             replicas,
+            resume,
+            stop_after,
         } => {
             if print_default {
                 print!("{}", run::DEFAULT_CASE);
@@ -104,7 +113,14 @@ fn main() -> ExitCode {
             } else if replicas == 0 {
                 Err(anyhow::anyhow!("--replicas 0: give at least 1"))
             } else {
-                with_threads(threads, || run::run(case.as_deref(), &out, &set, seed))
+                let control = run::RunControl {
+                    resume: resume.is_some(),
+                    stop_after,
+                };
+                let dir = resume.unwrap_or(out);
+                with_threads(threads, || {
+                    run::run_with(case.as_deref(), &dir, &set, seed, control)
+                })
             }
         }
         Command::Mobility(args) => mobility::run(&args),

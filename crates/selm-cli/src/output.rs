@@ -31,10 +31,39 @@ pub fn prepare_dir(dir: &Path) -> Result<()> {
 pub const THERMO_HEADER: &str = "step,time,strain,shear_rate,frame_strain,remaps,\
 potential_energy,energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd";
 
-fn open(dir: &Path, name: &str) -> Result<(PathBuf, BufWriter<File>)> {
+/// Opens an output file: new (truncated) when `resume_at` is `None`; otherwise the existing
+/// file cut back to `resume_at` bytes, the record boundary a checkpoint saw (whatever a
+/// killed run wrote after it goes), and appended to.
+fn open(dir: &Path, name: &str, resume_at: Option<u64>) -> Result<(PathBuf, BufWriter<File>)> {
     let path = dir.join(name);
-    let f = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    let f = match resume_at {
+        None => File::create(&path).with_context(|| format!("cannot create {}", path.display()))?,
+        Some(offset) => {
+            let mut f = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .with_context(|| format!("cannot reopen {} to resume", path.display()))?;
+            let len = f.metadata()?.len();
+            if len < offset {
+                anyhow::bail!(
+                    "{} has {len} bytes but the checkpoint saw {offset}: the outputs were changed \
+                     after the checkpoint; restore them or start the run again",
+                    path.display()
+                );
+            }
+            f.set_len(offset)?;
+            use std::io::Seek;
+            f.seek(std::io::SeekFrom::End(0))?;
+            f
+        }
+    };
     Ok((path, BufWriter::new(f)))
+}
+
+/// Bytes written so far (every record is flushed, so this is a record boundary).
+fn written(w: &mut BufWriter<File>) -> Result<u64> {
+    w.flush()?;
+    Ok(w.get_ref().metadata()?.len())
 }
 
 /// thermo.csv
@@ -43,11 +72,16 @@ pub struct Thermo {
 }
 
 impl Thermo {
-    pub fn create(dir: &Path) -> Result<Self> {
-        let (_, mut w) = open(dir, "thermo.csv")?;
-        writeln!(w, "{THERMO_HEADER}")?;
-        w.flush()?;
+    pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
+        let (_, mut w) = open(dir, "thermo.csv", resume_at)?;
+        if resume_at.is_none() {
+            writeln!(w, "{THERMO_HEADER}")?;
+            w.flush()?;
+        }
         Ok(Thermo { w })
+    }
+    pub fn bytes_written(&mut self) -> Result<u64> {
+        written(&mut self.w)
     }
     pub fn write(&mut self, o: &Observables) -> Result<()> {
         writeln!(
@@ -79,9 +113,12 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    pub fn create(dir: &Path) -> Result<Self> {
-        let (_, w) = open(dir, "trajectory.xyz")?;
+    pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
+        let (_, w) = open(dir, "trajectory.xyz", resume_at)?;
         Ok(Trajectory { w })
+    }
+    pub fn bytes_written(&mut self) -> Result<u64> {
+        written(&mut self.w)
     }
     pub fn write(&mut self, sim: &Simulation, species: &[String]) -> Result<()> {
         let c = sim.cell();
@@ -120,6 +157,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         f.sync_all()?;
     }
     std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    // the rename itself is durable once the directory is synced
+    if let Some(dir) = path.parent() {
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
     Ok(())
 }
 
@@ -187,8 +230,14 @@ pub struct StressLog {
 }
 
 impl StressLog {
-    pub fn create(dir: &Path, sim: &Simulation) -> Result<Self> {
-        let (_, mut w) = open(dir, "stress.csv")?;
+    pub fn bytes_written(&mut self) -> Result<u64> {
+        written(&mut self.w)
+    }
+    pub fn create(dir: &Path, sim: &Simulation, resume_at: Option<u64>) -> Result<Self> {
+        let (_, mut w) = open(dir, "stress.csv", resume_at)?;
+        if resume_at.is_some() {
+            return Ok(StressLog { w });
+        }
         let names: Vec<String> = sim
             .terms()
             .iter()
@@ -232,11 +281,16 @@ pub struct EventLog {
 }
 
 impl EventLog {
-    pub fn create(dir: &Path) -> Result<Self> {
-        let (_, mut w) = open(dir, "events.csv")?;
-        writeln!(w, "step,time,event,term,tuple,particles,length")?;
-        w.flush()?;
+    pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
+        let (_, mut w) = open(dir, "events.csv", resume_at)?;
+        if resume_at.is_none() {
+            writeln!(w, "step,time,event,term,tuple,particles,length")?;
+            w.flush()?;
+        }
         Ok(EventLog { w })
+    }
+    pub fn bytes_written(&mut self) -> Result<u64> {
+        written(&mut self.w)
     }
     pub fn write(&mut self, events: &[TopologyEvent]) -> Result<()> {
         for e in events {

@@ -4,6 +4,7 @@
 
 use crate::analysis::Analysis;
 use crate::case;
+use crate::checkpoint::{self, Checkpoint};
 use crate::output::{self, EventLog, StressLog, Thermo, Trajectory};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -158,7 +159,48 @@ fn read_stress_total_xz(path: &Path) -> Result<Vec<[f64; 4]>> {
         .collect()
 }
 
+/// How a run is started.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunControl {
+    /// Continue from `DIR/checkpoint.selm` instead of starting.
+    pub resume: bool,
+    /// Advance at most this many steps in this invocation, then write a checkpoint and
+    /// stop (status "interrupted", resumable): for batch jobs with a time limit.
+    pub stop_after: Option<u64>,
+}
+
 pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
+    run_with(path, out, set, seed, RunControl::default())
+}
+
+/// The output files and the checkpoint's view of them.
+struct Outputs {
+    thermo: Thermo,
+    traj: Trajectory,
+    stress: Option<StressLog>,
+    events: EventLog,
+}
+
+impl Outputs {
+    fn offsets(&mut self) -> Result<std::collections::BTreeMap<String, u64>> {
+        let mut m = std::collections::BTreeMap::new();
+        m.insert("thermo.csv".to_string(), self.thermo.bytes_written()?);
+        m.insert("trajectory.xyz".to_string(), self.traj.bytes_written()?);
+        m.insert("events.csv".to_string(), self.events.bytes_written()?);
+        if let Some(s) = self.stress.as_mut() {
+            m.insert("stress.csv".to_string(), s.bytes_written()?);
+        }
+        Ok(m)
+    }
+}
+
+pub fn run_with(
+    path: Option<&Path>,
+    out: &Path,
+    set: &[String],
+    seed: Option<u64>,
+    control: RunControl,
+) -> Result<ExitCode> {
     let (text, source) = read_case(path)?;
     let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     if let Some(s) = seed {
@@ -169,9 +211,10 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         eprintln!("warning: {w}");
     }
     output::prepare_dir(out)?;
+    let hash = checkpoint::case_hash(&case)?;
     let steps = built.steps;
     let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
-    let stress_every = built.stress_every;
+    let (stress_every, checkpoint_every) = (built.stress_every, built.checkpoint_every);
     let mut analysis = built
         .analysis_transient
         .map(|t| Analysis::new(built.params.shear, t));
@@ -179,19 +222,48 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
     let m = built.positions.len();
     let mut sim = Simulation::new(built.params, built.positions, built.terms)
         .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    let mut thermo = Thermo::create(out)?;
-    let mut traj = Trajectory::create(out)?;
-    let mut stress_log = if stress_every > 0 {
-        Some(StressLog::create(out, &sim)?)
+    let resumed = if control.resume {
+        let ck = Checkpoint::read(out)?;
+        if ck.case_hash != hash {
+            anyhow::bail!(
+                "{}: the checkpoint was written for another case (case hash {} here, {} in \
+                 the checkpoint): resume with the same case file, --set overrides and seed \
+                 (only integrator.steps may change)",
+                out.join(checkpoint::FILE).display(),
+                hash,
+                ck.case_hash
+            );
+        }
+        sim.restore(ck.state.clone())
+            .map_err(|e| anyhow::anyhow!("{}: {e}", out.join(checkpoint::FILE).display()))?;
+        if let (Some(a), Some(samples)) = (analysis.as_mut(), ck.analysis.clone()) {
+            a.restore(samples);
+        }
+        Some(ck)
     } else {
         None
     };
-    let mut events = EventLog::create(out)?;
+    let at = |name: &str| {
+        resumed
+            .as_ref()
+            .map(|c| c.offsets.get(name).copied().unwrap_or(0))
+    };
+    let mut outs = Outputs {
+        thermo: Thermo::create(out, at("thermo.csv"))?,
+        traj: Trajectory::create(out, at("trajectory.xyz"))?,
+        stress: if stress_every > 0 {
+            Some(StressLog::create(out, &sim, at("stress.csv"))?)
+        } else {
+            None
+        },
+        events: EventLog::create(out, at("events.csv"))?,
+    };
+    let first = sim.step_count();
     let echo = serde_json::to_value(&case)?;
     let started = Instant::now();
     let g = sim.params().grid;
     eprintln!(
-        "selm {}: case '{}', {} particles, mesh {}x{}x{} (dx {} nm), {} steps of {} ns, {} threads",
+        "selm {}: case '{}', {} particles, mesh {}x{}x{} (dx {} nm), {} steps of {} ns, {} threads{}",
         env!("CARGO_PKG_VERSION"),
         case.name,
         m,
@@ -201,66 +273,90 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
         g.dx,
         steps,
         sim.params().dt,
-        rayon::current_num_threads()
+        rayon::current_num_threads(),
+        if resumed.is_some() { format!(", resumed at step {first}") } else { String::new() }
     );
     let bar = ProgressBar::new(steps);
+    bar.set_position(first.min(steps));
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps ({per_sec}, ETA {eta})",
         )
         .expect("valid template"),
     );
-    let mut write_records = |sim: &mut Simulation,
-                             thermo: &mut Thermo,
-                             traj: &mut Trajectory,
-                             stress_log: &mut Option<StressLog>|
-     -> Result<()> {
-        let s = sim.step_count();
-        events.write(&sim.take_events())?;
-        if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
-            thermo.write(&sim.observables())?;
-        }
-        if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
-            traj.write(sim, &species)?;
-        }
-        if let Some(log) = stress_log {
-            if s.is_multiple_of(stress_every) || s == steps {
-                // only on these steps: the stress is an O(tuples) pass of its own
-                let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
-                let o = sim.observables();
-                log.write(&o, &st)?;
-                if let Some(a) = analysis.as_mut() {
-                    a.record(&o, &st);
+    let write_records =
+        |sim: &mut Simulation, outs: &mut Outputs, analysis: &mut Option<Analysis>| -> Result<()> {
+            let s = sim.step_count();
+            outs.events.write(&sim.take_events())?;
+            if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
+                outs.thermo.write(&sim.observables())?;
+            }
+            if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
+                outs.traj.write(sim, &species)?;
+            }
+            if let Some(log) = outs.stress.as_mut() {
+                if s.is_multiple_of(stress_every) || s == steps {
+                    // only on these steps: the stress is an O(tuples) pass of its own
+                    let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
+                    let o = sim.observables();
+                    log.write(&o, &st)?;
+                    if let Some(a) = analysis.as_mut() {
+                        a.record(&o, &st);
+                    }
                 }
             }
+            Ok(())
+        };
+    if resumed.is_none() {
+        write_records(&mut sim, &mut outs, &mut analysis)?;
+    }
+    let save = |sim: &Simulation, outs: &mut Outputs, analysis: &Option<Analysis>| -> Result<()> {
+        Checkpoint {
+            case_hash: hash.clone(),
+            state: sim.state(),
+            offsets: outs.offsets()?,
+            analysis: analysis.as_ref().map(|a| a.samples()),
         }
-        Ok(())
+        .write(out)
     };
-    write_records(&mut sim, &mut thermo, &mut traj, &mut stress_log)?;
+    let last = match control.stop_after {
+        Some(k) => steps.min(first.saturating_add(k)),
+        None => steps,
+    };
     let mut failure = None;
-    for _ in 0..steps {
+    while sim.step_count() < last {
         if let Err(e) = sim.step() {
             failure = Some(e);
             break;
         }
-        write_records(&mut sim, &mut thermo, &mut traj, &mut stress_log)?;
-        if sim.step_count() % 16 == 0 {
-            bar.set_position(sim.step_count());
+        write_records(&mut sim, &mut outs, &mut analysis)?;
+        let s = sim.step_count();
+        if checkpoint_every > 0 && s.is_multiple_of(checkpoint_every) && s < last {
+            save(&sim, &mut outs, &analysis)?;
+        }
+        if s % 16 == 0 {
+            bar.set_position(s);
         }
     }
     bar.finish_and_clear();
     // breakings of a step that then failed are part of the record too
-    events.write(&sim.take_events())?;
+    outs.events.write(&sim.take_events())?;
+    let interrupted = failure.is_none() && sim.step_count() < steps;
+    if failure.is_none() {
+        // the end of a completed or interrupted run is a checkpoint too (extend or resume)
+        save(&sim, &mut outs, &analysis)?;
+    }
     let wall = started.elapsed().as_secs_f64();
     // a force error is found after the move that caused it: that state was never valid
     let done = match &failure {
         Some(selm_core::SimError::Force { .. }) => sim.step_count() - 1,
         _ => sim.step_count(),
     };
+    let this_run = done.saturating_sub(first);
     let timers = sim.timers();
     let per_step = |d: std::time::Duration| {
-        if done > 0 {
-            d.as_secs_f64() / done as f64
+        if this_run > 0 {
+            d.as_secs_f64() / this_run as f64
         } else {
             0.0
         }
@@ -274,26 +370,43 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
             )
         })
         .collect();
-    let mut outputs = vec!["thermo.csv", "trajectory.xyz", "events.csv", "summary.json"];
+    let mut outputs = vec![
+        "thermo.csv",
+        "trajectory.xyz",
+        "events.csv",
+        "checkpoint.selm",
+        "summary.json",
+    ];
     if stress_every > 0 {
         outputs.insert(2, "stress.csv");
     }
+    let status = if failure.is_some() {
+        "stopped"
+    } else if interrupted {
+        "interrupted"
+    } else {
+        "completed"
+    };
     let summary = serde_json::json!({
         "selm_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": env!("SELM_GIT_COMMIT"),
+        "host": host_name(),
         "units": selm_core::units::UNIT_SYSTEM,
-        "status": if failure.is_some() { "stopped" } else { "completed" },
+        "status": status,
         "error": failure.as_ref().map(|e| e.to_string()),
         "case_source": source,
+        "case_hash": hash,
         "case": echo,
         "seed": case.seed,
         "threads": rayon::current_num_threads(),
         "particles": m,
         "steps_requested": steps,
         "steps_completed": done,
+        "resumed_from_step": resumed.as_ref().map(|c| c.state.step),
         "time": sim.time(),
         "shear": output::shear_json(&sim),
         "wall_seconds": wall,
-        "seconds_per_step": if done > 0 { wall / done as f64 } else { 0.0 },
+        "seconds_per_step": if this_run > 0 { wall / this_run as f64 } else { 0.0 },
         "stage_seconds_per_step": breakdown,
         "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
         "broken_tuples": sim.observables().broken,
@@ -309,13 +422,30 @@ pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -
             );
             Ok(ExitCode::FAILURE)
         }
+        None if interrupted => {
+            eprintln!(
+                "interrupted after step {done} of {steps} (--stop-after); continue with \
+                 --resume {}",
+                out.display()
+            );
+            Ok(ExitCode::SUCCESS)
+        }
         None => {
             eprintln!(
                 "done: {done} steps in {wall:.1} s ({:.3} ms/step); outputs in {}",
-                1e3 * wall / done.max(1) as f64,
+                1e3 * wall / this_run.max(1) as f64,
                 out.display()
             );
             Ok(ExitCode::SUCCESS)
         }
     }
+}
+
+/// The machine's name, for the record (Linux; "unknown" elsewhere).
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_else(|_| "unknown".into())
 }

@@ -778,3 +778,193 @@ fn replicas_average_the_time_dependent_viscosity() {
         std::fs::read_to_string(d.join("replica-1/stress.csv")).unwrap()
     );
 }
+
+const RESTART_CASE_SETS: [&str; 14] = [
+    "--set",
+    "mesh.cells=[24, 24, 24]",
+    "--set",
+    "particles[0].chains=12",
+    "--set",
+    "shear.rate=0.02",
+    "--set",
+    "integrator.steps=240",
+    "--set",
+    "output.stress_every=7",
+    "--set",
+    "output.thermo_every=5",
+    "--set",
+    "output.trajectory_every=20",
+];
+
+fn restart_outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    ["thermo.csv", "trajectory.xyz", "stress.csv", "events.csv"]
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+        .collect()
+}
+
+fn gel_run(dir: &Path, extra: &[&str]) -> Output {
+    selm()
+        .arg("run")
+        .arg(repo().join("examples/gel-shear.toml"))
+        .args(RESTART_CASE_SETS)
+        .args(extra)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .unwrap()
+}
+
+/// A run stopped at any step (`--stop-after`) and resumed writes exactly the uninterrupted
+/// run's outputs, under shear through remaps and with links breaking; the analysis agrees.
+#[test]
+fn resumed_runs_are_bit_identical() {
+    let full = tmpdir("restart-full");
+    let o = gel_run(&full, &[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = summary(&full);
+    assert!(s["broken_tuples"].as_u64().unwrap() >= 2);
+    assert!(s["shear"]["remaps"].as_u64().unwrap() >= 2);
+    assert!(s["git_commit"].as_str().unwrap().len() >= 7);
+    assert!(s["host"].is_string() && s["case_hash"].is_string());
+    let want = restart_outputs(&full);
+    for stop in ["1", "37", "150"] {
+        let d = tmpdir(&format!("restart-{stop}"));
+        let o = gel_run(&d, &["--stop-after", stop]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert_eq!(summary(&d)["status"], "interrupted");
+        let o = selm()
+            .arg("run")
+            .arg(repo().join("examples/gel-shear.toml"))
+            .args(RESTART_CASE_SETS)
+            .arg("--resume")
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        let got = restart_outputs(&d);
+        for ((name, a), (_, b)) in got.iter().zip(&want) {
+            assert!(a == b, "stopped at {stop}: {name} differs");
+        }
+        let r = summary(&d);
+        assert_eq!(r["status"], "completed");
+        assert_eq!(r["resumed_from_step"], stop.parse::<u64>().unwrap());
+        assert_eq!(r["analysis"], s["analysis"]);
+        assert_eq!(r["final"], s["final"]);
+    }
+}
+
+/// kill -9 at random moments, resume from the last checkpoint each time: the outputs end up
+/// exactly those of the uninterrupted run (nothing lost, nothing duplicated).
+#[test]
+fn killed_runs_resume_to_the_same_outputs() {
+    let full = tmpdir("kill-full");
+    // long enough (about half a second) for the kills to land in the middle of the run
+    let longer = [
+        "--set",
+        "checkpoint.every=10",
+        "--set",
+        "integrator.steps=1500",
+    ];
+    let o = gel_run(&full, &longer);
+    assert!(o.status.success(), "{}", text(&o));
+    let want = restart_outputs(&full);
+    let d = tmpdir("kill-run");
+    let mut kills = 0;
+    let mut rng = 12345u64;
+    for attempt in 0..40 {
+        let resume = d.join("checkpoint.selm").exists();
+        let mut cmd = selm();
+        cmd.arg("run")
+            .arg(repo().join("examples/gel-shear.toml"))
+            .args(RESTART_CASE_SETS)
+            .args(longer);
+        if resume {
+            cmd.arg("--resume").arg(&d);
+        } else {
+            cmd.arg("--out").arg(&d);
+        }
+        let mut child = cmd
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        // a pseudo-random moment (a fixed sequence, so the test is reproducible)
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let wait_ms = 20 + (rng >> 33) % 120;
+        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        match child.try_wait().unwrap() {
+            Some(status) => {
+                assert!(status.success(), "attempt {attempt} failed");
+                if summary(&d)["status"] == "completed" {
+                    break;
+                }
+            }
+            None => {
+                child.kill().unwrap(); // SIGKILL
+                child.wait().unwrap();
+                kills += 1;
+            }
+        }
+    }
+    eprintln!("{kills} kills");
+    assert!(kills >= 3, "only {kills} kills landed");
+    assert_eq!(summary(&d)["status"], "completed", "did not finish");
+    let got = restart_outputs(&d);
+    for ((name, a), (_, b)) in got.iter().zip(&want) {
+        assert!(a == b, "{name} differs after {kills} kills");
+    }
+}
+
+#[test]
+fn resume_refuses_another_case_or_a_damaged_checkpoint() {
+    let d = tmpdir("resume-refuse");
+    let o = gel_run(&d, &["--stop-after", "5"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let resume = |extra: &[&str]| {
+        selm()
+            .arg("run")
+            .arg(repo().join("examples/gel-shear.toml"))
+            .args(RESTART_CASE_SETS)
+            .args(extra)
+            .arg("--resume")
+            .arg(&d)
+            .output()
+            .unwrap()
+    };
+    let o = resume(&["--set", "integrator.dt=1.0"]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("the checkpoint was written for another case"),
+        "{}",
+        text(&o)
+    );
+    let o = resume(&["--seed", "99"]);
+    assert!(
+        text(&o).contains("written for another case"),
+        "{}",
+        text(&o)
+    );
+    let p = d.join("checkpoint.selm");
+    let mut b = std::fs::read(&p).unwrap();
+    let n = b.len();
+    b[n / 2] ^= 0x20;
+    std::fs::write(&p, &b).unwrap();
+    let o = resume(&[]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("does not match the content"),
+        "{}",
+        text(&o)
+    );
+    std::fs::remove_file(&p).unwrap();
+    let o = resume(&[]);
+    assert!(
+        text(&o).contains("no checkpoint to resume from"),
+        "{}",
+        text(&o)
+    );
+    assert!(!text(&o).contains("panicked"));
+}

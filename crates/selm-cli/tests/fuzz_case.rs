@@ -46,7 +46,21 @@ impl Gen {
     }
     fn value(&mut self) -> toml::Value {
         use toml::Value as V;
-        let ints = [0i64, 1, -1, 2, 3, 4, 7, 8, 1 << 31, i64::MAX, i64::MIN, 100_000, 1 << 40];
+        let ints = [
+            0i64,
+            1,
+            -1,
+            2,
+            3,
+            4,
+            7,
+            8,
+            1 << 31,
+            i64::MAX,
+            i64::MIN,
+            100_000,
+            1 << 40,
+        ];
         let floats = [
             0.0,
             -0.0,
@@ -69,14 +83,33 @@ impl Gen {
             2 => V::Float((self.0.normal() * 10.0).exp()),
             3 => V::Boolean(self.below(2) == 1),
             4 => V::String(
-                ["", "x", "peskin4", "steady", "gel", "fene", "\u{1F600}", "a.b[0]", "none"]
-                    [self.below(9)]
+                [
+                    "",
+                    "x",
+                    "peskin4",
+                    "steady",
+                    "gel",
+                    "fene",
+                    "\u{1F600}",
+                    "a.b[0]",
+                    "none",
+                ][self.below(9)]
                 .into(),
             ),
-            5 => V::Array((0..self.below(5)).map(|_| V::Float(self.0.normal() * 50.0)).collect()),
+            5 => V::Array(
+                (0..self.below(5))
+                    .map(|_| V::Float(self.0.normal() * 50.0))
+                    .collect(),
+            ),
             6 => V::Array(
                 (0..self.below(4))
-                    .map(|_| V::Array((0..3).map(|_| V::Integer(self.below(6) as i64 - 1)).collect()))
+                    .map(|_| {
+                        V::Array(
+                            (0..3)
+                                .map(|_| V::Integer(self.below(6) as i64 - 1))
+                                .collect(),
+                        )
+                    })
                     .collect(),
             ),
             7 => V::Table(toml::Table::new()),
@@ -96,7 +129,10 @@ fn mutate(v: &mut toml::Value, g: &mut Gen, depth: usize) {
                     t.remove(&k);
                 }
                 1 => {
-                    let names = ["count", "rate", "cells", "dt", "width", "level", "zzz", "angle", "chains", "steps"];
+                    let names = [
+                        "count", "rate", "cells", "dt", "width", "level", "zzz", "angle", "chains",
+                        "steps",
+                    ];
                     t.insert(names[g.below(names.len())].into(), g.value());
                 }
                 2 => {
@@ -219,7 +255,10 @@ fn long_run() {
         }
         n += 1;
         if n % 5000 == 0 {
-            eprintln!("{n} cases, {accepted} accepted, {:.0} s", start.elapsed().as_secs_f64());
+            eprintln!(
+                "{n} cases, {accepted} accepted, {:.0} s",
+                start.elapsed().as_secs_f64()
+            );
         }
     }
     eprintln!(

@@ -28,4 +28,6 @@ pub use geom::{Cell, Vec3};
 pub use hydro::QuasiSteady;
 pub use mesh::Grid;
 pub use shear::{ShearFrame, ShearProtocol};
-pub use sim::{FluidParams, Observables, SimError, Simulation, SimulationParams, TopologyEvent};
+pub use sim::{
+    FluidParams, Observables, SimError, SimState, Simulation, SimulationParams, TopologyEvent,
+};

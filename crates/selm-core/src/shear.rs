@@ -154,6 +154,15 @@ impl ShearFrame {
         })
     }
 
+    /// A frame with `images` whole remaps applied and `remaps` counted (a checkpoint's).
+    pub fn restored(grid: Grid, images: i64, remaps: u64) -> Option<Self> {
+        ShearFrame::new(grid).map(|f| ShearFrame {
+            images,
+            remaps,
+            ..f
+        })
+    }
+
     pub fn period(&self) -> f64 {
         self.period
     }

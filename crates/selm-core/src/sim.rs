@@ -197,6 +197,26 @@ pub struct Observables {
     pub broken: u64,
 }
 
+/// Everything the dynamical state holds besides what the parameters and the initial
+/// structure determine: with it a run continues bit for bit (the random streams are
+/// counter-based, keyed by the step, so the step number is their position).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimState {
+    pub step: u64,
+    /// Wrapped positions.
+    pub positions: Vec<Vec3>,
+    /// Unwrapped origin and displacement.
+    pub origin: Vec<Vec3>,
+    pub displacement: Vec<Vec3>,
+    /// Remap state: whole remaps applied, and counted.
+    pub images: i64,
+    pub remaps: u64,
+    /// Active tuples of every term (empty for fixed topologies).
+    pub topology: Vec<Vec<bool>>,
+    /// Tuples broken so far.
+    pub broken: u64,
+}
+
 /// A change of topology: a tuple left its term.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TopologyEvent {
@@ -471,6 +491,69 @@ impl Simulation {
                 broken: b,
             });
         }
+    }
+
+    /// The state a checkpoint needs (see [`SimState`]).
+    pub fn state(&self) -> SimState {
+        SimState {
+            step: self.step,
+            positions: self.positions.clone(),
+            origin: self.origin.clone(),
+            displacement: self.displacement.clone(),
+            images: self.frame.map_or(0, |f| f.images()),
+            remaps: self.frame.map_or(0, |f| f.remaps()),
+            topology: self.terms.iter().map(|t| t.active_flags()).collect(),
+            broken: self.broken_count,
+        }
+    }
+
+    /// Continues from a saved state: the same parameters and structure must have been bound
+    /// (the caller checks the case); sizes that do not fit are refused. Forces are
+    /// recomputed at the restored positions, as the uninterrupted run has them.
+    pub fn restore(&mut self, s: SimState) -> Result<(), SimError> {
+        let m = self.positions.len();
+        let bad = |what: &str, got: usize, want: usize| SimError::Param {
+            field: "checkpoint",
+            value: format!("{what}: {got}"),
+            reason: format!(
+                "does not match this case ({want}); resume with the case that wrote it"
+            ),
+        };
+        for (what, len) in [
+            ("positions", s.positions.len()),
+            ("origin", s.origin.len()),
+            ("displacement", s.displacement.len()),
+        ] {
+            if len != m {
+                return Err(bad(what, len, m));
+            }
+        }
+        if s.topology.len() != self.terms.len() {
+            return Err(bad("terms", s.topology.len(), self.terms.len()));
+        }
+        for (k, (t, flags)) in self.terms.iter_mut().zip(&s.topology).enumerate() {
+            if !t.set_active_flags(flags) {
+                return Err(bad(
+                    &format!("topology of term {k}"),
+                    flags.len(),
+                    t.active_flags().len(),
+                ));
+            }
+        }
+        self.step = s.step;
+        self.positions = s.positions;
+        self.origin = s.origin;
+        self.displacement = s.displacement;
+        self.broken_count = s.broken;
+        self.events.clear();
+        let total = self.params.shear.strain(self.time());
+        if self.params.shear.is_sheared() {
+            let f = ShearFrame::restored(self.params.grid, s.images, s.remaps)
+                .expect("validated: N1 is a multiple of N3 under shear");
+            self.cell.strain = f.frame_strain(total);
+            self.frame = Some(f);
+        }
+        self.compute_forces()
     }
 
     /// The breakings since the last call (the event log's new records).

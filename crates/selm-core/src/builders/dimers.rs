@@ -92,10 +92,13 @@ impl LengthSampler {
         let logs: Vec<f64> = (0..=grid)
             .map(|k| Self::log_density(pot, kt, h * k as f64))
             .collect();
-        let (kmax, log_max) = logs
-            .iter()
-            .enumerate()
-            .fold((0, f64::NEG_INFINITY), |acc, (k, &v)| if v > acc.1 { (k, v) } else { acc });
+        let (kmax, log_max) =
+            logs.iter()
+                .enumerate()
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |acc, (k, &v)| if v > acc.1 { (k, v) } else { acc },
+                );
         if !log_max.is_finite() {
             return LengthSampler {
                 lo: 0.0,
@@ -129,4 +132,3 @@ impl LengthSampler {
         self.mode
     }
 }
-

@@ -118,6 +118,15 @@ pub trait Force: Send + Sync {
     fn active_tuples(&self) -> usize {
         0
     }
+    /// Which tuples are still active (the topology a checkpoint keeps); empty for terms
+    /// whose topology cannot change.
+    fn active_flags(&self) -> Vec<bool> {
+        Vec::new()
+    }
+    /// Restores the flags of [`Force::active_flags`]; false if they do not fit this term.
+    fn set_active_flags(&mut self, flags: &[bool]) -> bool {
+        flags.is_empty()
+    }
 }
 
 /// Summary of a bond set for the thermodynamic output.

@@ -204,6 +204,18 @@ impl<P: TriplePotential> Force for Triples<P> {
     fn active_tuples(&self) -> usize {
         self.active.iter().filter(|a| **a).count()
     }
+
+    fn active_flags(&self) -> Vec<bool> {
+        self.active.clone()
+    }
+
+    fn set_active_flags(&mut self, flags: &[bool]) -> bool {
+        if flags.len() != self.active.len() {
+            return false;
+        }
+        self.active.copy_from_slice(flags);
+        true
+    }
 }
 
 #[cfg(test)]

@@ -1,0 +1,109 @@
+//! A run stopped at any step and continued from its state is the uninterrupted run, bit for
+//! bit: under shear through remaps, with thermal noise and with bonds breaking.
+
+use selm_core::builders::{gel_network, GelParams};
+use selm_core::forces::{
+    Bonds, CosineAngle, Force, GaussianWell, Harmonic, TangentBending, Triples,
+};
+use selm_core::noise::Streams;
+use selm_core::{Cell, FluidParams, Grid, ShearProtocol, Simulation, SimulationParams, Vec3};
+
+fn setup() -> (
+    SimulationParams,
+    Vec<Vec3>,
+    impl Fn() -> Vec<Box<dyn Force>>,
+) {
+    let grid = Grid::new([16, 16, 16], 11.25);
+    let params = SimulationParams {
+        grid,
+        fluid: FluidParams {
+            viscosity: 6.0221e5,
+            density: 602.21,
+            temperature: 300.0,
+            fluctuations: true,
+        },
+        dt: 1.4222,
+        seed: 77,
+        // strain 0.034 per step: remaps every ~30 steps, links break within a few dozen
+        shear: ShearProtocol::Steady {
+            rate: 0.024,
+            start: 0.0,
+        },
+    };
+    let cell = Cell::new(grid.lengths(), 0.0);
+    let gp = GelParams {
+        chains: 6,
+        ..GelParams::paper()
+    };
+    let gel = gel_network(&gp, &cell, &Streams::new(5)).unwrap();
+    let g2 = gel.clone();
+    let terms = move || -> Vec<Box<dyn Force>> {
+        vec![
+            Box::new(Bonds::new(
+                g2.chain_bonds.clone(),
+                Harmonic {
+                    stiffness: 2.9932e5,
+                    rest_length: 30.0,
+                },
+            )),
+            Box::new(Triples::new(
+                g2.chain_bending.clone(),
+                TangentBending {
+                    stiffness: 2.9932e8,
+                },
+            )),
+            Box::new(
+                Bonds::new(
+                    g2.links.clone(),
+                    GaussianWell {
+                        stiffness: 2.9932e5,
+                        rest_length: 30.0,
+                        width: 5.0,
+                        break_at: 3.0,
+                    },
+                )
+                .named("link"),
+            ),
+            Box::new(
+                Triples::new(
+                    g2.link_angles.clone(),
+                    CosineAngle {
+                        stiffness: 2.9932e8,
+                        angle: 70f64.to_radians(),
+                    },
+                )
+                .depending_on("link", g2.angle_link.clone()),
+            ),
+        ]
+    };
+    (params, gel.positions, terms)
+}
+
+#[test]
+fn continuing_from_a_state_is_bit_identical() {
+    let (params, pos, terms) = setup();
+    let total = 120;
+    let mut reference = Simulation::new(params, pos.clone(), terms()).unwrap();
+    let mut states = Vec::new();
+    for _ in 0..total {
+        reference.step().unwrap();
+        states.push(reference.state());
+    }
+    let end = reference.observables();
+    assert!(end.remaps >= 2, "remaps {}", end.remaps);
+    assert!(end.broken >= 1, "no link broke");
+    for stop in [1usize, 37, 90] {
+        let mut resumed = Simulation::new(params, pos.clone(), terms()).unwrap();
+        resumed.restore(states[stop - 1].clone()).unwrap();
+        for _ in stop..total {
+            resumed.step().unwrap();
+        }
+        assert_eq!(resumed.state(), reference.state(), "stopped at {stop}");
+        assert_eq!(resumed.observables(), end);
+        let (a, b) = (resumed.stress().unwrap(), reference.stress().unwrap());
+        assert_eq!(a, b);
+    }
+    // a state of another structure is refused
+    let mut other = Simulation::new(params, pos[..10].to_vec(), Vec::new()).unwrap();
+    assert!(other.restore(states[5].clone()).is_err());
+}
