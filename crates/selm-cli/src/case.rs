@@ -65,6 +65,22 @@ pub struct Case {
     pub analysis: Option<AnalysisConfig>,
     #[serde(default)]
     pub checkpoint: Option<CheckpointConfig>,
+    #[serde(default)]
+    pub guards: Option<GuardsConfig>,
+}
+
+/// The `[guards]` table: per-step checks (defaults in `selm_core::Guards`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuardsConfig {
+    /// Warn when a particle moves more than this fraction of dx in a step (0.5).
+    pub step_warn: Option<f64>,
+    /// Stop when it moves more than this fraction of dx (4).
+    pub step_stop: Option<f64>,
+    /// Warn when a FENE bond exceeds this fraction of r0 (0.95).
+    pub fene_warn: Option<f64>,
+    /// Warn when the energy jumps by more than this many kT per particle in a step (10).
+    pub energy_jump_warn: Option<f64>,
 }
 
 /// The `[checkpoint]` table.
@@ -393,6 +409,7 @@ pub struct Built {
     pub stress_every: u64,
     /// Steps between checkpoints (0: only at the end).
     pub checkpoint_every: u64,
+    pub guards: selm_core::Guards,
     /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
     pub analysis_transient: Option<f64>,
     /// Species label per particle (for the trajectory).
@@ -1396,6 +1413,21 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             ),
         );
     }
+    let mut guards = selm_core::Guards::default();
+    if let Some(g) = &case.guards {
+        guards.step_warn = g.step_warn.unwrap_or(guards.step_warn);
+        guards.step_stop = g.step_stop.unwrap_or(guards.step_stop);
+        guards.fene_warn = g.fene_warn.unwrap_or(guards.fene_warn);
+        guards.energy_jump_warn = g.energy_jump_warn.unwrap_or(guards.energy_jump_warn);
+    }
+    if let Err(selm_core::SimError::Param {
+        field,
+        value,
+        reason,
+    }) = guards.validate()
+    {
+        return err(field, format!("{value} is not allowed: {reason}"));
+    }
     let checkpoint_every = match &case.checkpoint {
         None => 0,
         Some(c) if c.every < 0 => {
@@ -1445,6 +1477,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         trajectory_every: case.output.trajectory_every as u64,
         stress_every: case.output.stress_every as u64,
         checkpoint_every,
+        guards,
         analysis_transient,
         species,
         warnings,

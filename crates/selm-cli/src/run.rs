@@ -222,6 +222,8 @@ pub fn run_with(
     let m = built.positions.len();
     let mut sim = Simulation::new(built.params, built.positions, built.terms)
         .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    sim.set_guards(built.guards)
+        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let resumed = if control.resume {
         let ck = Checkpoint::read(out)?;
         if ck.case_hash != hash {
@@ -324,6 +326,7 @@ pub fn run_with(
         None => steps,
     };
     let mut failure = None;
+    let mut warnings: Vec<selm_core::GuardWarning> = Vec::new();
     while sim.step_count() < last {
         if let Err(e) = sim.step() {
             failure = Some(e);
@@ -331,6 +334,16 @@ pub fn run_with(
         }
         write_records(&mut sim, &mut outs, &mut analysis)?;
         let s = sim.step_count();
+        for w in sim.take_warnings() {
+            // (println on a hidden bar would drop the line)
+            bar.suspend(|| {
+                eprintln!(
+                    "warning: step {} (t = {} ns): {}",
+                    w.step, w.time, w.message
+                )
+            });
+            warnings.push(w);
+        }
         if checkpoint_every > 0 && s.is_multiple_of(checkpoint_every) && s < last {
             save(&sim, &mut outs, &analysis)?;
         }
@@ -342,6 +355,14 @@ pub fn run_with(
     // breakings of a step that then failed are part of the record too
     outs.events.write(&sim.take_events())?;
     let interrupted = failure.is_none() && sim.step_count() < steps;
+    for (kind, n) in ["step", "fene", "energy"].iter().zip(sim.warning_counts()) {
+        if n > 5 {
+            eprintln!(
+                "warning: {} more {kind} warnings after the first 5 (counted in summary.json)",
+                n - 5
+            );
+        }
+    }
     if failure.is_none() {
         // the end of a completed or interrupted run is a checkpoint too (extend or resume)
         save(&sim, &mut outs, &analysis)?;
@@ -410,6 +431,16 @@ pub fn run_with(
         "stage_seconds_per_step": breakdown,
         "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
         "broken_tuples": sim.observables().broken,
+        "guard_warnings": {
+            "counts": {
+                "step": sim.warning_counts()[0],
+                "fene": sim.warning_counts()[1],
+                "energy": sim.warning_counts()[2],
+            },
+            "first": warnings.iter().map(|w| serde_json::json!({
+                "step": w.step, "time": w.time, "kind": w.kind, "message": w.message
+            })).collect::<Vec<_>>(),
+        },
         "analysis": analysis.as_ref().map(|a| a.results()),
         "outputs": outputs,
     });

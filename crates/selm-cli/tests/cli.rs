@@ -968,3 +968,31 @@ fn resume_refuses_another_case_or_a_damaged_checkpoint() {
     );
     assert!(!text(&o).contains("panicked"));
 }
+
+/// A FENE bond pulled close to r0 is warned about, with the bond named, in stderr and in
+/// summary.json; the run goes on.
+#[test]
+fn guard_warnings_are_printed_and_recorded() {
+    let body = PULLED_DIMER
+        .replace("force = [-2.0e9, 0.0, 0.0]", "force = [-4.2e6, 0.0, 0.0]")
+        .replace("force = [2.0e9, 0.0, 0.0]", "force = [4.2e6, 0.0, 0.0]")
+        .replace("steps = 1000", "steps = 400")
+        .replace("[30.0, 20.0, 20.0]", "[47.0, 20.0, 20.0]")
+        .replace("thermo_every = 1", "thermo_every = 50")
+        .replace("trajectory_every = 1", "trajectory_every = 0");
+    let (o, out) = run_case("guards", &body);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("of its maximum extension (guards.fene_warn = 0.95)"),
+        "{}",
+        text(&o)
+    );
+    let s = summary(&out);
+    assert!(s["guard_warnings"]["counts"]["fene"].as_u64().unwrap() >= 1);
+    let first = &s["guard_warnings"]["first"][0];
+    assert_eq!(first["kind"], "fene");
+    assert!(first["message"]
+        .as_str()
+        .unwrap()
+        .contains("particles 0 and 1"));
+}

@@ -29,5 +29,6 @@ pub use hydro::QuasiSteady;
 pub use mesh::Grid;
 pub use shear::{ShearFrame, ShearProtocol};
 pub use sim::{
-    FluidParams, Observables, SimError, SimState, Simulation, SimulationParams, TopologyEvent,
+    FluidParams, GuardWarning, Guards, Observables, SimError, SimState, Simulation,
+    SimulationParams, TopologyEvent,
 };

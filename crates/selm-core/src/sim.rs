@@ -86,6 +86,18 @@ pub enum SimError {
         source: ForceError,
     },
     #[error(
+        "step {step} (t = {time} ns): particle {particle} moved {cells:.3} dx in one step, \
+         past guards.step_stop = {limit} dx: the run is unstable (reduce dt, or check the \
+         forces on it)"
+    )]
+    Unstable {
+        step: u64,
+        time: f64,
+        particle: usize,
+        cells: f64,
+        limit: f64,
+    },
+    #[error(
         "step {step} (t = {time} ns): particle {particle} has a non-finite {what} {value:?}; \
          the run is unstable (reduce dt, or check forces and parameters)"
     )]
@@ -217,6 +229,75 @@ pub struct SimState {
     pub broken: u64,
 }
 
+/// Per-step checks that cost almost nothing (they ride on passes the step makes anyway,
+/// or one pass over the FENE bonds): thresholds for warnings, and for a clean stop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guards {
+    /// Warn when a particle's displacement in one step (without the background flow)
+    /// exceeds this fraction of dx.
+    pub step_warn: f64,
+    /// Stop when it exceeds this fraction of dx (the scheme has lost the particle's
+    /// coupling to its own mesh footprint; 4 dx is the kernel's width).
+    pub step_stop: f64,
+    /// Warn when a FENE bond's length exceeds this fraction of r0.
+    pub fene_warn: f64,
+    /// Warn when the potential energy changes in one step by more than this many k_B T per
+    /// particle.
+    pub energy_jump_warn: f64,
+}
+
+impl Default for Guards {
+    fn default() -> Self {
+        Guards {
+            step_warn: 0.5,
+            step_stop: 4.0,
+            fene_warn: 0.95,
+            energy_jump_warn: 10.0,
+        }
+    }
+}
+
+impl Guards {
+    /// Checks the thresholds; errors name the field of the `[guards]` table.
+    pub fn validate(&self) -> Result<(), SimError> {
+        for (field, v) in [
+            ("guards.step_warn", self.step_warn),
+            ("guards.step_stop", self.step_stop),
+            ("guards.fene_warn", self.fene_warn),
+            ("guards.energy_jump_warn", self.energy_jump_warn),
+        ] {
+            if !(v > 0.0) || v.is_nan() {
+                return Err(SimError::Param {
+                    field,
+                    value: v.to_string(),
+                    reason: "must be a number > 0 (inf switches the check off)".into(),
+                });
+            }
+        }
+        if self.step_stop < self.step_warn {
+            return Err(SimError::Param {
+                field: "guards.step_stop",
+                value: self.step_stop.to_string(),
+                reason: format!("must be >= guards.step_warn = {}", self.step_warn),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What a guard saw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GuardWarning {
+    pub step: u64,
+    pub time: f64,
+    /// "step", "fene" or "energy".
+    pub kind: &'static str,
+    pub message: String,
+}
+
+/// Warnings of each kind reported in full; the rest are counted.
+const WARNINGS_PER_KIND: u64 = 5;
+
 /// A change of topology: a tuple left its term.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TopologyEvent {
@@ -248,6 +329,10 @@ pub struct Simulation {
     events: Vec<TopologyEvent>,
     broken_count: u64,
     broken_scratch: Vec<BrokenTuple>,
+    guards: Guards,
+    /// Warnings not yet taken by the caller, and the counts per kind (step, fene, energy).
+    warnings: Vec<GuardWarning>,
+    warning_counts: [u64; 3],
 }
 
 impl Simulation {
@@ -303,6 +388,9 @@ impl Simulation {
             events: Vec::new(),
             broken_count: 0,
             broken_scratch: Vec::new(),
+            guards: Guards::default(),
+            warnings: Vec::new(),
+            warning_counts: [0; 3],
         };
         sim.update_topology();
         sim.compute_forces()?;
@@ -420,6 +508,7 @@ impl Simulation {
             timers,
             ..
         } = self;
+        let mut fastest = (0.0f64, 0usize);
         timers.time(Stage::Update, || {
             for (i, (((x, d), acc), x0)) in positions
                 .iter_mut()
@@ -442,6 +531,10 @@ impl Simulation {
                 // a diffusing tracer by -1/n after n steps. u_inf acts on the wrapped height
                 // here and on the unwrapped one below: they differ by whole periods L3, whose
                 // images move by exactly ds L3 per step.
+                let d2 = norm2(*d);
+                if d2 > fastest.0 {
+                    fastest = (d2, i);
+                }
                 let mid = 0.5 * d[2];
                 let moved = [x[0] + d[0] + ds * (x[2] + mid), x[1] + d[1], x[2] + d[2]];
                 let height = x0[2] + acc[2] + mid;
@@ -450,6 +543,27 @@ impl Simulation {
             }
             Ok(())
         })?;
+        let cells = fastest.0.sqrt() / p.grid.dx;
+        if cells > self.guards.step_stop {
+            return Err(SimError::Unstable {
+                step,
+                time,
+                particle: fastest.1,
+                cells,
+                limit: self.guards.step_stop,
+            });
+        }
+        if cells > self.guards.step_warn {
+            self.warn(
+                0,
+                "step",
+                format!(
+                    "particle {} moved {cells:.3} dx in one step (guards.step_warn = {}): \
+                     dt may be too large for the forces on it",
+                    fastest.1, self.guards.step_warn
+                ),
+            );
+        }
         self.cell = new_cell;
         if remap != 0 {
             if let Some(f) = &self.frame {
@@ -460,7 +574,78 @@ impl Simulation {
         self.update_topology();
         // Forces always belong to the current positions: a bond driven past r0 by this
         // step is reported with this step's number.
-        self.compute_forces()
+        let before = self.energy;
+        self.compute_forces()?;
+        self.check_energy_and_bonds(before);
+        Ok(())
+    }
+
+    /// The guards that look at the new state: the energy jump of the step and the FENE
+    /// bonds closest to r0.
+    fn check_energy_and_bonds(&mut self, before: f64) {
+        let m = self.positions.len().max(1) as f64;
+        let jump = (self.energy - before) / (self.params.fluid.kt() * m);
+        if jump.abs() > self.guards.energy_jump_warn {
+            self.warn(
+                2,
+                "energy",
+                format!(
+                    "the potential energy changed by {jump:+.3} kT per particle in one step \
+                     (guards.energy_jump_warn = {}): a bond broke or the step is too large",
+                    self.guards.energy_jump_warn
+                ),
+            );
+        }
+        let mut worst: Option<(f64, String)> = None;
+        for t in &self.terms {
+            if let Some((ratio, bond, [i, j])) = t.max_extension_ratio(&self.positions, &self.cell)
+            {
+                if ratio > self.guards.fene_warn && worst.as_ref().is_none_or(|w| ratio > w.0) {
+                    worst = Some((
+                        ratio,
+                        format!(
+                            "{} bond {bond} (particles {i} and {j}) is at {ratio:.4} of its \
+                             maximum extension (guards.fene_warn = {})",
+                            t.name(),
+                            self.guards.fene_warn
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some((_, msg)) = worst {
+            self.warn(1, "fene", msg);
+        }
+    }
+
+    fn warn(&mut self, kind_index: usize, kind: &'static str, message: String) {
+        self.warning_counts[kind_index] += 1;
+        if self.warning_counts[kind_index] <= WARNINGS_PER_KIND {
+            self.warnings.push(GuardWarning {
+                step: self.step,
+                time: self.time(),
+                kind,
+                message,
+            });
+        }
+    }
+
+    /// Replaces the guard thresholds.
+    pub fn set_guards(&mut self, guards: Guards) -> Result<(), SimError> {
+        guards.validate()?;
+        self.guards = guards;
+        Ok(())
+    }
+
+    /// Guard warnings since the last call (the first few of each kind; see
+    /// [`Simulation::warning_counts`]).
+    pub fn take_warnings(&mut self) -> Vec<GuardWarning> {
+        std::mem::take(&mut self.warnings)
+    }
+
+    /// How many times each guard fired: (step, fene, energy).
+    pub fn warning_counts(&self) -> [u64; 3] {
+        self.warning_counts
     }
 
     /// Breaks what the current positions break (irreversibly), drops the tuples that

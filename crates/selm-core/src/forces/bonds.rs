@@ -15,6 +15,9 @@ pub trait BondPotential: Send + Sync {
     fn eval(&self, r2: f64) -> Option<(f64, f64)>;
     /// The length that `BondStats::max_ratio` divides by.
     fn reference_length(&self) -> f64;
+    /// Whether the potential has a maximum extension (its reference length), which the
+    /// guards watch.
+    const LIMITED: bool = false;
     /// Whether a bond of length r breaks (irreversibly).
     fn breaks(&self, _r: f64) -> bool {
         false
@@ -66,6 +69,7 @@ pub struct Fene {
 
 impl BondPotential for Fene {
     const NAME: &'static str = "fene";
+    const LIMITED: bool = true;
     #[inline]
     fn eval(&self, r2: f64) -> Option<(f64, f64)> {
         let r02 = self.max_extension * self.max_extension;
@@ -256,6 +260,25 @@ impl<P: BondPotential> Force for Bonds<P> {
 
     fn has_virial(&self) -> bool {
         true
+    }
+
+    fn max_extension_ratio(
+        &self,
+        positions: &[Vec3],
+        cell: &Cell,
+    ) -> Option<(f64, usize, [usize; 2])> {
+        if !P::LIMITED {
+            return None;
+        }
+        let mut worst: Option<(f64, usize, [usize; 2])> = None;
+        for (b, [i, j], p) in self.active_bonds() {
+            let r = norm2(cell.separation(positions[i], positions[j])).sqrt();
+            let ratio = r / p.reference_length();
+            if worst.is_none_or(|w| ratio > w.0) {
+                worst = Some((ratio, b, [i, j]));
+            }
+        }
+        worst
     }
 
     fn break_tuples(&mut self, positions: &[Vec3], cell: &Cell, out: &mut Vec<BrokenTuple>) {

@@ -118,6 +118,15 @@ pub trait Force: Send + Sync {
     fn active_tuples(&self) -> usize {
         0
     }
+    /// The bond closest to its maximum extension, for terms that have one (FENE): its
+    /// length over r0, its index and particles.
+    fn max_extension_ratio(
+        &self,
+        _positions: &[Vec3],
+        _cell: &Cell,
+    ) -> Option<(f64, usize, [usize; 2])> {
+        None
+    }
     /// Which tuples are still active (the topology a checkpoint keeps); empty for terms
     /// whose topology cannot change.
     fn active_flags(&self) -> Vec<bool> {

@@ -1,0 +1,155 @@
+//! The per-step guard rails: a FENE bond near r0 and a large step are warned about with the
+//! bond or particle named, a step past the stop threshold ends the run cleanly, and an
+//! energy jump is reported.
+
+use selm_core::forces::{Bonds, ConstantForce, Fene, Force};
+use selm_core::{FluidParams, Grid, Guards, ShearProtocol, SimError, Simulation, SimulationParams};
+
+fn params(dt: f64) -> SimulationParams {
+    SimulationParams {
+        grid: Grid::new([8, 8, 8], 1.0),
+        fluid: FluidParams {
+            viscosity: 1.0,
+            density: 1.0,
+            temperature: 1.0 / selm_core::units::BOLTZMANN,
+            fluctuations: false,
+        },
+        dt,
+        seed: 1,
+        shear: ShearProtocol::None,
+    }
+}
+
+fn pulled(force: f64) -> Vec<Box<dyn Force>> {
+    vec![
+        Box::new(Bonds::new(
+            vec![[0, 1]],
+            Fene {
+                stiffness: 1.0,
+                max_extension: 2.0,
+            },
+        )),
+        Box::new(ConstantForce {
+            particles: vec![0],
+            force: [-force, 0.0, 0.0],
+        }),
+        Box::new(ConstantForce {
+            particles: vec![1],
+            force: [force, 0.0, 0.0],
+        }),
+    ]
+}
+
+#[test]
+fn a_fene_bond_near_r0_is_warned_about_with_its_particles() {
+    // a constant pull of 20 against the FENE spring: equilibrium at 0.995 r0
+    let mut sim = Simulation::new(
+        params(0.05),
+        vec![[3.0, 4.0, 4.0], [4.0, 4.0, 4.0]],
+        pulled(20.0),
+    )
+    .unwrap();
+    let mut seen = Vec::new();
+    for _ in 0..3000 {
+        sim.step().unwrap();
+        seen.extend(sim.take_warnings());
+    }
+    let fene: Vec<_> = seen.iter().filter(|w| w.kind == "fene").collect();
+    assert!(!fene.is_empty());
+    assert!(
+        fene[0].message.contains("bond 0 (particles 0 and 1)"),
+        "{}",
+        fene[0].message
+    );
+    // reported in full five times, counted after that
+    assert_eq!(fene.len(), 5);
+    assert!(sim.warning_counts()[1] > 5);
+}
+
+#[test]
+fn a_step_past_the_stop_threshold_ends_the_run_naming_the_particle() {
+    let mut sim = Simulation::new(
+        params(1.0),
+        vec![[3.0, 4.0, 4.0], [4.0, 4.0, 4.0]],
+        Vec::new(),
+    )
+    .unwrap();
+    sim.set_guards(Guards::default()).unwrap();
+    // a free pair kicked apart hard: one step moves them by several cells
+    let terms: Vec<Box<dyn Force>> = vec![
+        Box::new(ConstantForce {
+            particles: vec![0],
+            force: [-1000.0, 0.0, 0.0],
+        }),
+        Box::new(ConstantForce {
+            particles: vec![1],
+            force: [1000.0, 0.0, 0.0],
+        }),
+    ];
+    let mut sim2 =
+        Simulation::new(params(1.0), vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]], terms).unwrap();
+    let err = sim2.step().unwrap_err();
+    match &err {
+        SimError::Unstable {
+            particle, cells, ..
+        } => {
+            assert!(*particle <= 1);
+            assert!(*cells > 4.0);
+        }
+        e => panic!("unexpected {e}"),
+    }
+    assert!(
+        err.to_string().contains("past guards.step_stop = 4 dx"),
+        "{err}"
+    );
+    // the same with the stop switched off is only a warning
+    let mut terms2: Vec<Box<dyn Force>> = Vec::new();
+    for (p, f) in [(0, -1000.0), (1, 1000.0)] {
+        terms2.push(Box::new(ConstantForce {
+            particles: vec![p],
+            force: [f, 0.0, 0.0],
+        }));
+    }
+    let mut sim3 =
+        Simulation::new(params(1.0), vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]], terms2).unwrap();
+    sim3.set_guards(Guards {
+        step_stop: f64::INFINITY,
+        ..Guards::default()
+    })
+    .unwrap();
+    sim3.step().unwrap();
+    let w = sim3.take_warnings();
+    assert!(w
+        .iter()
+        .any(|w| w.kind == "step" && w.message.contains("dx in one step")));
+    // thresholds are checked
+    assert!(sim
+        .set_guards(Guards {
+            step_stop: 0.1,
+            ..Guards::default()
+        })
+        .is_err());
+    assert!(sim
+        .set_guards(Guards {
+            fene_warn: f64::NAN,
+            ..Guards::default()
+        })
+        .is_err());
+}
+
+#[test]
+fn an_energy_jump_is_reported() {
+    // a FENE dimer released from 0.99 r0 relaxes in a few steps: a jump of many kT
+    let fene: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(
+        vec![[0, 1]],
+        Fene {
+            stiffness: 10.0,
+            max_extension: 2.0,
+        },
+    ))];
+    let mut sim =
+        Simulation::new(params(0.01), vec![[3.0, 4.0, 4.0], [4.98, 4.0, 4.0]], fene).unwrap();
+    sim.step().unwrap();
+    let w = sim.take_warnings();
+    assert!(w.iter().any(|w| w.kind == "energy"), "{w:?}");
+}
