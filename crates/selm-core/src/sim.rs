@@ -266,7 +266,7 @@ impl Guards {
             ("guards.fene_warn", self.fene_warn),
             ("guards.energy_jump_warn", self.energy_jump_warn),
         ] {
-            if !(v > 0.0) || v.is_nan() {
+            if v.is_nan() || v <= 0.0 {
                 return Err(SimError::Param {
                     field,
                     value: v.to_string(),
