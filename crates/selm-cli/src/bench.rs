@@ -38,6 +38,10 @@ pub struct Args {
     /// Steady shear rate [1/ns]; also times the unsheared run and reports the overhead.
     #[arg(long)]
     shear_rate: Option<f64>,
+    /// Also measure the cost of the guard rails (against a run with them off, same process)
+    /// and of writing one checkpoint.
+    #[arg(long)]
+    overheads: bool,
     /// One JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -153,9 +157,51 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             Simulation::new(*p, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
         })
         .collect::<Result<Vec<_>>>()?;
-    let timed = time_steps(&mut sims, steps, if runs.len() > 1 { 8 } else { 1 })?;
+    if a.overheads {
+        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
+        let mut off =
+            Simulation::new(params, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let inf = f64::INFINITY;
+        off.set_guards(selm_core::Guards {
+            step_warn: inf,
+            step_stop: inf,
+            fene_warn: inf,
+            energy_jump_warn: inf,
+        })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        sims.push(off);
+    }
+    let blocks = if sims.len() > 1 { 8 } else { 1 };
+    let timed = time_steps(&mut sims, steps, blocks)?;
+    let overheads = if a.overheads {
+        let guards_off = timed.last().expect("timed").0;
+        let dir = std::env::temp_dir().join(format!("selm-bench-ckpt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        let mut t_ck = Vec::new();
+        let mut bytes = 0;
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            crate::checkpoint::Checkpoint {
+                case_hash: "bench".into(),
+                state: sims[0].state(),
+                offsets: Default::default(),
+                analysis: None,
+            }
+            .write(&dir)?;
+            t_ck.push(t0.elapsed().as_secs_f64());
+            bytes = std::fs::metadata(dir.join(crate::checkpoint::FILE))?.len();
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+        Some((guards_off, median(&mut t_ck), bytes))
+    } else {
+        None
+    };
     let (step_median, breakdown) = timed[0].clone();
-    let sheared = timed.get(1).cloned();
+    let sheared = if a.shear_rate.is_some() {
+        timed.get(1).cloned()
+    } else {
+        None
+    };
     // FFT floor: 3 r2c + 3 c2r on the same mesh
     let fft = Fft3::new(grid);
     let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
@@ -198,6 +244,15 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             "breakdown": bd,
         });
         let mut v = v;
+        if let Some((off, ck, bytes)) = overheads {
+            v["overheads"] = serde_json::json!({
+                "guards_off_step_seconds": off,
+                "guards_overhead": step_median / off - 1.0,
+                "checkpoint_seconds": ck,
+                "checkpoint_bytes": bytes,
+                "checkpoint_overhead_per_step_at_every_1000": ck / 1000.0 / step_median,
+            });
+        }
         if let Some((t, bds)) = &sheared {
             let bds: serde_json::Map<String, serde_json::Value> = bds
                 .iter()
@@ -226,6 +281,19 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         println!("  breakdown (mean per step):");
         for (k, v) in &breakdown {
             println!("    {:<14} {:>10.4} ms", k, 1e3 * v);
+        }
+        if let Some((off, ck, bytes)) = overheads {
+            println!(
+                "  guard rails: {:+.2} % per step (step with guards off {:.4} ms, same process)",
+                100.0 * (step_median / off - 1.0),
+                1e3 * off
+            );
+            println!(
+                "  one checkpoint: {:.3} ms, {} bytes ({:.4} % of a step's time per step at every = 1000)",
+                1e3 * ck,
+                bytes,
+                100.0 * ck / 1000.0 / step_median
+            );
         }
         if let Some((t, bds)) = &sheared {
             println!(

@@ -446,6 +446,28 @@ fn bench_reports_step_floor_ratio_and_breakdown() {
     ] {
         assert!(v["breakdown"][s].is_number(), "{s}");
     }
+    // with shear and the overheads: both measured in the same process
+    let o = selm()
+        .args([
+            "bench",
+            "--cells",
+            "12",
+            "--particles",
+            "10",
+            "--steps",
+            "16",
+            "--json",
+            "--shear-rate",
+            "1e-3",
+            "--overheads",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["shear"]["step_seconds"].as_f64().unwrap() > 0.0);
+    assert!(v["overheads"]["guards_off_step_seconds"].as_f64().unwrap() > 0.0);
+    assert!(v["overheads"]["checkpoint_bytes"].as_u64().unwrap() > 100);
 }
 
 const SHEARED: &str = r#"

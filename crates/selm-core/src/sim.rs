@@ -596,6 +596,9 @@ impl Simulation {
                 ),
             );
         }
+        if self.guards.fene_warn.is_infinite() {
+            return;
+        }
         let mut worst: Option<(f64, String)> = None;
         for t in &self.terms {
             if let Some((ratio, bond, [i, j])) = t.max_extension_ratio(&self.positions, &self.cell)
