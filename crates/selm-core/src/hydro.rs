@@ -1,21 +1,27 @@
-//! The quasi-steady hydrodynamic solver of Regime II (paper sec. 7): spread, forward FFT,
-//! fused Stokes solve and noise in Fourier space, inverse FFT, interpolate. It gives the
-//! particle displacement a H F + R xi with H = Gamma P (mu lam)^-1 P Lambda (eq. 7.3/7.15) and
-//! R xi of covariance 2 k_B T dt H (eqs. 7.10, 7.14) in O(N log N + M). The integrator and the
-//! `mobility` tool both go through [`QuasiSteady::solve`], so what the tool reports is what
-//! the dynamics uses.
+//! The hydrodynamic solvers on one mesh: spread, forward FFT, a pass over the Fourier modes,
+//! inverse FFT, interpolate.
+//! - [`QuasiSteady`] (Regime II, paper sec. 7): the displacement a H F + R xi with
+//!   H = Gamma P (mu lam)^-1 P Lambda (eq. 7.3/7.15) and R xi of covariance 2 k_B T dt H
+//!   (eqs. 7.10, 7.14), in O(N log N + M). The integrator and the `mobility` tool both go
+//!   through [`QuasiSteady::solve`], so what the tool reports is what the dynamics uses.
+//! - [`TimeDependent`] (Regime I, paper secs. 5-6, notes sec. 5): the fluid velocity is a
+//!   state kept in Fourier space, advanced exactly per mode with the particle forcing and
+//!   the thermal noise ([`Stokes::advance_unsteady`]); particles move by the interpolated
+//!   time integral of the velocity over the step.
+//! Both share the mesh pipeline ([`Mesh`]): one model, two regimes.
 
 use crate::coupling::Coupling;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Peskin4;
 use crate::mesh::{Fft3, Grid};
+use crate::noise::Streams;
 use crate::shear::ShearFrame;
 use crate::stokes::{NoiseDraw, Stokes};
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;
 
 /// Buffers, plans and operators of one mesh.
-pub struct QuasiSteady {
+pub struct Mesh {
     grid: Grid,
     fft: Fft3,
     stokes: Stokes,
@@ -24,10 +30,10 @@ pub struct QuasiSteady {
     spec: [Vec<Complex64>; 3],
 }
 
-impl QuasiSteady {
-    pub fn new(grid: Grid, viscosity: f64) -> Self {
+impl Mesh {
+    fn new(grid: Grid, viscosity: f64) -> Self {
         let z = Complex64::new(0.0, 0.0);
-        QuasiSteady {
+        Mesh {
             grid,
             fft: Fft3::new(grid),
             stokes: Stokes::new(grid, viscosity),
@@ -37,11 +43,55 @@ impl QuasiSteady {
         }
     }
 
+    /// Stencils at the positions; with forces, spread them and transform (into `spec`).
+    fn forward(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        timers: &mut StageTimers,
+    ) {
+        timers.time(Stage::Spread, || self.coupling.update(positions, cell));
+        if let Some(f) = forces {
+            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
+            timers.time(Stage::FftForward, || {
+                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+                    self.fft.forward(r, s);
+                }
+            });
+        }
+    }
+
+    /// Inverse transform of `spec` and interpolation at the stencils.
+    fn backward(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
+        timers.time(Stage::FftInverse, || {
+            for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
+                self.fft.inverse(s, r);
+            }
+        });
+        timers.time(Stage::Interpolate, || {
+            self.coupling.interpolate(&self.real, out)
+        });
+    }
+}
+
+/// Regime II.
+pub struct QuasiSteady {
+    mesh: Mesh,
+}
+
+impl QuasiSteady {
+    pub fn new(grid: Grid, viscosity: f64) -> Self {
+        QuasiSteady {
+            mesh: Mesh::new(grid, viscosity),
+        }
+    }
+
     pub fn grid(&self) -> Grid {
-        self.grid
+        self.mesh.grid
     }
     pub fn stokes(&self) -> &Stokes {
-        &self.stokes
+        &self.mesh.stokes
     }
 
     /// out_j = a (H F)_j + noise_j for particles at `positions` in the frame of `cell`.
@@ -57,28 +107,14 @@ impl QuasiSteady {
         out: &mut [Vec3],
         timers: &mut StageTimers,
     ) {
-        let n = self.grid.len() as f64;
-        timers.time(Stage::Spread, || self.coupling.update(positions, cell));
-        if let Some(f) = forces {
-            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
-            timers.time(Stage::FftForward, || {
-                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-                    self.fft.forward(r, s);
-                }
-            });
-        }
+        let n = self.mesh.grid.len() as f64;
+        self.mesh.forward(positions, cell, forces, timers);
+        let m = &mut self.mesh;
         timers.time(Stage::SolveNoise, || {
-            self.stokes
-                .solve_fused(&mut self.spec, cell.strain, a / n, forces.is_some(), noise)
+            m.stokes
+                .solve_fused(&mut m.spec, cell.strain, a / n, forces.is_some(), noise)
         });
-        timers.time(Stage::FftInverse, || {
-            for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
-                self.fft.inverse(s, r);
-            }
-        });
-        timers.time(Stage::Interpolate, || {
-            self.coupling.interpolate(&self.real, out)
-        });
+        self.mesh.backward(out, timers);
     }
 
     /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column through
@@ -107,13 +143,131 @@ impl QuasiSteady {
     /// Re-indexes the field of the last solve after a remap by `shift` images, so that
     /// [`QuasiSteady::field`] stays in the current frame (exact: a permutation).
     pub fn reindex_field(&mut self, frame: &ShearFrame, shift: i64) {
-        for r in self.real.iter_mut() {
-            frame.reindex_real(self.grid, r, shift);
+        for r in self.mesh.real.iter_mut() {
+            frame.reindex_real(self.mesh.grid, r, shift);
         }
     }
 
     /// The mesh velocity field of the last solve (three components, m1 fastest).
     pub fn field(&self) -> &[Vec<f64>; 3] {
-        &self.real
+        &self.mesh.real
+    }
+}
+
+/// Regime I: the fluid velocity as a state (unnormalised Fourier coefficients).
+pub struct TimeDependent {
+    mesh: Mesh,
+    density: f64,
+    /// Whether the mean flow (n = 0) takes the net force (else it is held at zero).
+    keep_mean: bool,
+    state: [Vec<Complex64>; 3],
+    scratch: Vec<Complex64>,
+}
+
+impl TimeDependent {
+    /// A fluid at rest. `keep_mean`: a net force accelerates the mean flow (momentum is
+    /// kept); otherwise the mean flow is held at zero (the periodic back-flow).
+    pub fn new(grid: Grid, viscosity: f64, density: f64, keep_mean: bool) -> Self {
+        let z = Complex64::new(0.0, 0.0);
+        TimeDependent {
+            mesh: Mesh::new(grid, viscosity),
+            density,
+            keep_mean,
+            state: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
+            scratch: Vec::new(),
+        }
+    }
+
+    pub fn grid(&self) -> Grid {
+        self.mesh.grid
+    }
+
+    /// Advances the fluid one step and writes each particle's displacement (the
+    /// interpolated time integral of the velocity over the step) into `out`. `noise`:
+    /// (streams, step, k_B T).
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        dt: f64,
+        noise: Option<(Streams, u64, f64)>,
+        out: &mut [Vec3],
+        timers: &mut StageTimers,
+    ) {
+        let g = self.mesh.grid;
+        self.mesh.forward(positions, cell, forces, timers);
+        let s2_scale = g.len() as f64 / (self.density * g.cell_volume());
+        let noise = noise.map(|(st, step, kt)| (st, step, kt * s2_scale));
+        let (m, state, rho, keep) = (&mut self.mesh, &mut self.state, self.density, self.keep_mean);
+        timers.time(Stage::SolveNoise, || {
+            m.stokes.advance_unsteady(
+                state,
+                &mut m.spec,
+                cell.strain,
+                dt,
+                rho,
+                forces.is_some(),
+                keep,
+                noise,
+            )
+        });
+        self.mesh.backward(out, timers);
+    }
+
+    /// After a remap by `shift` images, the velocity state re-indexed to the new frame
+    /// (exact: a permutation of modes, notes sec. 2).
+    pub fn remap(&mut self, frame: &ShearFrame, shift: i64) {
+        for s in self.state.iter_mut() {
+            frame.reindex_spectrum(self.mesh.grid, s, shift, &mut self.scratch);
+        }
+    }
+
+    /// The velocity state: unnormalised transforms of the three components (half
+    /// spectrum, k1 fastest).
+    pub fn state(&self) -> &[Vec<Complex64>; 3] {
+        &self.state
+    }
+    pub fn state_mut(&mut self) -> &mut [Vec<Complex64>; 3] {
+        &mut self.state
+    }
+
+    /// Kinetic energy (rho dx^3 / 2) sum_m |w_m|^2 by Parseval over the half spectrum.
+    pub fn kinetic_energy(&self) -> f64 {
+        let g = self.mesh.grid;
+        let n1 = g.n[0];
+        let nh = g.n1_half();
+        let mut sum = 0.0;
+        for comp in &self.state {
+            for (idx, v) in comp.iter().enumerate() {
+                let k1 = idx % nh;
+                let weight = if k1 == 0 || (n1 % 2 == 0 && k1 == n1 / 2) {
+                    1.0
+                } else {
+                    2.0
+                };
+                sum += weight * v.norm_sqr();
+            }
+        }
+        0.5 * self.density * g.cell_volume() * sum / g.len() as f64
+    }
+
+    /// Total fluid momentum rho dx^3 sum_m w_m (the n = 0 mode).
+    pub fn momentum(&self) -> Vec3 {
+        let g = self.mesh.grid;
+        std::array::from_fn(|j| self.density * g.cell_volume() * self.state[j][0].re)
+    }
+
+    /// The mesh velocity field (three components, m1 fastest) [nm/ns].
+    pub fn velocity_field(&mut self) -> [Vec<f64>; 3] {
+        let g = self.mesh.grid;
+        let inv_n = 1.0 / g.len() as f64;
+        let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.len()]);
+        for (s, o) in self.state.iter().zip(out.iter_mut()) {
+            let mut tmp: Vec<Complex64> = s.iter().map(|v| v * inv_n).collect();
+            self.mesh.fft.inverse(&mut tmp, o);
+        }
+        out
     }
 }

@@ -330,6 +330,170 @@ impl Stokes {
             });
     }
 
+    /// Regime I (paper secs. 5-6; PHYSICS-NOTES sec. 5), one step of every fluid mode with
+    /// the symbols frozen at `strain`: rho dw/dt = P(-mu lam w + f) + noise, an
+    /// Ornstein-Uhlenbeck process per mode, advanced exactly. With a = mu lam / rho and
+    /// x = a dt, the state w (unnormalised transform of the mesh velocity) and its time
+    /// integral over the step, I (the displacement field, written into `spec` divided by N
+    /// for the unnormalised inverse FFT), are drawn jointly:
+    ///   w' = e^-x w + dt phi1(x) P f/rho + L11 g1,
+    ///   I  = dt phi1(x) w + dt^2 phi2(x) P f/rho + L21 g1 + L22 g2,
+    /// phi1 = (1 - e^-x)/x, phi2 = (x - 1 + e^-x)/x^2, g1, g2 independent with covariance
+    /// s2 P, s2 = N k_B T/(rho dx^3) (the equilibrium covariance of one unnormalised mode),
+    /// and (L11, L21, L22) the Cholesky factor of
+    ///   Var w' = s2 (1 - e^-2x), Cov(w', I) = s2 dt x phi1^2,
+    ///   Var I = 2 s2 dt^2 psi(x), psi = (x - 2 (1 - e^-x) + (1 - e^-2x)/2)/x^2.
+    /// Exact for any dt at frozen particle positions; for x >> 1 the displacement tends to
+    /// that of Regime II (dt P f/(mu lam) and variance 2 k_B T dt/(mu lam dx^3) per mode).
+    /// The mode n = 0 has no viscous term and no noise: with `keep_mean` it takes the net
+    /// force, w0' = w0 + dt f0/rho (total momentum changes only by the applied force);
+    /// without, it is zero (the back-flow of the periodic solution, as in Regime II).
+    /// Random numbers: g1 and g2 come from the streams of Regime II's noise at the keys
+    /// (2 step) and (2 step + 1), with the same Hermitian pairing.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance_unsteady(
+        &mut self,
+        state: &mut [Vec<Complex64>; 3],
+        spec: &mut [Vec<Complex64>; 3],
+        strain: f64,
+        dt: f64,
+        density: f64,
+        forced: bool,
+        keep_mean: bool,
+        noise: Option<(Streams, u64, f64)>,
+    ) {
+        let cached = self.refresh_cache(strain);
+        let this = &*self;
+        let mu = self.viscosity;
+        let [n1, n2, _] = self.grid.n;
+        let nh = self.grid.n1_half();
+        let plane = nh * n2;
+        let n_total = self.grid.len() as f64;
+        let inv_n = 1.0 / n_total;
+        let row_key_base = self.grid.spectrum_len() as u64;
+        let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
+        let draws = noise.map(|(streams, step, s2)| {
+            (
+                NoiseDraw {
+                    streams,
+                    step: 2 * step,
+                    amplitude: 1.0,
+                },
+                NoiseDraw {
+                    streams,
+                    step: 2 * step + 1,
+                    amplitude: 1.0,
+                },
+                s2.sqrt(),
+            )
+        });
+        let [wx, wy, wz] = state;
+        let [sx, sy, sz] = spec;
+        wx.par_chunks_mut(plane)
+            .zip(wy.par_chunks_mut(plane))
+            .zip(wz.par_chunks_mut(plane))
+            .zip(sx.par_chunks_mut(plane))
+            .zip(sy.par_chunks_mut(plane))
+            .zip(sz.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(k3, (((((wx, wy), wz), px), py), pz))| {
+                let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
+                for k2 in 0..n2 {
+                    let row = row_key_base + (k2 + n2 * k3) as u64;
+                    let mut rows = draws.map(|(d1, d2, _)| {
+                        (
+                            d1.streams.rng(Purpose::FluidNoise, d1.step, row),
+                            d2.streams.rng(Purpose::FluidNoise, d2.step, row),
+                        )
+                    });
+                    for k1 in 0..nh {
+                        let i = k1 + nh * k2;
+                        let w = [wx[i], wy[i], wz[i]];
+                        let f = if forced {
+                            [px[i], py[i], pz[i]]
+                        } else {
+                            [Complex64::new(0.0, 0.0); 3]
+                        };
+                        if k1 == 0 && k2 == 0 && k3 == 0 && !keep_mean {
+                            // the periodic solution's back-flow: the mean is set by the frame
+                            let z = Complex64::new(0.0, 0.0);
+                            [px[i], py[i], pz[i]] = [z; 3];
+                            [wx[i], wy[i], wz[i]] = [z; 3];
+                            continue;
+                        }
+                        if k1 == 0 && k2 == 0 && k3 == 0 {
+                            // n = 0: free acceleration by the net force (no noise, no decay)
+                            let acc: [Complex64; 3] = std::array::from_fn(|j| f[j] * (dt / density));
+                            let disp: [Complex64; 3] =
+                                std::array::from_fn(|j| (w[j] * dt + acc[j] * (0.5 * dt)) * inv_n);
+                            [px[i], py[i], pz[i]] = disp;
+                            [wx[i], wy[i], wz[i]] = [w[0] + acc[0], w[1] + acc[1], w[2] + acc[2]];
+                            continue;
+                        }
+                        let mf = match cache {
+                            Some(c) => c[i],
+                            None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
+                        };
+                        let d = mf.d;
+                        // P f / rho
+                        let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
+                        let pf: [Complex64; 3] =
+                            std::array::from_fn(|j| (f[j] - proj * d[j]) / density);
+                        let a = 1.0 / (mf.inv_mu_lam * density);
+                        let x = a * dt;
+                        let e = (-x).exp();
+                        let one_minus_e = -(-x).exp_m1();
+                        let phi1 = if x > 1e-8 { one_minus_e / x } else { 1.0 - 0.5 * x };
+                        let phi2 = if x > 1e-3 {
+                            (x - one_minus_e) / (x * x)
+                        } else {
+                            0.5 - x / 6.0 + x * x / 24.0
+                        };
+                        let mut wn: [Complex64; 3] =
+                            std::array::from_fn(|j| w[j] * e + pf[j] * (dt * phi1));
+                        let mut dn: [Complex64; 3] =
+                            std::array::from_fn(|j| w[j] * (dt * phi1) + pf[j] * (dt * dt * phi2));
+                        if let Some((d1, d2, s)) = draws {
+                            let one_minus_e2 = -(-2.0 * x).exp_m1();
+                            let psi = if x > 1e-3 {
+                                (x - 2.0 * one_minus_e + 0.5 * one_minus_e2) / (x * x)
+                            } else {
+                                x / 3.0 - x * x / 4.0 + 7.0 * x * x * x / 60.0
+                            };
+                            let l11 = s * one_minus_e2.sqrt();
+                            let cov = s * s * dt * x * phi1 * phi1;
+                            let l21 = if l11 > 0.0 { cov / l11 } else { 0.0 };
+                            let l22 = (2.0 * s * s * dt * dt * psi - l21 * l21).max(0.0).sqrt();
+                            // unit-covariance (P) plane draws: Regime II's draws times sqrt(mu lam)
+                            let root = (1.0 / mf.inv_mu_lam).sqrt();
+                            let (g1, g2) = if k1 == 0 || Some(k1) == nyquist1 {
+                                (
+                                    this.paired_noise([k1, k2, k3], strain, d1),
+                                    this.paired_noise([k1, k2, k3], strain, d2),
+                                )
+                            } else {
+                                let (r1, r2) = rows.as_mut().expect("row streams exist with noise");
+                                (
+                                    mf.noise(1.0, || r1.normal()),
+                                    mf.noise(1.0, || r2.normal()),
+                                )
+                            };
+                            for j in 0..3 {
+                                wn[j] += g1[j] * (root * l11);
+                                dn[j] += g1[j] * (root * l21) + g2[j] * (root * l22);
+                            }
+                        }
+                        wx[i] = wn[0];
+                        wy[i] = wn[1];
+                        wz[i] = wn[2];
+                        px[i] = dn[0] * inv_n;
+                        py[i] = dn[1] * inv_n;
+                        pz[i] = dn[2] * inv_n;
+                    }
+                }
+            });
+    }
+
     /// Noise of a mode in a plane k1 = 0 or N1/2, where the mode and its partner
     /// (k1, -k2, -k3) are both stored: the pair shares one draw, keyed by the lower flat index,
     /// and the member with the higher index takes the complex conjugate. Self-conjugate modes
