@@ -410,6 +410,7 @@ pub struct Built {
     /// Steps between checkpoints (0: only at the end).
     pub checkpoint_every: u64,
     pub guards: selm_core::Guards,
+    pub regime: selm_core::Regime,
     /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
     pub analysis_transient: Option<f64>,
     /// Species label per particle (for the trajectory).
@@ -747,26 +748,46 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         f.temperature,
         "give T [K]; to switch thermal noise off set fluid.fluctuations = false",
     )?;
-    let backflow = match f.net_force.as_str() {
-        "error" => false,
-        "backflow" => true,
+    // integrator
+    let time_dependent = match case.integrator.kind.as_str() {
+        "euler_maruyama" => false,
+        "time_dependent" => true,
         other => {
             return err(
-                "fluid.net_force",
-                format!("\"{other}\" is not known; use \"error\" or \"backflow\""),
+                "integrator.type",
+                format!(
+                    "\"{other}\" is not available; supported: \"euler_maruyama\" (quasi-steady \
+                     Stokes, Regime II) and \"time_dependent\" (fluctuating Stokes with the fluid \
+                     velocity as a state, Regime I)"
+                ),
             )
         }
     };
-    // integrator
-    if case.integrator.kind != "euler_maruyama" {
-        return err(
-            "integrator.type",
-            format!(
-                "\"{}\" is not available; supported: \"euler_maruyama\" (quasi-steady Stokes, Regime II)",
-                case.integrator.kind
-            ),
-        );
-    }
+    let (backflow, keep_mean) = match f.net_force.as_str() {
+        "error" => (false, false),
+        "backflow" => (true, false),
+        "accelerate" if time_dependent => (true, true),
+        "accelerate" => {
+            return err(
+                "fluid.net_force",
+                "\"accelerate\" needs integrator.type = \"time_dependent\" (Regime II has no \
+                 fluid momentum to accelerate); use \"backflow\"",
+            )
+        }
+        other => {
+            return err(
+                "fluid.net_force",
+                format!(
+                    "\"{other}\" is not known; use \"error\", \"backflow\" or (Regime I) \"accelerate\""
+                ),
+            )
+        }
+    };
+    let regime = if time_dependent {
+        selm_core::Regime::TimeDependent { keep_mean }
+    } else {
+        selm_core::Regime::QuasiSteady
+    };
     positive(
         "integrator.dt",
         case.integrator.dt,
@@ -1478,6 +1499,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         stress_every: case.output.stress_every as u64,
         checkpoint_every,
         guards,
+        regime,
         analysis_transient,
         species,
         warnings,

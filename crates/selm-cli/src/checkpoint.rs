@@ -4,7 +4,8 @@
 //! What one holds: the format and its version; the hash of the case it belongs to (the case
 //! as read, overrides and seed included, `integrator.steps` left out so that a finished run
 //! can be extended); the simulation state (`selm_core::SimState`: step, wrapped and
-//! unwrapped positions, remap state, topology after bond breaking); the byte length of every
+//! unwrapped positions, remap state, topology after bond breaking, the fluid's velocity
+//! state in Regime I); the byte length of every
 //! output file at that step (a record boundary); and the samples the `[analysis]` holds. The
 //! random streams are counter-based, keyed by the step, so the step is their position.
 //! Floats are stored as their bit patterns, so nothing is rounded.
@@ -116,6 +117,7 @@ impl Checkpoint {
             "remaps": s.remaps,
             "topology": s.topology,
             "broken": s.broken,
+            "fluid": bits(&s.fluid),
             "offsets": self.offsets,
             "analysis": self.analysis.as_ref().map(|(t, st, ex)| json!({
                 "time": bits(t), "stress": six_bits(st), "extension": six_bits(ex)
@@ -198,6 +200,10 @@ impl Checkpoint {
                 broken: v["broken"]
                     .as_u64()
                     .context("checkpoint: no broken count")?,
+                fluid: match &v["fluid"] {
+                    Value::Null => Vec::new(),
+                    f => floats(f, "fluid state")?,
+                },
             },
             offsets,
             analysis,
@@ -224,6 +230,7 @@ mod tests {
                 remaps: 7,
                 topology: vec![vec![], vec![true, false]],
                 broken: 1,
+                fluid: vec![0.25, -1e-300],
             },
             offsets: [("thermo.csv".to_string(), 123u64)].into(),
             analysis: Some((

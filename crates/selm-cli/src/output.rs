@@ -29,7 +29,8 @@ pub fn prepare_dir(dir: &Path) -> Result<()> {
 }
 
 pub const THERMO_HEADER: &str = "step,time,strain,shear_rate,frame_strain,remaps,\
-potential_energy,energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd";
+potential_energy,energy_per_particle_kT,bonds,mean_bond_length_sq,max_bond_ratio,msd,\
+fluid_kinetic_energy";
 
 /// Opens an output file: new (truncated) when `resume_at` is `None`; otherwise the existing
 /// file cut back to `resume_at` bytes, the record boundary a checkpoint saw (whatever a
@@ -86,7 +87,7 @@ impl Thermo {
     pub fn write(&mut self, o: &Observables) -> Result<()> {
         writeln!(
             self.w,
-            "{},{:.10e},{:.15e},{:.10e},{:.15e},{},{:.10e},{:.10e},{},{:.10e},{:.10e},{:.10e}",
+            "{},{:.10e},{:.15e},{:.10e},{:.15e},{},{:.10e},{:.10e},{},{:.10e},{:.10e},{:.10e},{:.10e}",
             o.step,
             o.time,
             o.strain,
@@ -98,7 +99,8 @@ impl Thermo {
             o.bonds.count,
             o.bonds.mean_length_sq,
             o.bonds.max_ratio,
-            o.msd
+            o.msd,
+            o.fluid_kinetic_energy
         )?;
         self.w.flush()?;
         Ok(())
@@ -194,6 +196,7 @@ pub fn observables_json(o: &Observables) -> serde_json::Value {
         "msd": o.msd,
         "extension_moments": o.extension,
         "broken_tuples": o.broken,
+        "fluid_kinetic_energy": o.fluid_kinetic_energy,
     })
 }
 

@@ -220,7 +220,7 @@ pub fn run_with(
         .map(|t| Analysis::new(built.params.shear, t));
     let species = built.species.clone();
     let m = built.positions.len();
-    let mut sim = Simulation::new(built.params, built.positions, built.terms)
+    let mut sim = Simulation::with_regime(built.params, built.positions, built.terms, built.regime)
         .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     sim.set_guards(built.guards)
         .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;

@@ -8,6 +8,7 @@
 //!   state kept in Fourier space, advanced exactly per mode with the particle forcing and
 //!   the thermal noise ([`Stokes::advance_unsteady`]); particles move by the interpolated
 //!   time integral of the velocity over the step.
+//!
 //! Both share the mesh pipeline ([`Mesh`]): one model, two regimes.
 
 use crate::coupling::Coupling;
@@ -200,7 +201,12 @@ impl TimeDependent {
         self.mesh.forward(positions, cell, forces, timers);
         let s2_scale = g.len() as f64 / (self.density * g.cell_volume());
         let noise = noise.map(|(st, step, kt)| (st, step, kt * s2_scale));
-        let (m, state, rho, keep) = (&mut self.mesh, &mut self.state, self.density, self.keep_mean);
+        let (m, state, rho, keep) = (
+            &mut self.mesh,
+            &mut self.state,
+            self.density,
+            self.keep_mean,
+        );
         timers.time(Stage::SolveNoise, || {
             m.stokes.advance_unsteady(
                 state,
@@ -214,6 +220,11 @@ impl TimeDependent {
             )
         });
         self.mesh.backward(out, timers);
+    }
+
+    /// The displacement field of the last step (m1 fastest) [nm].
+    pub fn field(&self) -> &[Vec<f64>; 3] {
+        &self.mesh.real
     }
 
     /// After a remap by `shift` images, the velocity state re-indexed to the new frame
@@ -242,7 +253,7 @@ impl TimeDependent {
         for comp in &self.state {
             for (idx, v) in comp.iter().enumerate() {
                 let k1 = idx % nh;
-                let weight = if k1 == 0 || (n1 % 2 == 0 && k1 == n1 / 2) {
+                let weight = if k1 == 0 || (n1.is_multiple_of(2) && k1 == n1 / 2) {
                     1.0
                 } else {
                     2.0

@@ -29,6 +29,6 @@ pub use hydro::QuasiSteady;
 pub use mesh::Grid;
 pub use shear::{ShearFrame, ShearProtocol};
 pub use sim::{
-    FluidParams, GuardWarning, Guards, Observables, SimError, SimState, Simulation,
+    FluidParams, GuardWarning, Guards, Observables, Regime, SimError, SimState, Simulation,
     SimulationParams, TopologyEvent,
 };

@@ -22,7 +22,7 @@
 
 use crate::forces::{BondStats, BrokenTuple, Force, ForceError, Mat3};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
-use crate::hydro::QuasiSteady;
+use crate::hydro::{QuasiSteady, TimeDependent};
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::shear::{ShearFrame, ShearProtocol};
@@ -207,6 +207,8 @@ pub struct Observables {
     pub extension: Mat3,
     /// Tuples broken so far.
     pub broken: u64,
+    /// Kinetic energy of the fluid (Regime I; 0 in Regime II) [amu nm^2 ns^-2].
+    pub fluid_kinetic_energy: f64,
 }
 
 /// Everything the dynamical state holds besides what the parameters and the initial
@@ -227,6 +229,9 @@ pub struct SimState {
     pub topology: Vec<Vec<bool>>,
     /// Tuples broken so far.
     pub broken: u64,
+    /// Regime I: the fluid's velocity state, (re, im) of the three component spectra in
+    /// turn; empty in Regime II.
+    pub fluid: Vec<f64>,
 }
 
 /// Per-step checks that cost almost nothing (they ride on passes the step makes anyway,
@@ -298,6 +303,24 @@ pub struct GuardWarning {
 /// Warnings of each kind reported in full; the rest are counted.
 const WARNINGS_PER_KIND: u64 = 5;
 
+/// The hydrodynamic regime of a run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Regime {
+    /// Regime II: quasi-steady Stokes (paper sec. 7).
+    #[default]
+    QuasiSteady,
+    /// Regime I: time-dependent fluctuating Stokes with the fluid velocity as a state
+    /// (paper secs. 5-6). `keep_mean`: a net force accelerates the mean flow (otherwise the
+    /// mean is held at zero, the periodic back-flow).
+    TimeDependent { keep_mean: bool },
+}
+
+/// The solver of the regime.
+enum Hydro {
+    QuasiSteady(QuasiSteady),
+    TimeDependent(TimeDependent),
+}
+
 /// A change of topology: a tuple left its term.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TopologyEvent {
@@ -312,7 +335,7 @@ pub struct Simulation {
     cell: Cell,
     /// Remap bookkeeping; `None` without shear.
     frame: Option<ShearFrame>,
-    solver: QuasiSteady,
+    solver: Hydro,
     streams: Streams,
     positions: Vec<Vec3>,
     /// Unwrapped start positions: the initial positions as given.
@@ -342,6 +365,16 @@ impl Simulation {
         params: SimulationParams,
         positions: Vec<Vec3>,
         terms: Vec<Box<dyn Force>>,
+    ) -> Result<Self, SimError> {
+        Self::with_regime(params, positions, terms, Regime::QuasiSteady)
+    }
+
+    /// As [`Simulation::new`], in the given hydrodynamic regime.
+    pub fn with_regime(
+        params: SimulationParams,
+        positions: Vec<Vec3>,
+        terms: Vec<Box<dyn Force>>,
+        regime: Regime,
     ) -> Result<Self, SimError> {
         params.validate()?;
         let frame = if params.shear.is_sheared() {
@@ -374,7 +407,17 @@ impl Simulation {
             params,
             cell,
             frame,
-            solver: QuasiSteady::new(params.grid, params.fluid.viscosity),
+            solver: match regime {
+                Regime::QuasiSteady => {
+                    Hydro::QuasiSteady(QuasiSteady::new(params.grid, params.fluid.viscosity))
+                }
+                Regime::TimeDependent { keep_mean } => Hydro::TimeDependent(TimeDependent::new(
+                    params.grid,
+                    params.fluid.viscosity,
+                    params.fluid.density,
+                    keep_mean,
+                )),
+            },
             streams: Streams::new(params.seed),
             origin,
             positions,
@@ -441,9 +484,43 @@ impl Simulation {
     pub fn reset_timers(&mut self) {
         self.timers.reset();
     }
-    /// The mesh velocity (displacement) field of the last step.
+    /// The mesh displacement field of the last step (m1 fastest) [nm]; over dt, the mesh
+    /// velocity averaged over the step.
     pub fn mesh_field(&self) -> &[Vec<f64>; 3] {
-        self.solver.field()
+        match &self.solver {
+            Hydro::QuasiSteady(qs) => qs.field(),
+            Hydro::TimeDependent(td) => td.field(),
+        }
+    }
+
+    /// The fluid velocity on the mesh now [nm/ns]: the state in Regime I; in Regime II the
+    /// last step's displacement field over dt (the velocity averaged over that step).
+    pub fn velocity_field(&mut self) -> [Vec<f64>; 3] {
+        let dt = self.params.dt;
+        match &mut self.solver {
+            Hydro::QuasiSteady(qs) => qs
+                .field()
+                .clone()
+                .map(|c| c.iter().map(|v| v / dt).collect()),
+            Hydro::TimeDependent(td) => td.velocity_field(),
+        }
+    }
+
+    /// Kinetic energy of the fluid's velocity field (Regime I; 0 in Regime II, where the
+    /// fluid carries no state) [amu nm^2 ns^-2].
+    pub fn fluid_kinetic_energy(&self) -> f64 {
+        match &self.solver {
+            Hydro::QuasiSteady(_) => 0.0,
+            Hydro::TimeDependent(td) => td.kinetic_energy(),
+        }
+    }
+
+    /// The Regime I solver, if this run has one (its state, spectrum, momentum).
+    pub fn time_dependent(&self) -> Option<&TimeDependent> {
+        match &self.solver {
+            Hydro::QuasiSteady(_) => None,
+            Hydro::TimeDependent(td) => Some(td),
+        }
     }
 
     fn compute_forces(&mut self) -> Result<(), SimError> {
@@ -480,15 +557,26 @@ impl Simulation {
         });
         let forced = !self.terms.is_empty();
         let forces = forced.then_some(&self.forces[..]);
-        self.solver.solve(
-            &self.positions,
-            &self.cell,
-            forces,
-            p.dt,
-            noise,
-            &mut self.delta,
-            &mut self.timers,
-        );
+        match &mut self.solver {
+            Hydro::QuasiSteady(qs) => qs.solve(
+                &self.positions,
+                &self.cell,
+                forces,
+                p.dt,
+                noise,
+                &mut self.delta,
+                &mut self.timers,
+            ),
+            Hydro::TimeDependent(td) => td.step(
+                &self.positions,
+                &self.cell,
+                forces,
+                p.dt,
+                noise.map(|nd| (nd.streams, nd.step, kt)),
+                &mut self.delta,
+                &mut self.timers,
+            ),
+        }
         let (step, time) = (self.step, self.time());
         // Background flow over the step at frozen x3: the exact strain increment (a closed
         // form at both ends, so a long run never accumulates rounded increments).
@@ -567,7 +655,10 @@ impl Simulation {
         self.cell = new_cell;
         if remap != 0 {
             if let Some(f) = &self.frame {
-                self.solver.reindex_field(f, remap);
+                match &mut self.solver {
+                    Hydro::QuasiSteady(qs) => qs.reindex_field(f, remap),
+                    Hydro::TimeDependent(td) => td.remap(f, remap),
+                }
             }
         }
         self.step += 1;
@@ -692,6 +783,14 @@ impl Simulation {
             remaps: self.frame.map_or(0, |f| f.remaps()),
             topology: self.terms.iter().map(|t| t.active_flags()).collect(),
             broken: self.broken_count,
+            fluid: match &self.solver {
+                Hydro::QuasiSteady(_) => Vec::new(),
+                Hydro::TimeDependent(td) => td
+                    .state()
+                    .iter()
+                    .flat_map(|c| c.iter().flat_map(|v| [v.re, v.im]))
+                    .collect(),
+            },
         }
     }
 
@@ -727,6 +826,21 @@ impl Simulation {
                     t.active_flags().len(),
                 ));
             }
+        }
+        if let Hydro::TimeDependent(td) = &mut self.solver {
+            let want = 6 * self.params.grid.spectrum_len();
+            if s.fluid.len() != want {
+                return Err(bad("fluid state", s.fluid.len(), want));
+            }
+            let per = want / 3;
+            for (c, comp) in td.state_mut().iter_mut().enumerate() {
+                for (k, v) in comp.iter_mut().enumerate() {
+                    let o = c * per + 2 * k;
+                    *v = rustfft::num_complex::Complex64::new(s.fluid[o], s.fluid[o + 1]);
+                }
+            }
+        } else if !s.fluid.is_empty() {
+            return Err(bad("fluid state", s.fluid.len(), 0));
         }
         self.step = s.step;
         self.positions = s.positions;
@@ -799,6 +913,7 @@ impl Simulation {
             msd,
             extension,
             broken: self.broken_count,
+            fluid_kinetic_energy: self.fluid_kinetic_energy(),
         }
     }
 }

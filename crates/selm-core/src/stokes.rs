@@ -423,7 +423,8 @@ impl Stokes {
                         }
                         if k1 == 0 && k2 == 0 && k3 == 0 {
                             // n = 0: free acceleration by the net force (no noise, no decay)
-                            let acc: [Complex64; 3] = std::array::from_fn(|j| f[j] * (dt / density));
+                            let acc: [Complex64; 3] =
+                                std::array::from_fn(|j| f[j] * (dt / density));
                             let disp: [Complex64; 3] =
                                 std::array::from_fn(|j| (w[j] * dt + acc[j] * (0.5 * dt)) * inv_n);
                             [px[i], py[i], pz[i]] = disp;
@@ -443,7 +444,11 @@ impl Stokes {
                         let x = a * dt;
                         let e = (-x).exp();
                         let one_minus_e = -(-x).exp_m1();
-                        let phi1 = if x > 1e-8 { one_minus_e / x } else { 1.0 - 0.5 * x };
+                        let phi1 = if x > 1e-8 {
+                            one_minus_e / x
+                        } else {
+                            1.0 - 0.5 * x
+                        };
                         let phi2 = if x > 1e-3 {
                             (x - one_minus_e) / (x * x)
                         } else {
@@ -473,10 +478,7 @@ impl Stokes {
                                 )
                             } else {
                                 let (r1, r2) = rows.as_mut().expect("row streams exist with noise");
-                                (
-                                    mf.noise(1.0, || r1.normal()),
-                                    mf.noise(1.0, || r2.normal()),
-                                )
+                                (mf.noise(1.0, || r1.normal()), mf.noise(1.0, || r2.normal()))
                             };
                             for j in 0..3 {
                                 wn[j] += g1[j] * (root * l11);

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! Regime I (time-dependent fluctuating Stokes, notes sec. 5) at the solver level, in units
 //! mu = rho = dx = k_B T = 1: equipartition of the modes at s = 0 and under a frozen strain
 //! s = 1/2 against the per-node covariances of notes sec. 5; exact decay of a mode at
@@ -21,7 +22,11 @@ fn node_covariance(td: &TimeDependent) -> [f64; 4] {
     let mut c = [0.0; 4];
     for i in 0..g.spectrum_len() {
         let k1 = i % nh;
-        let w = if k1 == 0 || (n1 % 2 == 0 && k1 == n1 / 2) { 1.0 } else { 2.0 };
+        let w = if k1 == 0 || (n1 % 2 == 0 && k1 == n1 / 2) {
+            1.0
+        } else {
+            2.0
+        };
         for (slot, (a, b)) in [(0, 0), (1, 1), (2, 2), (0, 2)].iter().enumerate() {
             c[slot] += w * (s[*a][i] * s[*b][i].conj()).re;
         }
@@ -40,14 +45,27 @@ fn equipartition(strain: f64) -> ([f64; 4], [f64; 4]) {
     let k = 60;
     let mut samples = Vec::with_capacity(k);
     for step in 0..k as u64 + 1 {
-        td.step(&[], &cell, None, 300.0, Some((Streams::new(4), step, 1.0)), &mut out, &mut t);
+        td.step(
+            &[],
+            &cell,
+            None,
+            300.0,
+            Some((Streams::new(4), step, 1.0)),
+            &mut out,
+            &mut t,
+        );
         if step > 0 {
             samples.push(node_covariance(&td));
         }
     }
-    let mean: [f64; 4] = std::array::from_fn(|c| samples.iter().map(|s| s[c]).sum::<f64>() / k as f64);
+    let mean: [f64; 4] =
+        std::array::from_fn(|c| samples.iter().map(|s| s[c]).sum::<f64>() / k as f64);
     let se: [f64; 4] = std::array::from_fn(|c| {
-        let var = samples.iter().map(|s| (s[c] - mean[c]).powi(2)).sum::<f64>() / (k - 1) as f64;
+        let var = samples
+            .iter()
+            .map(|s| (s[c] - mean[c]).powi(2))
+            .sum::<f64>()
+            / (k - 1) as f64;
         (var / k as f64).sqrt()
     });
     (mean, se)
@@ -63,7 +81,12 @@ fn equipartition_at_zero_and_frozen_strain() {
     let want0: f64 = (2.0 / 3.0) * (1.0 - 8.0 / 32768.0) + 7.0 / 32768.0;
     assert!((want0 - 0.666718).abs() < 1e-6);
     for c in 0..3 {
-        assert!((m[c] - want0).abs() < 4.0 * se[c], "s = 0 component {c}: {} +- {}", m[c], se[c]);
+        assert!(
+            (m[c] - want0).abs() < 4.0 * se[c],
+            "s = 0 component {c}: {} +- {}",
+            m[c],
+            se[c]
+        );
     }
     assert!(m[3].abs() < 4.0 * se[3]);
     eprintln!("s = 0: {m:?} +- {se:?}");
@@ -78,7 +101,10 @@ fn equipartition_at_zero_and_frozen_strain() {
         );
     }
     // the trace is strain invariant
-    assert!((m[0] + m[1] + m[2] - 3.0 * (2.0 / 3.0 * (1.0 - 8.0 / 32768.0) + 7.0 / 32768.0)).abs() < 4.0 * (se[0] + se[1] + se[2]));
+    assert!(
+        (m[0] + m[1] + m[2] - 3.0 * (2.0 / 3.0 * (1.0 - 8.0 / 32768.0) + 7.0 / 32768.0)).abs()
+            < 4.0 * (se[0] + se[1] + se[2])
+    );
 }
 
 /// Without noise or forces each mode decays as exp(-(mu/rho) lam t) exactly; with noise the
@@ -109,18 +135,36 @@ fn modes_decay_at_the_viscous_rate() {
         let lam = stokes.symbol(k, 0.0).lam;
         let want = Complex64::new(1.0, -0.5) * (-(mu / rho) * lam * 10.0 * dt).exp();
         let got = td.state()[1][idx(k)];
-        assert!((got - want).norm() < 1e-13 * want.norm().max(1e-300) + 1e-300, "{k:?}: {got} vs {want}");
+        assert!(
+            (got - want).norm() < 1e-13 * want.norm().max(1e-300) + 1e-300,
+            "{k:?}: {got} vs {want}"
+        );
     }
     // with noise: lag-one correlation of the |n| = 1 shell
     let mut td = TimeDependent::new(grid, mu, rho, false);
-    let shell = [[1usize, 0, 0], [0, 1, 0], [0, 0, 1], [0, 11, 0], [0, 0, 11], [1, 11, 0]];
+    let shell = [
+        [1usize, 0, 0],
+        [0, 1, 0],
+        [0, 0, 1],
+        [0, 11, 0],
+        [0, 0, 11],
+        [1, 11, 0],
+    ];
     let lam = stokes.symbol([1, 0, 0], 0.0).lam;
     let r_want = (-(mu / rho) * lam * dt).exp();
     let (mut c0, mut c1) = (0.0, 0.0);
     let mut prev: Vec<Complex64> = Vec::new();
     let n = 4000;
     for step in 0..n {
-        td.step(&[], &cell, None, dt, Some((Streams::new(9), step, 1.0)), &mut out, &mut t);
+        td.step(
+            &[],
+            &cell,
+            None,
+            dt,
+            Some((Streams::new(9), step, 1.0)),
+            &mut out,
+            &mut t,
+        );
         let now: Vec<Complex64> = shell
             .iter()
             .filter(|k| stokes.symbol(**k, 0.0).lam == lam)
@@ -138,7 +182,10 @@ fn modes_decay_at_the_viscous_rate() {
     let r = c1 / c0;
     eprintln!("lag-one correlation {r} vs {r_want}");
     let se = (1.0 - r_want * r_want) / ((n as f64) * 4.0).sqrt();
-    assert!((r - r_want).abs() < 4.0 * se, "lag-one correlation {r} vs {r_want} (se {se})");
+    assert!(
+        (r - r_want).abs() < 4.0 * se,
+        "lag-one correlation {r} vs {r_want} (se {se})"
+    );
 }
 
 /// With internal forces the total momentum stays zero; with a net force and the mean flow
@@ -156,14 +203,34 @@ fn momentum_changes_only_by_the_applied_force() {
     let mut b = TimeDependent::new(grid, 1.0, 1.0, true);
     let dt = 0.4;
     for step in 0..50 {
-        a.step(&pos, &cell, Some(&internal), dt, Some((Streams::new(1), step, 1.0)), &mut out, &mut t);
-        b.step(&pos, &cell, Some(&net), dt, Some((Streams::new(1), step, 1.0)), &mut out, &mut t);
+        a.step(
+            &pos,
+            &cell,
+            Some(&internal),
+            dt,
+            Some((Streams::new(1), step, 1.0)),
+            &mut out,
+            &mut t,
+        );
+        b.step(
+            &pos,
+            &cell,
+            Some(&net),
+            dt,
+            Some((Streams::new(1), step, 1.0)),
+            &mut out,
+            &mut t,
+        );
         let p = a.momentum();
         assert!(p.iter().all(|v| v.abs() < 1e-12), "{p:?}");
         let q = b.momentum();
         let time = (step + 1) as f64 * dt;
         for (c, want) in [1.25 * time, -2.0 * time, 0.5 * time].iter().enumerate() {
-            assert!((q[c] - want).abs() < 1e-10 * want.abs().max(1.0), "{c}: {} vs {want}", q[c]);
+            assert!(
+                (q[c] - want).abs() < 1e-10 * want.abs().max(1.0),
+                "{c}: {} vs {want}",
+                q[c]
+            );
         }
     }
 }
@@ -187,7 +254,221 @@ fn long_steps_give_the_quasi_steady_displacement() {
     td.step(&pos, &cell, Some(&f), dt, None, &mut d2, &mut t);
     for (a, b) in d1.iter().zip(&d2) {
         for c in 0..3 {
-            assert!((a[c] - b[c]).abs() < 1e-9 * a[c].abs().max(1e-3 * dt), "{a:?} vs {b:?}");
+            assert!(
+                (a[c] - b[c]).abs() < 1e-9 * a[c].abs().max(1e-3 * dt),
+                "{a:?} vs {b:?}"
+            );
         }
     }
+}
+
+use selm_core::forces::{ConstantForce, Force};
+use selm_core::{FluidParams, Regime, ShearProtocol, Simulation, SimulationParams};
+
+fn params(n: usize, dt: f64, shear: ShearProtocol, thermal: bool) -> SimulationParams {
+    SimulationParams {
+        grid: Grid::new([n, n, n], 1.0),
+        fluid: FluidParams {
+            viscosity: 1.0,
+            density: 1.0,
+            temperature: 1.0 / selm_core::units::BOLTZMANN,
+            fluctuations: thermal,
+        },
+        dt,
+        seed: 31,
+        shear,
+    }
+}
+
+/// A steady pair of opposite forces: once the fluid has relaxed, the displacement per step
+/// in Regime I is Regime II's dt H F (deterministic, forces small enough that the particles
+/// barely move while the fluid relaxes).
+#[test]
+fn a_steady_force_gives_the_quasi_steady_drift() {
+    let p = params(12, 0.5, ShearProtocol::None, false);
+    let pos = vec![[2.2, 3.4, 5.9], [6.0, 3.1, 9.4]];
+    let terms = || -> Vec<Box<dyn Force>> {
+        vec![
+            Box::new(ConstantForce {
+                particles: vec![0],
+                force: [1e-3, -2e-3, 5e-4],
+            }),
+            Box::new(ConstantForce {
+                particles: vec![1],
+                force: [-1e-3, 2e-3, -5e-4],
+            }),
+        ]
+    };
+    let mut one = Simulation::with_regime(
+        p,
+        pos.clone(),
+        terms(),
+        Regime::TimeDependent { keep_mean: false },
+    )
+    .unwrap();
+    // the slowest mode relaxes at (2 pi/12)^2 = 0.27: 400 steps = 55 relaxation times
+    for _ in 0..400 {
+        one.step().unwrap();
+    }
+    let before = one.positions().to_vec();
+    one.step().unwrap();
+    let cell = *one.cell();
+    let drift: Vec<Vec3> = one
+        .positions()
+        .iter()
+        .zip(&before)
+        .map(|(a, b)| cell.separation(*b, *a))
+        .collect();
+    let mut qs = QuasiSteady::new(p.grid, 1.0);
+    let f = vec![[1e-3, -2e-3, 5e-4], [-1e-3, 2e-3, -5e-4]];
+    let mut want = vec![[0.0; 3]; 2];
+    qs.solve(
+        &before,
+        &cell,
+        Some(&f),
+        0.5,
+        None,
+        &mut want,
+        &mut StageTimers::default(),
+    );
+    for (a, b) in drift.iter().zip(&want) {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() < 1e-3 * b.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+}
+
+/// The long-time diffusion coefficient of a free particle in Regime I equals k_B T mu_self of
+/// Regime II on the same mesh. The MSD slope is taken between lags T1 = 60 and T2 = 180
+/// steps of each window (dt = 0.5): the offset of a velocity with memory, -2 D tau, cancels,
+/// and the slowest mode's memory (tau = 3.6) is gone by T1 = 30. Error: the spread of the
+/// per-window slopes over sqrt(windows) (windows are consecutive and nearly independent);
+/// tolerance 4 s.e.
+#[test]
+fn free_diffusion_matches_regime_two() {
+    let n = 12;
+    let p = params(n, 0.5, ShearProtocol::None, true);
+    let pos: Vec<Vec3> = (0..6)
+        .map(|i| {
+            [
+                1.0 + 1.9 * i as f64,
+                2.0 + 3.7 * i as f64 % 12.0,
+                5.5 + 4.1 * i as f64 % 12.0,
+            ]
+        })
+        .collect();
+    let mut sim = Simulation::with_regime(
+        p,
+        pos,
+        Vec::new(),
+        Regime::TimeDependent { keep_mean: false },
+    )
+    .unwrap();
+    for _ in 0..60 {
+        sim.step().unwrap();
+    }
+    let (t1, t2) = (60usize, 180usize);
+    let windows = 300;
+    let mut slopes = Vec::with_capacity(windows);
+    for _ in 0..windows {
+        let x0: Vec<Vec3> = sim.unwrapped_positions().collect();
+        let mut m1 = 0.0;
+        for k in 1..=t2 {
+            sim.step().unwrap();
+            if k == t1 || k == t2 {
+                let msd: f64 = sim
+                    .unwrapped_positions()
+                    .zip(&x0)
+                    .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).powi(2)).sum::<f64>())
+                    .sum::<f64>()
+                    / x0.len() as f64;
+                if k == t1 {
+                    m1 = msd;
+                } else {
+                    slopes.push((msd - m1) / (6.0 * (t2 - t1) as f64 * 0.5));
+                }
+            }
+        }
+    }
+    let mean = slopes.iter().sum::<f64>() / windows as f64;
+    let var = slopes.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (windows - 1) as f64;
+    let se = (var / windows as f64).sqrt();
+    let want =
+        selm_core::validate::cell_averaged_self_mobility(n, 4) / (6.0 * std::f64::consts::PI);
+    eprintln!("Regime I D = {mean:.5} +- {se:.5}, Regime II kT mu_self = {want:.5}");
+    assert!((mean - want).abs() < 4.0 * se, "D {mean} +- {se} vs {want}");
+    assert!(se < 0.05 * want, "too few samples: se {se}");
+}
+
+/// The equilibrium per-node covariance C13 at strain s: (1/N) sum over modes n != 0 of
+/// P_13(s) (each mode's covariance is k_B T/(rho dx^3) P).
+fn c13_theory(stokes: &Stokes, grid: Grid, s: f64) -> f64 {
+    let (n1, nh) = (grid.n[0], grid.n1_half());
+    let mut c = 0.0;
+    for i in 1..grid.spectrum_len() {
+        let k = [i % nh, (i / nh) % grid.n[1], i / (nh * grid.n[1])];
+        let w = if k[0] == 0 || (n1 % 2 == 0 && k[0] == n1 / 2) {
+            1.0
+        } else {
+            2.0
+        };
+        c += w * stokes.symbol(k, s).projection()[0][2];
+    }
+    c / grid.len() as f64
+}
+
+/// Steady shear well below the slowest relaxation rate: the velocity covariance follows the
+/// equilibrium covariance of the current frame strain (notes sec. 5; paper sec. 5, app. B),
+/// checked on C13, which is odd in the strain. The mean velocity stays zero (the profile is
+/// u_inf). At a rate comparable to the relaxation rates it lags behind the frame.
+#[test]
+fn slow_shear_keeps_the_covariance_of_the_current_strain() {
+    let n = 12;
+    let grid = Grid::new([n, n, n], 1.0);
+    let stokes = Stokes::new(grid, 1.0);
+    let run = |rate: f64| -> (f64, f64, f64, f64) {
+        let p = params(n, 1.0, ShearProtocol::Steady { rate, start: 0.0 }, true);
+        let mut sim = Simulation::with_regime(
+            p,
+            vec![[1.0; 3]],
+            Vec::new(),
+            Regime::TimeDependent { keep_mean: false },
+        )
+        .unwrap();
+        let (mut dev, mut dev2, mut mean_w) = (0.0, 0.0, 0.0);
+        let k = 3000;
+        for _ in 0..k {
+            sim.step().unwrap();
+            let td = sim.time_dependent().unwrap();
+            let c = node_covariance(td)[3];
+            let d = c - c13_theory(&stokes, grid, sim.cell().strain);
+            dev += d / k as f64;
+            dev2 += d * d / k as f64;
+            mean_w += td.state()[0][0].re / k as f64;
+        }
+        // lag of the covariance behind the frame: the part of the deviation odd in the
+        // direction of shear, <d sign(s_f)> would cancel over a cycle, so report the rms
+        (
+            dev,
+            ((dev2 - dev * dev) / k as f64).sqrt(),
+            mean_w,
+            dev2.sqrt(),
+        )
+    };
+    // slowest relaxation rate (2 pi/12)^2 = 0.27; rate 1e-3 is 270 times slower
+    let (dev, se, mean_w, rms) = run(1e-3);
+    eprintln!("slow shear: C13 - theory = {dev:.5} +- {se:.5}, rms {rms:.5}");
+    // successive samples are correlated over the slowest modes' time (about 4 steps), so the
+    // naive s.e. is inflated by sqrt(2 x 4) for the tolerance
+    assert!(dev.abs() < 4.0 * se * 8f64.sqrt(), "{dev} +- {se}");
+    assert_eq!(mean_w, 0.0);
+    let (dev_fast, se_fast, _, rms_fast) = run(0.2);
+    eprintln!(
+        "fast shear (rate 0.2): C13 - theory = {dev_fast:.5} +- {se_fast:.5}, rms {rms_fast:.5}"
+    );
+    // the fast run lags: its deviation from the current strain's covariance is larger
+    assert!(rms_fast > 1.2 * rms, "rms {rms_fast} vs slow {rms}");
 }

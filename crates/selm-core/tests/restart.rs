@@ -107,3 +107,30 @@ fn continuing_from_a_state_is_bit_identical() {
     let mut other = Simulation::new(params, pos[..10].to_vec(), Vec::new()).unwrap();
     assert!(other.restore(states[5].clone()).is_err());
 }
+
+/// The same in Regime I: the fluid's velocity state is part of the state, and the remap
+/// re-indexes it.
+#[test]
+fn continuing_a_time_dependent_run_is_bit_identical() {
+    let (params, pos, terms) = setup();
+    let regime = selm_core::Regime::TimeDependent { keep_mean: false };
+    let mut reference = Simulation::with_regime(params, pos.clone(), terms(), regime).unwrap();
+    let mut states = Vec::new();
+    for _ in 0..90 {
+        reference.step().unwrap();
+        states.push(reference.state());
+    }
+    assert!(reference.observables().remaps >= 2);
+    assert!(!states[0].fluid.is_empty());
+    let mut resumed = Simulation::with_regime(params, pos.clone(), terms(), regime).unwrap();
+    resumed.restore(states[40].clone()).unwrap();
+    for _ in 41..90 {
+        resumed.step().unwrap();
+    }
+    assert_eq!(resumed.state(), reference.state());
+    // a Regime II state does not fit a Regime I run
+    let mut two = Simulation::new(params, pos.clone(), terms()).unwrap();
+    two.step().unwrap();
+    let mut one = Simulation::with_regime(params, pos, terms(), regime).unwrap();
+    assert!(one.restore(two.state()).is_err());
+}
