@@ -292,6 +292,12 @@ pub struct OutputConfig {
     /// stress.csv record interval in steps (0 = off).
     #[serde(default)]
     pub stress_every: i64,
+    /// Steps between VTK snapshots of the mesh velocity (0 = off).
+    #[serde(default)]
+    pub velocity_every: i64,
+    /// Regime I: steps between records of the velocity's shell spectrum (0 = off).
+    #[serde(default)]
+    pub spectrum_every: i64,
 }
 fn hundred() -> i64 {
     100
@@ -305,6 +311,8 @@ impl Default for OutputConfig {
             thermo_every: 100,
             trajectory_every: 1000,
             stress_every: 0,
+            velocity_every: 0,
+            spectrum_every: 0,
         }
     }
 }
@@ -407,6 +415,8 @@ pub struct Built {
     pub thermo_every: u64,
     pub trajectory_every: u64,
     pub stress_every: u64,
+    pub velocity_every: u64,
+    pub spectrum_every: u64,
     /// Steps between checkpoints (0: only at the end).
     pub checkpoint_every: u64,
     pub guards: selm_core::Guards,
@@ -783,6 +793,13 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             )
         }
     };
+    if case.output.spectrum_every > 0 && !time_dependent {
+        return err(
+            "output.spectrum_every",
+            "the velocity spectrum is a state of Regime I: set integrator.type = \"time_dependent\" \
+             or remove the key",
+        );
+    }
     let regime = if time_dependent {
         selm_core::Regime::TimeDependent { keep_mean }
     } else {
@@ -806,6 +823,8 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         ("output.thermo_every", case.output.thermo_every),
         ("output.trajectory_every", case.output.trajectory_every),
         ("output.stress_every", case.output.stress_every),
+        ("output.velocity_every", case.output.velocity_every),
+        ("output.spectrum_every", case.output.spectrum_every),
     ] {
         if v < 0 {
             return err(
@@ -1497,6 +1516,8 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         thermo_every: case.output.thermo_every as u64,
         trajectory_every: case.output.trajectory_every as u64,
         stress_every: case.output.stress_every as u64,
+        velocity_every: case.output.velocity_every as u64,
+        spectrum_every: case.output.spectrum_every as u64,
         checkpoint_every,
         guards,
         regime,

@@ -315,3 +315,93 @@ impl EventLog {
         Ok(())
     }
 }
+
+/// spectrum.csv (Regime I): the velocity's shell spectrum, one line per shell and record:
+/// `step,time,shell,modes,ratio` with ratio = mean |w_k|^2 over its equilibrium value.
+pub struct SpectrumLog {
+    w: BufWriter<File>,
+}
+
+impl SpectrumLog {
+    pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
+        let (_, mut w) = open(dir, "spectrum.csv", resume_at)?;
+        if resume_at.is_none() {
+            writeln!(w, "step,time,shell,modes,ratio")?;
+            w.flush()?;
+        }
+        Ok(SpectrumLog { w })
+    }
+    pub fn bytes_written(&mut self) -> Result<u64> {
+        written(&mut self.w)
+    }
+    pub fn write(&mut self, sim: &Simulation) -> Result<()> {
+        if let Some(td) = sim.time_dependent() {
+            for (shell, modes, ratio) in td.shell_spectrum(sim.cell().strain, sim.params().fluid.kt()) {
+                writeln!(
+                    self.w,
+                    "{},{:.10e},{shell},{modes},{ratio:.10e}",
+                    sim.step_count(),
+                    sim.time()
+                )?;
+            }
+            self.w.flush()?;
+        }
+        Ok(())
+    }
+}
+
+/// The mesh velocity as VTK ImageData (`velocity-STEP.vti`, read by ParaView), and the
+/// `velocity.pvd` index of all snapshots in the directory (rewritten atomically). Node m
+/// sits at x = phi(q), q = m dx: the frame's shear is the ImageData's Direction matrix,
+/// columns (1,0,0), (0,1,0), (s_f,0,1) (VTK 9), so the sheared mesh shows as it is.
+pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
+    let g = sim.params().grid;
+    let s = sim.cell().strain;
+    let v = sim.velocity_field();
+    let mut text = String::with_capacity(g.len() * 60 + 1024);
+    text.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\">\n");
+    text.push_str(&format!(
+        "<ImageData WholeExtent=\"0 {} 0 {} 0 {}\" Origin=\"0 0 0\" Spacing=\"{} {} {}\" Direction=\"1 0 {s} 0 1 0 0 0 1\">\n",
+        g.n[0] - 1,
+        g.n[1] - 1,
+        g.n[2] - 1,
+        g.dx,
+        g.dx,
+        g.dx
+    ));
+    text.push_str(&format!(
+        "<FieldData><DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray></FieldData>\n",
+        sim.time()
+    ));
+    text.push_str(&format!(
+        "<Piece Extent=\"0 {} 0 {} 0 {}\">\n<PointData Vectors=\"velocity\">\n<DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n",
+        g.n[0] - 1,
+        g.n[1] - 1,
+        g.n[2] - 1
+    ));
+    for i in 0..g.len() {
+        text.push_str(&format!("{:.8e} {:.8e} {:.8e}\n", v[0][i], v[1][i], v[2][i]));
+    }
+    text.push_str("</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
+    let name = format!("velocity-{:010}.vti", sim.step_count());
+    write_atomic(&dir.join(&name), text.as_bytes())?;
+    // the index: every snapshot present, in step order, with its time
+    let dt = sim.params().dt;
+    let mut steps: Vec<u64> = std::fs::read_dir(dir)?
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let n = e.file_name().to_string_lossy().to_string();
+            n.strip_prefix("velocity-")?.strip_suffix(".vti")?.parse().ok()
+        })
+        .collect();
+    steps.sort_unstable();
+    let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n");
+    for st in steps {
+        pvd.push_str(&format!(
+            "<DataSet timestep=\"{}\" file=\"velocity-{st:010}.vti\"/>\n",
+            st as f64 * dt
+        ));
+    }
+    pvd.push_str("</Collection>\n</VTKFile>\n");
+    write_atomic(&dir.join("velocity.pvd"), pvd.as_bytes())
+}

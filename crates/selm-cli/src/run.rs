@@ -5,7 +5,7 @@
 use crate::analysis::Analysis;
 use crate::case;
 use crate::checkpoint::{self, Checkpoint};
-use crate::output::{self, EventLog, StressLog, Thermo, Trajectory};
+use crate::output::{self, EventLog, SpectrumLog, StressLog, Thermo, Trajectory};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use selm_core::Simulation;
@@ -178,6 +178,7 @@ struct Outputs {
     thermo: Thermo,
     traj: Trajectory,
     stress: Option<StressLog>,
+    spectrum: Option<SpectrumLog>,
     events: EventLog,
 }
 
@@ -189,6 +190,9 @@ impl Outputs {
         m.insert("events.csv".to_string(), self.events.bytes_written()?);
         if let Some(s) = self.stress.as_mut() {
             m.insert("stress.csv".to_string(), s.bytes_written()?);
+        }
+        if let Some(s) = self.spectrum.as_mut() {
+            m.insert("spectrum.csv".to_string(), s.bytes_written()?);
         }
         Ok(m)
     }
@@ -215,6 +219,7 @@ pub fn run_with(
     let steps = built.steps;
     let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
     let (stress_every, checkpoint_every) = (built.stress_every, built.checkpoint_every);
+    let (velocity_every, spectrum_every) = (built.velocity_every, built.spectrum_every);
     let mut analysis = built
         .analysis_transient
         .map(|t| Analysis::new(built.params.shear, t));
@@ -258,6 +263,11 @@ pub fn run_with(
         } else {
             None
         },
+        spectrum: if spectrum_every > 0 {
+            Some(SpectrumLog::create(out, at("spectrum.csv"))?)
+        } else {
+            None
+        },
         events: EventLog::create(out, at("events.csv"))?,
     };
     let first = sim.step_count();
@@ -295,6 +305,14 @@ pub fn run_with(
             }
             if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
                 outs.traj.write(sim, &species)?;
+            }
+            if velocity_every > 0 && (s.is_multiple_of(velocity_every) || s == steps) {
+                output::write_velocity_vti(out, sim)?;
+            }
+            if let Some(sp) = outs.spectrum.as_mut() {
+                if s.is_multiple_of(spectrum_every) || s == steps {
+                    sp.write(sim)?;
+                }
             }
             if let Some(log) = outs.stress.as_mut() {
                 if s.is_multiple_of(stress_every) || s == steps {

@@ -264,6 +264,36 @@ impl TimeDependent {
         0.5 * self.density * g.cell_volume() * sum / g.len() as f64
     }
 
+    /// The velocity spectrum by shells of |n| (the integer wavevector's length, rounded):
+    /// for each shell, its number of stored modes and the mean of |w_k|^2 over them divided
+    /// by its equilibrium value N k_B T/(rho dx^3) tr P_k; 1 at equilibrium (a structure
+    /// factor of the velocity, for validation).
+    pub fn shell_spectrum(&self, strain: f64, kt: f64) -> Vec<(usize, usize, f64)> {
+        let g = self.mesh.grid;
+        let [n1, n2, n3] = g.n;
+        let nh = g.n1_half();
+        let s2 = g.len() as f64 * kt / (self.density * g.cell_volume());
+        let shells = [n1, n2, n3].iter().map(|n| n / 2).max().unwrap_or(1) + 1;
+        let mut sum = vec![0.0; shells];
+        let mut count = vec![0usize; shells];
+        let sw = crate::mesh::grid::signed_wavenumber;
+        for i in 1..g.spectrum_len() {
+            let k = [i % nh, (i / nh) % n2, i / (nh * n2)];
+            let nvec = [sw(k[0], n1), sw(k[1], n2), sw(k[2], n3)];
+            let r = ((nvec[0] * nvec[0] + nvec[1] * nvec[1] + nvec[2] * nvec[2]) as f64).sqrt();
+            let shell = (r.round() as usize).min(shells - 1);
+            let p = self.mesh.stokes.symbol(k, strain).projection();
+            let tr = p[0][0] + p[1][1] + p[2][2];
+            let e: f64 = (0..3).map(|c| self.state[c][i].norm_sqr()).sum();
+            sum[shell] += e / (s2 * tr);
+            count[shell] += 1;
+        }
+        (0..shells)
+            .filter(|&sh| count[sh] > 0)
+            .map(|sh| (sh, count[sh], sum[sh] / count[sh] as f64))
+            .collect()
+    }
+
     /// Total fluid momentum rho dx^3 sum_m w_m (the n = 0 mode).
     pub fn momentum(&self) -> Vec3 {
         let g = self.mesh.grid;

@@ -472,3 +472,29 @@ fn slow_shear_keeps_the_covariance_of_the_current_strain() {
     // the fast run lags: its deviation from the current strain's covariance is larger
     assert!(rms_fast > 1.2 * rms, "rms {rms_fast} vs slow {rms}");
 }
+
+/// The velocity's shell spectrum is flat at 1 at equilibrium (each shell's mean |w|^2 over
+/// its equilibrium value), within 4 s.e. from 30 independent snapshots.
+#[test]
+fn shell_spectrum_is_flat_at_equilibrium() {
+    let grid = Grid::new([16, 16, 16], 1.0);
+    let cell = Cell::new(grid.lengths(), 0.3);
+    let mut td = TimeDependent::new(grid, 1.0, 1.0, false);
+    let mut t = StageTimers::default();
+    let mut out: Vec<Vec3> = Vec::new();
+    let k = 30;
+    let mut per_shell: Vec<Vec<f64>> = Vec::new();
+    for step in 0..k as u64 {
+        td.step(&[], &cell, None, 300.0, Some((Streams::new(6), step, 1.0)), &mut out, &mut t);
+        let sp = td.shell_spectrum(0.3, 1.0);
+        per_shell.resize(sp.len(), Vec::new());
+        for (i, (_, _, r)) in sp.iter().enumerate() {
+            per_shell[i].push(*r);
+        }
+    }
+    for (i, v) in per_shell.iter().enumerate() {
+        let m = v.iter().sum::<f64>() / k as f64;
+        let se = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / ((k - 1) * k) as f64).sqrt();
+        assert!((m - 1.0).abs() < 4.0 * se + 1e-12, "shell {i}: {m} +- {se}");
+    }
+}

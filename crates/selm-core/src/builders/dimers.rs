@@ -132,3 +132,40 @@ impl LengthSampler {
         self.mode
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::forces::{Fene, GaussianWell, Harmonic};
+
+    /// The sampled bond lengths follow r^2 exp(-phi/kT): <r^2> of a FENE spring is
+    /// 3 r0^2/(b + 5), of a harmonic spring with rest length 0 3 kT/K; 20000 draws give
+    /// <r^2> to about sqrt(2/3 / 20000) = 0.6 % (4 s.e. = 2.3 %). Stiff and extreme
+    /// parameters do not hang.
+    #[test]
+    fn lengths_follow_the_boltzmann_distribution() {
+        let kt = 2.0;
+        let cell = Cell::new([1000.0; 3], 0.0);
+        let st = Streams::new(3);
+        let fene = Fene { stiffness: 8.0, max_extension: 6.0 }; // b = 144
+        let (pos, pairs) = random_dimers(20_000, &fene, kt, &cell, &st, 0);
+        let mean = |pos: &[Vec3], pairs: &[[usize; 2]]| {
+            pairs.iter().map(|&[i, j]| crate::geom::norm2(cell.separation(pos[i], pos[j]))).sum::<f64>() / pairs.len() as f64
+        };
+        let b = 8.0 * 36.0 / kt;
+        let want = 3.0 * 36.0 / (b + 5.0);
+        let got = mean(&pos, &pairs);
+        assert!((got / want - 1.0).abs() < 0.023, "FENE <r^2> {got} vs {want}");
+        let h = Harmonic { stiffness: 0.5, rest_length: 0.0 };
+        let (pos, pairs) = random_dimers(20_000, &h, kt, &cell, &st, 0);
+        let got = mean(&pos, &pairs);
+        assert!((got / (3.0 * kt / 0.5) - 1.0).abs() < 0.023, "harmonic <r^2> {got}");
+        // a spring far too stiff to sample, and an overflowing well: no hang, finite lengths
+        let stiff = Harmonic { stiffness: 1e30, rest_length: 3.0 };
+        let (pos, _) = random_dimers(3, &stiff, kt, &cell, &st, 0);
+        assert!(pos.iter().all(|p| p.iter().all(|v| v.is_finite())));
+        let well = GaussianWell { stiffness: 1e300, rest_length: 30.0, width: 5.0, break_at: 3.0 };
+        let (pos, _) = random_dimers(3, &well, kt, &cell, &st, 0);
+        assert!(pos.iter().all(|p| p.iter().all(|v| v.is_finite())));
+    }
+}
