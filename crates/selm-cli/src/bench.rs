@@ -38,6 +38,10 @@ pub struct Args {
     /// Steady shear rate [1/ns]; also times the unsheared run and reports the overhead.
     #[arg(long)]
     shear_rate: Option<f64>,
+    /// Also time Regime I (time-dependent Stokes, density of water) on the same system, in
+    /// the same process, and report its step over Regime II's.
+    #[arg(long)]
+    time_dependent: bool,
     /// Also measure the cost of the guard rails (against a run with them off, same process)
     /// and of writing one checkpoint.
     #[arg(long)]
@@ -157,6 +161,21 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             Simulation::new(*p, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
         })
         .collect::<Result<Vec<_>>>()?;
+    let td_index = if a.time_dependent {
+        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
+        sims.push(
+            Simulation::with_regime(
+                params,
+                pos.clone(),
+                terms,
+                selm_core::Regime::TimeDependent { keep_mean: false },
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))?,
+        );
+        Some(sims.len() - 1)
+    } else {
+        None
+    };
     if a.overheads {
         let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
         let mut off =
@@ -197,6 +216,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         None
     };
     let (step_median, breakdown) = timed[0].clone();
+    let td_time = td_index.map(|i| timed[i].0);
     let sheared = if a.shear_rate.is_some() {
         timed.get(1).cloned()
     } else {
@@ -244,6 +264,13 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             "breakdown": bd,
         });
         let mut v = v;
+        if let Some(t) = td_time {
+            v["time_dependent"] = serde_json::json!({
+                "step_seconds": t,
+                "ratio_to_quasi_steady": t / step_median,
+                "ratio": t / floor,
+            });
+        }
         if let Some((off, ck, bytes)) = overheads {
             v["overheads"] = serde_json::json!({
                 "guards_off_step_seconds": off,
@@ -281,6 +308,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         println!("  breakdown (mean per step):");
         for (k, v) in &breakdown {
             println!("    {:<14} {:>10.4} ms", k, 1e3 * v);
+        }
+        if let Some(t) = td_time {
+            println!(
+                "  Regime I step           {:>9.4} ms: {:.3} x the quasi-steady step, {:.3} x the floor",
+                1e3 * t,
+                t / step_median,
+                t / floor
+            );
         }
         if let Some((off, ck, bytes)) = overheads {
             println!(

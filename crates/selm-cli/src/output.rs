@@ -336,7 +336,9 @@ impl SpectrumLog {
     }
     pub fn write(&mut self, sim: &Simulation) -> Result<()> {
         if let Some(td) = sim.time_dependent() {
-            for (shell, modes, ratio) in td.shell_spectrum(sim.cell().strain, sim.params().fluid.kt()) {
+            for (shell, modes, ratio) in
+                td.shell_spectrum(sim.cell().strain, sim.params().fluid.kt())
+            {
                 writeln!(
                     self.w,
                     "{},{:.10e},{shell},{modes},{ratio:.10e}",
@@ -380,7 +382,10 @@ pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
         g.n[2] - 1
     ));
     for i in 0..g.len() {
-        text.push_str(&format!("{:.8e} {:.8e} {:.8e}\n", v[0][i], v[1][i], v[2][i]));
+        text.push_str(&format!(
+            "{:.8e} {:.8e} {:.8e}\n",
+            v[0][i], v[1][i], v[2][i]
+        ));
     }
     text.push_str("</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     let name = format!("velocity-{:010}.vti", sim.step_count());
@@ -391,11 +396,16 @@ pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
         .filter_map(|e| e.ok())
         .filter_map(|e| {
             let n = e.file_name().to_string_lossy().to_string();
-            n.strip_prefix("velocity-")?.strip_suffix(".vti")?.parse().ok()
+            n.strip_prefix("velocity-")?
+                .strip_suffix(".vti")?
+                .parse()
+                .ok()
         })
         .collect();
     steps.sort_unstable();
-    let mut pvd = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n");
+    let mut pvd = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n",
+    );
     for st in steps {
         pvd.push_str(&format!(
             "<DataSet timestep=\"{}\" file=\"velocity-{st:010}.vti\"/>\n",

@@ -1018,3 +1018,89 @@ fn guard_warnings_are_printed_and_recorded() {
         .unwrap()
         .contains("particles 0 and 1"));
 }
+
+/// Regime I from the CLI: the fluid's kinetic energy near equipartition (N^3 k_B T for the
+/// 2 N^3 projected degrees of freedom), a flat spectrum, VTK snapshots with their index, and
+/// a bit-identical resume with the fluid state in the checkpoint.
+#[test]
+fn time_dependent_runs_write_fluid_outputs_and_resume() {
+    let case = repo().join("examples/dimers-time-dependent.toml");
+    let sets = [
+        "--set",
+        "integrator.steps=300",
+        "--set",
+        "output.spectrum_every=100",
+        "--set",
+        "output.velocity_every=150",
+        "--set",
+        "output.thermo_every=50",
+        "--set",
+        "mesh.cells=[16, 16, 16]",
+        "--set",
+        "bonds.fene.max_extension=80.0",
+    ];
+    let full = tmpdir("td-full");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args(sets)
+        .arg("--out")
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let s = summary(&full);
+    let ke = s["final"]["fluid_kinetic_energy"].as_f64().unwrap();
+    let kt = 8.3145e3 * 300.0;
+    let want = 4096.0 * kt * (1.0 - 1.0 / 4096.0);
+    assert!(
+        (ke / want - 1.0).abs() < 0.05,
+        "kinetic energy {ke} vs {want}"
+    );
+    let sp = csv_rows(&full.join("spectrum.csv"));
+    assert_eq!(sp[0], "step,time,shell,modes,ratio");
+    let last: Vec<f64> = sp
+        .iter()
+        .skip(1)
+        .filter(|r| r.starts_with("300,"))
+        .map(|r| r.split(',').nth(4).unwrap().parse().unwrap())
+        .collect();
+    assert!(last.len() >= 5);
+    let mean = last.iter().sum::<f64>() / last.len() as f64;
+    assert!((mean - 1.0).abs() < 0.1, "spectrum {last:?}");
+    for st in [0, 150, 300] {
+        assert!(full.join(format!("velocity-{st:010}.vti")).exists());
+    }
+    let pvd = std::fs::read_to_string(full.join("velocity.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3);
+    let d = tmpdir("td-resume");
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args(sets)
+        .args(["--stop-after", "120", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let o = selm()
+        .arg("run")
+        .arg(&case)
+        .args(sets)
+        .arg("--resume")
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "thermo.csv",
+        "spectrum.csv",
+        "trajectory.xyz",
+        "velocity-0000000300.vti",
+    ] {
+        assert!(
+            std::fs::read(d.join(f)).unwrap() == std::fs::read(full.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+}

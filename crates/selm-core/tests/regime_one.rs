@@ -485,7 +485,15 @@ fn shell_spectrum_is_flat_at_equilibrium() {
     let k = 30;
     let mut per_shell: Vec<Vec<f64>> = Vec::new();
     for step in 0..k as u64 {
-        td.step(&[], &cell, None, 300.0, Some((Streams::new(6), step, 1.0)), &mut out, &mut t);
+        td.step(
+            &[],
+            &cell,
+            None,
+            300.0,
+            Some((Streams::new(6), step, 1.0)),
+            &mut out,
+            &mut t,
+        );
         let sp = td.shell_spectrum(0.3, 1.0);
         per_shell.resize(sp.len(), Vec::new());
         for (i, (_, _, r)) in sp.iter().enumerate() {

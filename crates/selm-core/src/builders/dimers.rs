@@ -147,24 +147,48 @@ mod tests {
         let kt = 2.0;
         let cell = Cell::new([1000.0; 3], 0.0);
         let st = Streams::new(3);
-        let fene = Fene { stiffness: 8.0, max_extension: 6.0 }; // b = 144
+        let fene = Fene {
+            stiffness: 8.0,
+            max_extension: 6.0,
+        }; // b = 144
         let (pos, pairs) = random_dimers(20_000, &fene, kt, &cell, &st, 0);
         let mean = |pos: &[Vec3], pairs: &[[usize; 2]]| {
-            pairs.iter().map(|&[i, j]| crate::geom::norm2(cell.separation(pos[i], pos[j]))).sum::<f64>() / pairs.len() as f64
+            pairs
+                .iter()
+                .map(|&[i, j]| crate::geom::norm2(cell.separation(pos[i], pos[j])))
+                .sum::<f64>()
+                / pairs.len() as f64
         };
         let b = 8.0 * 36.0 / kt;
         let want = 3.0 * 36.0 / (b + 5.0);
         let got = mean(&pos, &pairs);
-        assert!((got / want - 1.0).abs() < 0.023, "FENE <r^2> {got} vs {want}");
-        let h = Harmonic { stiffness: 0.5, rest_length: 0.0 };
+        assert!(
+            (got / want - 1.0).abs() < 0.023,
+            "FENE <r^2> {got} vs {want}"
+        );
+        let h = Harmonic {
+            stiffness: 0.5,
+            rest_length: 0.0,
+        };
         let (pos, pairs) = random_dimers(20_000, &h, kt, &cell, &st, 0);
         let got = mean(&pos, &pairs);
-        assert!((got / (3.0 * kt / 0.5) - 1.0).abs() < 0.023, "harmonic <r^2> {got}");
+        assert!(
+            (got / (3.0 * kt / 0.5) - 1.0).abs() < 0.023,
+            "harmonic <r^2> {got}"
+        );
         // a spring far too stiff to sample, and an overflowing well: no hang, finite lengths
-        let stiff = Harmonic { stiffness: 1e30, rest_length: 3.0 };
+        let stiff = Harmonic {
+            stiffness: 1e30,
+            rest_length: 3.0,
+        };
         let (pos, _) = random_dimers(3, &stiff, kt, &cell, &st, 0);
         assert!(pos.iter().all(|p| p.iter().all(|v| v.is_finite())));
-        let well = GaussianWell { stiffness: 1e300, rest_length: 30.0, width: 5.0, break_at: 3.0 };
+        let well = GaussianWell {
+            stiffness: 1e300,
+            rest_length: 30.0,
+            width: 5.0,
+            break_at: 3.0,
+        };
         let (pos, _) = random_dimers(3, &well, kt, &cell, &st, 0);
         assert!(pos.iter().all(|p| p.iter().all(|v| v.is_finite())));
     }
