@@ -381,11 +381,8 @@ pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
         g.n[1] - 1,
         g.n[2] - 1
     ));
-    for i in 0..g.len() {
-        text.push_str(&format!(
-            "{:.8e} {:.8e} {:.8e}\n",
-            v[0][i], v[1][i], v[2][i]
-        ));
+    for ((a, b), c) in v[0].iter().zip(&v[1]).zip(&v[2]) {
+        text.push_str(&format!("{a:.8e} {b:.8e} {c:.8e}\n"));
     }
     text.push_str("</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     let name = format!("velocity-{:010}.vti", sim.step_count());
