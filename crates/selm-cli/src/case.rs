@@ -67,6 +67,27 @@ pub struct Case {
     pub checkpoint: Option<CheckpointConfig>,
     #[serde(default)]
     pub guards: Option<GuardsConfig>,
+    #[serde(default)]
+    pub sweep: Option<SweepConfig>,
+}
+
+/// The `[sweep]` table, read by `selm sweep` (a plain `selm run` ignores it).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    /// "product" (every combination) or "zip" (the i-th values together).
+    #[serde(default = "product")]
+    pub mode: String,
+    /// Key path -> list of values, e.g. "shear.rate" = [1e-4, 2e-4].
+    pub parameters: BTreeMap<String, Vec<toml::Value>>,
+    /// Replicas per point (default 1; --replicas overrides).
+    pub replicas: Option<i64>,
+    /// Overrides applied with --quick (a smaller version that still shows the trend).
+    #[serde(default)]
+    pub quick: BTreeMap<String, toml::Value>,
+}
+fn product() -> String {
+    "product".into()
 }
 
 /// The `[guards]` table: per-step checks (defaults in `selm_core::Guards`).

@@ -10,4 +10,5 @@ pub mod checkpoint;
 pub mod mobility;
 pub mod output;
 pub mod run;
+pub mod sweep;
 pub mod validate;

@@ -1,7 +1,7 @@
 //! `selm`: the command line of the SELM simulator. It owns case files, outputs, progress
 //! display and the validation and benchmark front ends; the physics lives in `selm-core`.
 
-use selm_cli::{bench, mobility, run, validate};
+use selm_cli::{bench, mobility, run, sweep, validate};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -51,6 +51,9 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         replicas: u64,
     },
+    /// Run the [sweep] of a case: parameter lists x replicas, in parallel, resumable,
+    /// aggregated into sweep.csv and sweep.json.
+    Sweep(sweep::Args),
     /// The 3M x 3M mobility H for particles at given positions.
     Mobility(mobility::Args),
     /// Run the built-in physics checks and print a table; non-zero exit on failure.
@@ -116,6 +119,7 @@ fn main() -> ExitCode {
                 let control = run::RunControl {
                     resume: resume.is_some(),
                     stop_after,
+                    quiet: false,
                 };
                 let dir = resume.unwrap_or(out);
                 with_threads(threads, || {
@@ -124,6 +128,7 @@ fn main() -> ExitCode {
             }
         }
         Command::Mobility(args) => mobility::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Validate { quick, threads } => with_threads(threads, || validate::run(quick)),
         Command::Bench(args) => with_threads(args.threads, || bench::run(&args)),
     };

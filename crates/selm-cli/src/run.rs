@@ -167,6 +167,8 @@ pub struct RunControl {
     /// Advance at most this many steps in this invocation, then write a checkpoint and
     /// stop (status "interrupted", resumable): for batch jobs with a time limit.
     pub stop_after: Option<u64>,
+    /// No progress bar and no messages (runs inside a sweep).
+    pub quiet: bool,
 }
 
 pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
@@ -211,8 +213,10 @@ pub fn run_with(
         case.seed = s;
     }
     let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    for w in &built.warnings {
-        eprintln!("warning: {w}");
+    if !control.quiet {
+        for w in &built.warnings {
+            eprintln!("warning: {w}");
+        }
     }
     output::prepare_dir(out)?;
     let hash = checkpoint::case_hash(&case)?;
@@ -274,7 +278,12 @@ pub fn run_with(
     let echo = serde_json::to_value(&case)?;
     let started = Instant::now();
     let g = sim.params().grid;
-    eprintln!(
+    let say = |msg: String| {
+        if !control.quiet {
+            eprintln!("{msg}");
+        }
+    };
+    say(format!(
         "selm {}: case '{}', {} particles, mesh {}x{}x{} (dx {} nm), {} steps of {} ns, {} threads{}",
         env!("CARGO_PKG_VERSION"),
         case.name,
@@ -287,8 +296,12 @@ pub fn run_with(
         sim.params().dt,
         rayon::current_num_threads(),
         if resumed.is_some() { format!(", resumed at step {first}") } else { String::new() }
-    );
-    let bar = ProgressBar::new(steps);
+    ));
+    let bar = if control.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(steps)
+    };
     bar.set_position(first.min(steps));
     bar.set_style(
         ProgressStyle::with_template(
@@ -354,12 +367,14 @@ pub fn run_with(
         let s = sim.step_count();
         for w in sim.take_warnings() {
             // (println on a hidden bar would drop the line)
-            bar.suspend(|| {
-                eprintln!(
-                    "warning: step {} (t = {} ns): {}",
-                    w.step, w.time, w.message
-                )
-            });
+            if !control.quiet {
+                bar.suspend(|| {
+                    eprintln!(
+                        "warning: step {} (t = {} ns): {}",
+                        w.step, w.time, w.message
+                    )
+                });
+            }
             warnings.push(w);
         }
         if checkpoint_every > 0 && s.is_multiple_of(checkpoint_every) && s < last {
@@ -374,7 +389,7 @@ pub fn run_with(
     outs.events.write(&sim.take_events())?;
     let interrupted = failure.is_none() && sim.step_count() < steps;
     for (kind, n) in ["step", "fene", "energy"].iter().zip(sim.warning_counts()) {
-        if n > 5 {
+        if n > 5 && !control.quiet {
             eprintln!(
                 "warning: {} more {kind} warnings after the first 5 (counted in summary.json)",
                 n - 5
@@ -465,26 +480,26 @@ pub fn run_with(
     output::write_summary(out, &summary)?;
     match failure {
         Some(e) => {
-            eprintln!(
+            say(format!(
                 "error: the run stopped: {e}\n  outputs up to step {done} are in {}",
                 out.display()
-            );
+            ));
             Ok(ExitCode::FAILURE)
         }
         None if interrupted => {
-            eprintln!(
+            say(format!(
                 "interrupted after step {done} of {steps} (--stop-after); continue with \
                  --resume {}",
                 out.display()
-            );
+            ));
             Ok(ExitCode::SUCCESS)
         }
         None => {
-            eprintln!(
+            say(format!(
                 "done: {done} steps in {wall:.1} s ({:.3} ms/step); outputs in {}",
                 1e3 * wall / this_run.max(1) as f64,
                 out.display()
-            );
+            ));
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -1,0 +1,344 @@
+//! `selm sweep CASE --out DIR [--replicas R] [--jobs J] [--quick]`: the `[sweep]` table of a
+//! case gives parameter lists (every combination, or zipped lists); each point runs R
+//! replicas with their own reproducible seeds, in `DIR/point-PPP/replica-K`. Runs go in
+//! parallel, J at a time, each on its share of the threads, under one progress display. A
+//! run already complete on disk (same case hash) is skipped, so an interrupted sweep
+//! resumes where it stopped. Results are aggregated with error bars into `DIR/sweep.csv`
+//! and `DIR/sweep.json`.
+
+use crate::case;
+use crate::checkpoint;
+use crate::output;
+use crate::run::{run_with, RunControl};
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use selm_core::noise::Streams;
+use selm_core::rheology::replica_mean;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Case file with a [sweep] table.
+    pub case: PathBuf,
+    /// Output directory.
+    #[arg(long, default_value = "sweep")]
+    pub out: PathBuf,
+    /// Replicas per point (overrides sweep.replicas).
+    #[arg(long)]
+    pub replicas: Option<u64>,
+    /// Runs at a time (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Apply the sweep's quick overrides (a smaller run that still shows the trend).
+    #[arg(long)]
+    pub quick: bool,
+    /// Override a case key for every run (repeatable).
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// One point: its index and its overrides (key, TOML value).
+#[derive(Clone, Debug)]
+struct Point {
+    index: usize,
+    values: Vec<(String, toml::Value)>,
+}
+
+fn points(sw: &case::SweepConfig) -> Result<Vec<Point>> {
+    let keys: Vec<&String> = sw.parameters.keys().collect();
+    let lists: Vec<&Vec<toml::Value>> = sw.parameters.values().collect();
+    if keys.is_empty() {
+        bail!("sweep.parameters: empty; give at least one \"key.path\" = [values]");
+    }
+    if let Some((k, _)) = sw.parameters.iter().find(|(_, v)| v.is_empty()) {
+        bail!("sweep.parameters.\"{k}\": an empty list; give at least one value");
+    }
+    let combos: Vec<Vec<usize>> = match sw.mode.as_str() {
+        "zip" => {
+            let n = lists[0].len();
+            if let Some((k, v)) = sw.parameters.iter().find(|(_, v)| v.len() != n) {
+                bail!(
+                    "sweep.parameters.\"{k}\": {} values, but zip needs every list as long as the first ({n})",
+                    v.len()
+                );
+            }
+            (0..n).map(|i| vec![i; keys.len()]).collect()
+        }
+        "product" => {
+            let mut all = vec![vec![]];
+            for l in &lists {
+                all = all
+                    .into_iter()
+                    .flat_map(|c: Vec<usize>| {
+                        (0..l.len()).map(move |i| {
+                            let mut c = c.clone();
+                            c.push(i);
+                            c
+                        })
+                    })
+                    .collect();
+            }
+            all
+        }
+        other => bail!("sweep.mode: \"{other}\" is not known; use \"product\" or \"zip\""),
+    };
+    Ok(combos
+        .into_iter()
+        .enumerate()
+        .map(|(index, c)| Point {
+            index,
+            values: keys
+                .iter()
+                .zip(&lists)
+                .zip(c)
+                .map(|((k, l), i)| (k.to_string(), l[i].clone()))
+                .collect(),
+        })
+        .collect())
+}
+
+fn set_arg(key: &str, v: &toml::Value) -> String {
+    format!("{key}={v}")
+}
+
+/// Whether `dir` holds a completed run of this exact case.
+fn complete(dir: &Path, hash: &str) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
+        return false;
+    };
+    let Ok(v) = serde_json::from_str::<Value>(&text) else {
+        return false;
+    };
+    v["status"] == "completed" && v["case_hash"] == hash
+}
+
+pub fn run(a: &Args) -> Result<ExitCode> {
+    let text = std::fs::read_to_string(&a.case)
+        .with_context(|| format!("cannot read case file {}", a.case.display()))?;
+    let source = a.case.display().to_string();
+    let base = case::parse(&text, &a.set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let Some(sw) = base.sweep.clone() else {
+        bail!("{source}: no [sweep] table; add one (see docs/case-file.md) or use selm run");
+    };
+    let pts = points(&sw).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let replicas = match (a.replicas, sw.replicas) {
+        (Some(r), _) => r,
+        (None, Some(r)) if r >= 1 => r as u64,
+        (None, Some(r)) => bail!("{source}: sweep.replicas: {r}; give at least 1"),
+        (None, None) => 1,
+    };
+    if replicas == 0 {
+        bail!("--replicas 0: give at least 1");
+    }
+    let mut common = a.set.clone();
+    if a.quick {
+        common.extend(sw.quick.iter().map(|(k, v)| set_arg(k, v)));
+    }
+    // every run's overrides and directory, checked before any runs
+    let streams = Streams::new(base.seed);
+    let mut runs = Vec::new();
+    for p in &pts {
+        for r in 0..replicas {
+            let mut set = common.clone();
+            set.extend(p.values.iter().map(|(k, v)| set_arg(k, v)));
+            let seed = streams.replica_seed(p.index as u64 * replicas + r);
+            let mut c = case::parse(&text, &set)
+                .map_err(|e| anyhow::anyhow!("{source}: point {}: {e}", p.index))?;
+            c.seed = seed;
+            case::build(&c).map_err(|e| anyhow::anyhow!("{source}: point {}: {e}", p.index))?;
+            let hash = checkpoint::case_hash(&c)?;
+            let dir = a
+                .out
+                .join(format!("point-{:03}", p.index))
+                .join(format!("replica-{r}"));
+            runs.push((p.index, r, set, seed, hash, dir));
+        }
+    }
+    output::prepare_dir(&a.out)?;
+    let cores = rayon::current_num_threads().max(1);
+    let jobs = a.jobs.unwrap_or(cores).clamp(1, runs.len().max(1));
+    let threads = (cores / jobs).max(1);
+    let skipped = runs.iter().filter(|r| complete(&r.5, &r.4)).count();
+    eprintln!(
+        "selm sweep: {} points x {replicas} replicas = {} runs ({skipped} already complete), {jobs} at a time, {threads} thread(s) each",
+        pts.len(),
+        runs.len()
+    );
+    let bar = ProgressBar::new(runs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} runs (ETA {eta})",
+        )
+        .expect("valid template"),
+    );
+    bar.set_position(skipped as u64);
+    let next = AtomicUsize::new(0);
+    let failures = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
+                let Ok(pool) = pool else {
+                    return;
+                };
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some((p, r, set, seed, hash, dir)) = runs.get(i) else {
+                        break;
+                    };
+                    if complete(dir, hash) {
+                        continue;
+                    }
+                    let control = RunControl {
+                        quiet: true,
+                        ..RunControl::default()
+                    };
+                    let res =
+                        pool.install(|| run_with(Some(&a.case), dir, set, Some(*seed), control));
+                    match res {
+                        Ok(code) if code == ExitCode::SUCCESS => {}
+                        Ok(_) => failures.lock().expect("not poisoned").push(format!(
+                            "point {p} replica {r}: stopped (see {})",
+                            dir.join("summary.json").display()
+                        )),
+                        Err(e) => failures
+                            .lock()
+                            .expect("not poisoned")
+                            .push(format!("point {p} replica {r}: {e:#}")),
+                    }
+                    bar.inc(1);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let failures = failures.into_inner().expect("not poisoned");
+    aggregate(&a.out, &pts, replicas, &source)?;
+    for f in &failures {
+        eprintln!("error: {f}");
+    }
+    eprintln!(
+        "sweep done: {} runs; results in {} and {}",
+        runs.len(),
+        a.out.join("sweep.csv").display(),
+        a.out.join("sweep.json").display()
+    );
+    Ok(if failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// The quantities aggregated per point: the analysis means (eta_p, psi_1, G', G''), the
+/// extension moments' trace and xz, and the final energy and broken count.
+fn metrics(summary: &Value) -> Vec<(&'static str, f64)> {
+    let a = &summary["analysis"];
+    let f = &summary["final"];
+    let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    vec![
+        ("eta_p", num(&a["eta_p"]["mean"])),
+        ("psi_1", num(&a["psi_1"]["mean"])),
+        ("storage_modulus", num(&a["storage_modulus"]["mean"])),
+        ("loss_modulus", num(&a["loss_modulus"]["mean"])),
+        ("sigma_xz", num(&a["stress"]["xz"]["mean"])),
+        ("extension_xx", num(&a["extension_moments"]["xx"]["mean"])),
+        ("extension_xz", num(&a["extension_moments"]["xz"]["mean"])),
+        (
+            "extension_trace",
+            num(&a["extension_moments"]["xx"]["mean"])
+                + num(&a["extension_moments"]["yy"]["mean"])
+                + num(&a["extension_moments"]["zz"]["mean"]),
+        ),
+        ("energy_per_particle_kT", num(&f["energy_per_particle_kT"])),
+        ("broken_tuples", num(&summary["broken_tuples"])),
+    ]
+}
+
+fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<()> {
+    let mut rows = Vec::new();
+    let mut names: Vec<&str> = Vec::new();
+    for p in pts {
+        let mut per: Vec<Vec<f64>> = Vec::new();
+        let mut single_se: Vec<f64> = Vec::new();
+        let mut done = 0;
+        for r in 0..replicas {
+            let path = out
+                .join(format!("point-{:03}", p.index))
+                .join(format!("replica-{r}"))
+                .join("summary.json");
+            let Ok(text) = std::fs::read_to_string(&path) else {
+                continue;
+            };
+            let v: Value = serde_json::from_str(&text)?;
+            if v["status"] != "completed" {
+                continue;
+            }
+            let m = metrics(&v);
+            names = m.iter().map(|x| x.0).collect();
+            per.push(m.iter().map(|x| x.1).collect());
+            // one replica: the run's own error (blocking) where it has one
+            let a = &v["analysis"];
+            single_se = ["eta_p", "psi_1", "storage_modulus", "loss_modulus"]
+                .iter()
+                .map(|k| a[*k]["se"].as_f64().unwrap_or(f64::NAN))
+                .collect();
+            done += 1;
+        }
+        let est = replica_mean(&per);
+        rows.push((p, done, est, single_se));
+    }
+    let mut head = vec!["point".to_string()];
+    if let Some(p) = pts.first() {
+        head.extend(p.values.iter().map(|(k, _)| k.clone()));
+    }
+    head.push("replicas".into());
+    for n in &names {
+        head.push(format!("{n}_mean"));
+        head.push(format!("{n}_se"));
+    }
+    let mut csv = head.join(",") + "\n";
+    let mut json_points = Vec::new();
+    for (p, done, est, single_se) in &rows {
+        let mut line = vec![p.index.to_string()];
+        line.extend(p.values.iter().map(|(_, v)| v.to_string()));
+        line.push(done.to_string());
+        let mut obj = serde_json::Map::new();
+        for (i, n) in names.iter().enumerate() {
+            let (m, mut se) = est.get(i).map_or((f64::NAN, f64::NAN), |e| (e.mean, e.se));
+            if *done == 1 && i < single_se.len() {
+                se = single_se[i];
+            }
+            line.push(format!("{m:.10e}"));
+            line.push(format!("{se:.10e}"));
+            obj.insert(n.to_string(), json!({"mean": m, "se": se}));
+        }
+        csv.push_str(&line.join(","));
+        csv.push('\n');
+        json_points.push(json!({
+            "point": p.index,
+            "parameters": p.values.iter().map(|(k, v)| (k.clone(), toml_to_json(v))).collect::<serde_json::Map<_, _>>(),
+            "replicas_completed": done,
+            "results": obj,
+        }));
+    }
+    output::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
+    output::write_summary_as(
+        out,
+        "sweep.json",
+        &json!({
+            "case_source": source,
+            "replicas": replicas,
+            "errors": "standard error over replicas (spread / sqrt(R)); with one replica, the run's own blocking error",
+            "points": json_points,
+        }),
+    )
+}
+
+fn toml_to_json(v: &toml::Value) -> Value {
+    serde_json::to_value(v).unwrap_or(Value::Null)
+}
