@@ -319,6 +319,9 @@ pub struct OutputConfig {
     /// Regime I: steps between records of the velocity's shell spectrum (0 = off).
     #[serde(default)]
     pub spectrum_every: i64,
+    /// Steps between VTK PolyData snapshots of particles, bonds and triangles (0 = off).
+    #[serde(default)]
+    pub snapshot_every: i64,
 }
 fn hundred() -> i64 {
     100
@@ -334,6 +337,7 @@ impl Default for OutputConfig {
             stress_every: 0,
             velocity_every: 0,
             spectrum_every: 0,
+            snapshot_every: 0,
         }
     }
 }
@@ -438,6 +442,7 @@ pub struct Built {
     pub stress_every: u64,
     pub velocity_every: u64,
     pub spectrum_every: u64,
+    pub snapshot_every: u64,
     /// Steps between checkpoints (0: only at the end).
     pub checkpoint_every: u64,
     pub guards: selm_core::Guards,
@@ -446,6 +451,8 @@ pub struct Built {
     pub analysis_transient: Option<f64>,
     /// Species label per particle (for the trajectory).
     pub species: Vec<String>,
+    /// Surface triangles (the vesicles' faces), global indices, for the VTK snapshots.
+    pub triangles: Vec<[usize; 3]>,
     /// Non-fatal remarks for the user.
     pub warnings: Vec<String>,
 }
@@ -846,6 +853,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         ("output.stress_every", case.output.stress_every),
         ("output.velocity_every", case.output.velocity_every),
         ("output.spectrum_every", case.output.spectrum_every),
+        ("output.snapshot_every", case.output.snapshot_every),
     ] {
         if v < 0 {
             return err(
@@ -919,6 +927,7 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
     }
     let mut positions: Vec<Vec3> = Vec::new();
     let mut species = Vec::new();
+    let mut triangles: Vec<[usize; 3]> = Vec::new();
     let mut group_ranges = Vec::new();
     let mut pairs_by_bond: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
     let mut triples_by_angle: BTreeMap<String, Vec<[usize; 3]>> = BTreeMap::new();
@@ -1252,6 +1261,11 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                     Triples::new(triples, *bend).named(&term_name(&aname, g)),
                 ));
                 positions.extend(v.positions.iter().map(|x| cell.wrap(*x)));
+                triangles.extend(
+                    v.faces
+                        .iter()
+                        .map(|f| [start + f[0], start + f[1], start + f[2]]),
+                );
                 species.extend(std::iter::repeat_n("V".to_string(), v.positions.len()));
             }
             "gel" => {
@@ -1539,11 +1553,13 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         stress_every: case.output.stress_every as u64,
         velocity_every: case.output.velocity_every as u64,
         spectrum_every: case.output.spectrum_every as u64,
+        snapshot_every: case.output.snapshot_every as u64,
         checkpoint_every,
         guards,
         regime,
         analysis_transient,
         species,
+        triangles,
         warnings,
     })
 }

@@ -387,14 +387,101 @@ pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
     text.push_str("</DataArray>\n</PointData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     let name = format!("velocity-{:010}.vti", sim.step_count());
     write_atomic(&dir.join(&name), text.as_bytes())?;
-    // the index: every snapshot present, in step order, with its time
-    let dt = sim.params().dt;
+    write_pvd(dir, "velocity", "vti", sim.params().dt)
+}
+
+/// A VTK PolyData snapshot (`particles-STEP.vtp`, ParaView) of the particles as points
+/// (unwrapped, so bonds and triangles stay whole across the periodic faces; trajectory.xyz
+/// has the wrapped positions), the active pair bonds as lines, the vesicle faces as
+/// polygons, with point data `species` (group kind as an integer: D dimer, P explicit,
+/// V vesicle, G gel, in that order) and `force`; and the `particles.pvd` index of every
+/// snapshot in the directory.
+pub fn write_particles_vtp(
+    dir: &Path,
+    sim: &Simulation,
+    species: &[String],
+    triangles: &[[usize; 3]],
+) -> Result<()> {
+    let x: Vec<[f64; 3]> = sim.unwrapped_positions().collect();
+    let mut lines: Vec<[usize; 2]> = Vec::new();
+    for t in sim.terms() {
+        let _ = t.for_each_tuple(sim.positions(), sim.cell(), &mut |m, _, _| {
+            if m.len() == 2 {
+                lines.push([m[0], m[1]]);
+            }
+        });
+    }
+    let code = |s: &str| match s {
+        "D" => 0,
+        "P" => 1,
+        "V" => 2,
+        "G" => 3,
+        _ => 4,
+    };
+    let mut t = String::with_capacity(x.len() * 80 + lines.len() * 20 + 1024);
+    t.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">\n<PolyData>\n");
+    t.push_str(&format!(
+        "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{}\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">\n",
+        x.len(),
+        lines.len(),
+        triangles.len()
+    ));
+    t.push_str("<PointData Scalars=\"species\" Vectors=\"force\">\n<DataArray type=\"Int32\" Name=\"species\" format=\"ascii\">\n");
+    for s in species {
+        t.push_str(&format!("{} ", code(s)));
+    }
+    t.push_str("\n</DataArray>\n<DataArray type=\"Float64\" Name=\"force\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for f in sim.forces() {
+        t.push_str(&format!("{:.6e} {:.6e} {:.6e}\n", f[0], f[1], f[2]));
+    }
+    t.push_str("</DataArray>\n</PointData>\n<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for p in &x {
+        t.push_str(&format!("{:.8e} {:.8e} {:.8e}\n", p[0], p[1], p[2]));
+    }
+    t.push_str("</DataArray>\n</Points>\n");
+    let cells = |t: &mut String, tag: &str, conn: Vec<usize>, per: usize| {
+        t.push_str(&format!(
+            "<{tag}>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n"
+        ));
+        for c in &conn {
+            t.push_str(&format!("{c} "));
+        }
+        t.push_str(
+            "\n</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n",
+        );
+        for k in 1..=conn.len() / per.max(1) {
+            t.push_str(&format!("{} ", k * per));
+        }
+        t.push_str(&format!("\n</DataArray>\n</{tag}>\n"));
+    };
+    cells(
+        &mut t,
+        "Lines",
+        lines.iter().flatten().copied().collect(),
+        2,
+    );
+    cells(
+        &mut t,
+        "Polys",
+        triangles.iter().flatten().copied().collect(),
+        3,
+    );
+    t.push_str("</Piece>\n</PolyData>\n</VTKFile>\n");
+    write_atomic(
+        &dir.join(format!("particles-{:010}.vtp", sim.step_count())),
+        t.as_bytes(),
+    )?;
+    write_pvd(dir, "particles", "vtp", sim.params().dt)
+}
+
+/// `NAME.pvd`: every `NAME-STEP.EXT` in the directory, in step order, with its time.
+fn write_pvd(dir: &Path, name: &str, ext: &str, dt: f64) -> Result<()> {
     let mut steps: Vec<u64> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok())
         .filter_map(|e| {
             let n = e.file_name().to_string_lossy().to_string();
-            n.strip_prefix("velocity-")?
-                .strip_suffix(".vti")?
+            n.strip_prefix(&format!("{name}-"))?
+                .strip_suffix(&format!(".{ext}"))?
                 .parse()
                 .ok()
         })
@@ -405,10 +492,10 @@ pub fn write_velocity_vti(dir: &Path, sim: &mut Simulation) -> Result<()> {
     );
     for st in steps {
         pvd.push_str(&format!(
-            "<DataSet timestep=\"{}\" file=\"velocity-{st:010}.vti\"/>\n",
+            "<DataSet timestep=\"{}\" file=\"{name}-{st:010}.{ext}\"/>\n",
             st as f64 * dt
         ));
     }
     pvd.push_str("</Collection>\n</VTKFile>\n");
-    write_atomic(&dir.join("velocity.pvd"), pvd.as_bytes())
+    write_atomic(&dir.join(format!("{name}.pvd")), pvd.as_bytes())
 }

@@ -224,6 +224,8 @@ pub fn run_with(
     let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
     let (stress_every, checkpoint_every) = (built.stress_every, built.checkpoint_every);
     let (velocity_every, spectrum_every) = (built.velocity_every, built.spectrum_every);
+    let snapshot_every = built.snapshot_every;
+    let triangles = built.triangles.clone();
     let mut analysis = built
         .analysis_transient
         .map(|t| Analysis::new(built.params.shear, t));
@@ -321,6 +323,9 @@ pub fn run_with(
             }
             if velocity_every > 0 && (s.is_multiple_of(velocity_every) || s == steps) {
                 output::write_velocity_vti(out, sim)?;
+            }
+            if snapshot_every > 0 && (s.is_multiple_of(snapshot_every) || s == steps) {
+                output::write_particles_vtp(out, sim, &species, &triangles)?;
             }
             if let Some(sp) = outs.spectrum.as_mut() {
                 if s.is_multiple_of(spectrum_every) || s == steps {

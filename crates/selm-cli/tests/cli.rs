@@ -1239,3 +1239,34 @@ fn sweeps_run_in_parallel_aggregate_and_resume() {
         60
     );
 }
+
+/// VTK PolyData snapshots: the vesicle's 162 vertices, 480 bonds as lines and 320 faces as
+/// polygons, with the .pvd index listing every snapshot.
+#[test]
+fn particle_snapshots_are_vtk_polydata() {
+    let d = tmpdir("vtp");
+    let o = selm()
+        .arg("run")
+        .arg(repo().join("examples/vesicle-oscillatory.toml"))
+        .args([
+            "--set",
+            "integrator.steps=20",
+            "--set",
+            "output.snapshot_every=10",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v = std::fs::read_to_string(d.join("particles-0000000020.vtp")).unwrap();
+    assert!(
+        v.contains(r#"NumberOfPoints="162""#)
+            && v.contains(r#"NumberOfLines="480""#)
+            && v.contains(r#"NumberOfPolys="320""#),
+        "{}",
+        &v[..400]
+    );
+    let pvd = std::fs::read_to_string(d.join("particles.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3);
+}
