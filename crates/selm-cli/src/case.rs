@@ -622,6 +622,23 @@ fn bond_kind(name: &str, b: &BondConfig) -> Result<BondKind, CaseError> {
     }
 }
 
+/// The largest prime factor of n (1 for n <= 1).
+pub fn largest_prime_factor(mut n: usize) -> usize {
+    let mut largest = 1;
+    let mut p = 2;
+    while p * p <= n {
+        while n % p == 0 {
+            largest = p;
+            n /= p;
+        }
+        p += 1;
+    }
+    if n > 1 {
+        largest = largest.max(n);
+    }
+    largest
+}
+
 /// The shear protocol of the `[shear]` table, checked key by key.
 fn shear_protocol(c: Option<&ShearConfig>, grid: Grid) -> Result<ShearProtocol, CaseError> {
     let Some(c) = c else {
@@ -771,6 +788,20 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
                 case.mesh.kernel
             ),
         );
+    }
+    for (a, &na) in n.iter().enumerate() {
+        let lp = largest_prime_factor(na);
+        if lp > 7 {
+            let better = (na..).find(|&m| largest_prime_factor(m) <= 7).unwrap_or(na);
+            let lower = (1..=na)
+                .rev()
+                .find(|&m| largest_prime_factor(m) <= 7)
+                .unwrap_or(na);
+            warnings.push(format!(
+                "mesh.cells[{a}] = {na} has the prime factor {lp}: its FFTs are several times \
+                 slower than for sizes made of 2, 3, 5 and 7; {lower} or {better} would be fast"
+            ));
+        }
     }
     let grid = Grid::new(n, case.mesh.spacing);
     // fluid

@@ -1270,3 +1270,29 @@ fn particle_snapshots_are_vtk_polydata() {
     let pvd = std::fs::read_to_string(d.join("particles.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 3);
 }
+
+/// A mesh size with a large prime factor is warned about, with fast sizes on either side.
+#[test]
+fn slow_mesh_sizes_are_warned_about() {
+    let d = tmpdir("prime");
+    let o = selm()
+        .args([
+            "run",
+            "--set",
+            "mesh.cells=[37, 36, 36]",
+            "--set",
+            "integrator.steps=1",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("mesh.cells[0] = 37 has the prime factor 37"),
+        "{}",
+        text(&o)
+    );
+    assert!(text(&o).contains("36 or 40 would be fast"));
+    assert!(!text(&o).contains("mesh.cells[1]"));
+}
