@@ -85,6 +85,8 @@ pub struct SweepConfig {
     /// Overrides applied with --quick (a smaller version that still shows the trend).
     #[serde(default)]
     pub quick: BTreeMap<String, toml::Value>,
+    /// The parameter on the plots' x axis (default: the first in sorted order).
+    pub x: Option<String>,
 }
 fn product() -> String {
     "product".into()

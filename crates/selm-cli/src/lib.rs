@@ -9,6 +9,7 @@ pub mod case;
 pub mod checkpoint;
 pub mod mobility;
 pub mod output;
+pub mod plot;
 pub mod run;
 pub mod sweep;
 pub mod validate;

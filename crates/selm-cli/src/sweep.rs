@@ -4,7 +4,8 @@
 //! parallel, J at a time, each on its share of the threads, under one progress display. A
 //! run already complete on disk (same case hash) is skipped, so an interrupted sweep
 //! resumes where it stopped. Results are aggregated with error bars into `DIR/sweep.csv`
-//! and `DIR/sweep.json`.
+//! and `DIR/sweep.json`, and plotted against the first parameter in `DIR/plots/` (PNG and
+//! SVG, one curve per value of the other parameters).
 
 use crate::case;
 use crate::checkpoint;
@@ -49,8 +50,16 @@ struct Point {
 }
 
 fn points(sw: &case::SweepConfig) -> Result<Vec<Point>> {
-    let keys: Vec<&String> = sw.parameters.keys().collect();
-    let lists: Vec<&Vec<toml::Value>> = sw.parameters.values().collect();
+    // the x parameter first (the plots' axis), the others in sorted order
+    let mut keys: Vec<&String> = sw.parameters.keys().collect();
+    if let Some(x) = &sw.x {
+        let Some(i) = keys.iter().position(|k| *k == x) else {
+            bail!("sweep.x: \"{x}\" is not one of sweep.parameters {keys:?}");
+        };
+        let k = keys.remove(i);
+        keys.insert(0, k);
+    }
+    let lists: Vec<&Vec<toml::Value>> = keys.iter().map(|k| &sw.parameters[*k]).collect();
     if keys.is_empty() {
         bail!("sweep.parameters: empty; give at least one \"key.path\" = [values]");
     }
@@ -327,6 +336,70 @@ fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<(
         }));
     }
     output::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
+    // plots: each result against the first parameter, one curve per value of the others
+    if let Some(first) = pts
+        .first()
+        .and_then(|p| p.values.first())
+        .map(|v| v.0.clone())
+    {
+        let dir = out.join("plots");
+        std::fs::create_dir_all(&dir)?;
+        let num = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+        for (i, n) in names.iter().enumerate() {
+            let mut curves: std::collections::BTreeMap<String, Vec<(f64, f64, f64)>> =
+                Default::default();
+            for (p, done, est, single_se) in &rows {
+                let Some(x) = num(&p.values[0].1) else {
+                    continue;
+                };
+                let (m, mut se) = est.get(i).map_or((f64::NAN, f64::NAN), |e| (e.mean, e.se));
+                if *done == 1 && i < single_se.len() {
+                    se = single_se[i];
+                }
+                let key: Vec<String> = p.values[1..]
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect();
+                let label = if key.is_empty() {
+                    n.to_string()
+                } else {
+                    key.join(", ")
+                };
+                curves.entry(label).or_default().push((x, m, se));
+            }
+            let series: Vec<crate::plot::Series> = curves
+                .into_iter()
+                .map(|(label, mut points)| {
+                    points
+                        .sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+                    crate::plot::Series { label, points }
+                })
+                .filter(|s| s.points.iter().filter(|p| p.1.is_finite()).count() >= 2)
+                .collect();
+            if series.is_empty() {
+                continue;
+            }
+            let xs: Vec<f64> = series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.0))
+                .collect();
+            let ys: Vec<f64> = series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+                .collect();
+            crate::plot::write(
+                &dir.join(n),
+                &crate::plot::Figure {
+                    title: format!("{n} against {first}"),
+                    x_label: crate::plot::label(&first),
+                    y_label: crate::plot::label(n),
+                    log_x: crate::plot::wants_log(&xs),
+                    log_y: crate::plot::wants_log(&ys),
+                },
+                &series,
+            )?;
+        }
+    }
     output::write_summary_as(
         out,
         "sweep.json",

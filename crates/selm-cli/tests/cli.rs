@@ -1133,6 +1133,7 @@ transient = 20.0
 [sweep]
 mode = "product"
 replicas = 2
+x = "shear.rate"
 [sweep.parameters]
 "shear.rate" = [1.0e-3, 4.0e-3]
 "integrator.dt" = [1.0, 0.5]
@@ -1165,7 +1166,7 @@ fn sweeps_run_in_parallel_aggregate_and_resume() {
     let rows = csv_rows(&full.join("sweep.csv"));
     assert_eq!(rows.len(), 5);
     assert!(
-        rows[0].starts_with("point,integrator.dt,shear.rate,replicas,eta_p_mean,eta_p_se"),
+        rows[0].starts_with("point,shear.rate,integrator.dt,replicas,eta_p_mean,eta_p_se"),
         "{}",
         rows[0]
     );
@@ -1177,6 +1178,16 @@ fn sweeps_run_in_parallel_aggregate_and_resume() {
             "{r}"
         );
     }
+    // plots of every result against the x parameter, PNG and SVG, labelled with units
+    let png = std::fs::read(full.join("plots/eta_p.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let svg = std::fs::read_to_string(full.join("plots/eta_p.svg")).unwrap();
+    assert!(
+        svg.contains("<svg")
+            && svg.contains("shear.rate [1/ns]")
+            && svg.contains("eta_p [amu nm^-1 ns^-1]")
+    );
+    assert!(svg.contains("integrator.dt = 0.5"), "legend");
     // the replicas of a point have different seeds; the same replica of two points too
     let seed = |p: usize, r: usize| {
         summary(&full.join(format!("point-{p:03}/replica-{r}")))["seed"].clone()
