@@ -129,10 +129,17 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&a.case)
         .with_context(|| format!("cannot read case file {}", a.case.display()))?;
     let source = a.case.display().to_string();
-    let base = case::parse(&text, &a.set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    let Some(sw) = base.sweep.clone() else {
+    let first = case::parse(&text, &a.set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let Some(sw) = first.sweep.clone() else {
         bail!("{source}: no [sweep] table; add one (see docs/case-file.md) or use selm run");
     };
+    let mut common = a.set.clone();
+    if a.quick {
+        common.extend(sw.quick.iter().map(|(k, v)| set_arg(k, v)));
+    }
+    // the quick overrides may change the sweep itself (its replicas, say)
+    let base = case::parse(&text, &common).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let sw = base.sweep.clone().unwrap_or(sw);
     let pts = points(&sw).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let replicas = match (a.replicas, sw.replicas) {
         (Some(r), _) => r,
@@ -142,10 +149,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     };
     if replicas == 0 {
         bail!("--replicas 0: give at least 1");
-    }
-    let mut common = a.set.clone();
-    if a.quick {
-        common.extend(sw.quick.iter().map(|(k, v)| set_arg(k, v)));
     }
     // every run's overrides and directory, checked before any runs
     let streams = Streams::new(base.seed);

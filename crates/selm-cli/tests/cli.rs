@@ -1307,3 +1307,43 @@ fn slow_mesh_sizes_are_warned_about() {
     assert!(text(&o).contains("36 or 40 would be fast"));
     assert!(!text(&o).contains("mesh.cells[1]"));
 }
+
+/// The fene-shear study at its quick scale: eta_p falls with the rate (shear thinning),
+/// each drop larger than 3 combined standard errors, and the figure is written.
+#[test]
+fn fene_shear_quick_sweep_shows_shear_thinning() {
+    let d = tmpdir("fene-shear");
+    let o = selm()
+        .args(["sweep"])
+        .arg(repo().join("examples/fene-shear.toml"))
+        .args(["--quick", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = csv_rows(&d.join("sweep.csv"));
+    let head: Vec<&str> = rows[0].split(',').collect();
+    let (cm, cs) = (
+        head.iter().position(|h| *h == "eta_p_mean").unwrap(),
+        head.iter().position(|h| *h == "eta_p_se").unwrap(),
+    );
+    let eta: Vec<(f64, f64)> = rows[1..]
+        .iter()
+        .map(|r| {
+            let f: Vec<f64> = r
+                .split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            (f[cm], f[cs])
+        })
+        .collect();
+    assert_eq!(eta.len(), 3);
+    for w in eta.windows(2) {
+        let ((a, sa), (b, sb)) = (w[0], w[1]);
+        assert!(
+            a - b > 3.0 * (sa * sa + sb * sb).sqrt(),
+            "no thinning: {eta:?}"
+        );
+    }
+    assert!(d.join("plots/eta_p.png").exists() && d.join("plots/psi_1.svg").exists());
+}
