@@ -34,8 +34,13 @@ fluid_kinetic_energy";
 
 /// Opens an output file: new (truncated) when `resume_at` is `None`; otherwise the existing
 /// file cut back to `resume_at` bytes, the record boundary a checkpoint saw (whatever a
-/// killed run wrote after it goes), and appended to.
-fn open(dir: &Path, name: &str, resume_at: Option<u64>) -> Result<(PathBuf, BufWriter<File>)> {
+/// killed run wrote after it goes), and appended to. A new file starts with `header`.
+fn open(
+    dir: &Path,
+    name: &str,
+    header: Option<&str>,
+    resume_at: Option<u64>,
+) -> Result<BufWriter<File>> {
     let path = dir.join(name);
     let f = match resume_at {
         None => File::create(&path).with_context(|| format!("cannot create {}", path.display()))?,
@@ -58,7 +63,12 @@ fn open(dir: &Path, name: &str, resume_at: Option<u64>) -> Result<(PathBuf, BufW
             f
         }
     };
-    Ok((path, BufWriter::new(f)))
+    let mut w = BufWriter::new(f);
+    if let (None, Some(h)) = (resume_at, header) {
+        writeln!(w, "{h}")?;
+        w.flush()?;
+    }
+    Ok(w)
 }
 
 /// Bytes written so far (every record is flushed, so this is a record boundary).
@@ -74,11 +84,7 @@ pub struct Thermo {
 
 impl Thermo {
     pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
-        let (_, mut w) = open(dir, "thermo.csv", resume_at)?;
-        if resume_at.is_none() {
-            writeln!(w, "{THERMO_HEADER}")?;
-            w.flush()?;
-        }
+        let w = open(dir, "thermo.csv", Some(THERMO_HEADER), resume_at)?;
         Ok(Thermo { w })
     }
     pub fn bytes_written(&mut self) -> Result<u64> {
@@ -116,7 +122,7 @@ pub struct Trajectory {
 
 impl Trajectory {
     pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
-        let (_, w) = open(dir, "trajectory.xyz", resume_at)?;
+        let w = open(dir, "trajectory.xyz", None, resume_at)?;
         Ok(Trajectory { w })
     }
     pub fn bytes_written(&mut self) -> Result<u64> {
@@ -126,7 +132,8 @@ impl Trajectory {
         let c = sim.cell();
         let [l1, l2, l3] = c.lengths;
         let x = sim.positions();
-        let o = sim.observables();
+        let strain = sim.params().shear.strain(sim.time());
+        let remaps = sim.frame().map_or(0, |f| f.remaps());
         writeln!(self.w, "{}", x.len())?;
         writeln!(
             self.w,
@@ -135,9 +142,9 @@ impl Trajectory {
             c.strain * l3,
             sim.time(),
             sim.step_count(),
-            o.strain,
+            strain,
             c.strain,
-            o.remaps
+            remaps
         )?;
         for (p, s) in x.iter().zip(species) {
             writeln!(self.w, "{s} {:.8} {:.8} {:.8}", p[0], p[1], p[2])?;
@@ -237,10 +244,6 @@ impl StressLog {
         written(&mut self.w)
     }
     pub fn create(dir: &Path, sim: &Simulation, resume_at: Option<u64>) -> Result<Self> {
-        let (_, mut w) = open(dir, "stress.csv", resume_at)?;
-        if resume_at.is_some() {
-            return Ok(StressLog { w });
-        }
         let names: Vec<String> = sim
             .terms()
             .iter()
@@ -258,8 +261,7 @@ impl StressLog {
                 head.push(format!("{n}_{c}"));
             }
         }
-        writeln!(w, "{}", head.join(","))?;
-        w.flush()?;
+        let w = open(dir, "stress.csv", Some(&head.join(",")), resume_at)?;
         Ok(StressLog { w })
     }
     pub fn write(&mut self, o: &Observables, s: &Stress) -> Result<()> {
@@ -285,11 +287,8 @@ pub struct EventLog {
 
 impl EventLog {
     pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
-        let (_, mut w) = open(dir, "events.csv", resume_at)?;
-        if resume_at.is_none() {
-            writeln!(w, "step,time,event,term,tuple,particles,length")?;
-            w.flush()?;
-        }
+        let header = "step,time,event,term,tuple,particles,length";
+        let w = open(dir, "events.csv", Some(header), resume_at)?;
         Ok(EventLog { w })
     }
     pub fn bytes_written(&mut self) -> Result<u64> {
@@ -324,11 +323,12 @@ pub struct SpectrumLog {
 
 impl SpectrumLog {
     pub fn create(dir: &Path, resume_at: Option<u64>) -> Result<Self> {
-        let (_, mut w) = open(dir, "spectrum.csv", resume_at)?;
-        if resume_at.is_none() {
-            writeln!(w, "step,time,shell,modes,ratio")?;
-            w.flush()?;
-        }
+        let w = open(
+            dir,
+            "spectrum.csv",
+            Some("step,time,shell,modes,ratio"),
+            resume_at,
+        )?;
         Ok(SpectrumLog { w })
     }
     pub fn bytes_written(&mut self) -> Result<u64> {

@@ -314,33 +314,32 @@ pub fn run_with(
     let write_records =
         |sim: &mut Simulation, outs: &mut Outputs, analysis: &mut Option<Analysis>| -> Result<()> {
             let s = sim.step_count();
+            let due = |every: u64| every > 0 && (s.is_multiple_of(every) || s == steps);
             outs.events.write(&sim.take_events())?;
-            if thermo_every > 0 && (s.is_multiple_of(thermo_every) || s == steps) {
-                outs.thermo.write(&sim.observables())?;
+            // one pass for the observables of this step, if a record needs them
+            let obs = (due(thermo_every) || (outs.stress.is_some() && due(stress_every)))
+                .then(|| sim.observables());
+            if let (true, Some(o)) = (due(thermo_every), &obs) {
+                outs.thermo.write(o)?;
             }
-            if traj_every > 0 && (s.is_multiple_of(traj_every) || s == steps) {
+            if due(traj_every) {
                 outs.traj.write(sim, &species)?;
             }
-            if velocity_every > 0 && (s.is_multiple_of(velocity_every) || s == steps) {
+            if due(velocity_every) {
                 output::write_velocity_vti(out, sim)?;
             }
-            if snapshot_every > 0 && (s.is_multiple_of(snapshot_every) || s == steps) {
+            if due(snapshot_every) {
                 output::write_particles_vtp(out, sim, &species, &triangles)?;
             }
-            if let Some(sp) = outs.spectrum.as_mut() {
-                if s.is_multiple_of(spectrum_every) || s == steps {
-                    sp.write(sim)?;
-                }
+            if let (Some(sp), true) = (outs.spectrum.as_mut(), due(spectrum_every)) {
+                sp.write(sim)?;
             }
-            if let Some(log) = outs.stress.as_mut() {
-                if s.is_multiple_of(stress_every) || s == steps {
-                    // only on these steps: the stress is an O(tuples) pass of its own
-                    let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
-                    let o = sim.observables();
-                    log.write(&o, &st)?;
-                    if let Some(a) = analysis.as_mut() {
-                        a.record(&o, &st);
-                    }
+            if let (Some(log), true, Some(o)) = (outs.stress.as_mut(), due(stress_every), &obs) {
+                // only on these steps: the stress is an O(tuples) pass of its own
+                let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
+                log.write(o, &st)?;
+                if let Some(a) = analysis.as_mut() {
+                    a.record(o, &st);
                 }
             }
             Ok(())

@@ -244,6 +244,30 @@ impl TimeDependent {
         &mut self.state
     }
 
+    /// The state as (re, im) of the three component spectra in turn (what a checkpoint
+    /// stores).
+    pub fn flat_state(&self) -> Vec<f64> {
+        self.state
+            .iter()
+            .flat_map(|c| c.iter().flat_map(|v| [v.re, v.im]))
+            .collect()
+    }
+
+    /// Restores [`TimeDependent::flat_state`]; false (nothing changed) if its length does not
+    /// fit this mesh.
+    pub fn set_flat_state(&mut self, flat: &[f64]) -> bool {
+        let per = 2 * self.mesh.grid.spectrum_len();
+        if flat.len() != 3 * per {
+            return false;
+        }
+        for (comp, part) in self.state.iter_mut().zip(flat.chunks(per)) {
+            for (v, re_im) in comp.iter_mut().zip(part.chunks(2)) {
+                *v = Complex64::new(re_im[0], re_im[1]);
+            }
+        }
+        true
+    }
+
     /// Kinetic energy (rho dx^3 / 2) sum_m |w_m|^2 by Parseval over the half spectrum.
     pub fn kinetic_energy(&self) -> f64 {
         let g = self.mesh.grid;

@@ -641,16 +641,13 @@ impl Simulation {
                 limit: self.guards.step_stop,
             });
         }
-        if cells > self.guards.step_warn {
-            self.warn(
-                0,
-                "step",
-                format!(
-                    "particle {} moved {cells:.3} dx in one step (guards.step_warn = {}): \
-                     dt may be too large for the forces on it",
-                    fastest.1, self.guards.step_warn
-                ),
+        if cells > self.guards.step_warn && self.count_warning(0) {
+            let msg = format!(
+                "particle {} moved {cells:.3} dx in one step (guards.step_warn = {}): dt \
+                 may be too large for the forces on it",
+                fastest.1, self.guards.step_warn
             );
+            self.push_warning("step", msg);
         }
         self.cell = new_cell;
         if remap != 0 {
@@ -676,52 +673,53 @@ impl Simulation {
     fn check_energy_and_bonds(&mut self, before: f64) {
         let m = self.positions.len().max(1) as f64;
         let jump = (self.energy - before) / (self.params.fluid.kt() * m);
-        if jump.abs() > self.guards.energy_jump_warn {
-            self.warn(
-                2,
-                "energy",
-                format!(
-                    "the potential energy changed by {jump:+.3} kT per particle in one step \
-                     (guards.energy_jump_warn = {}): a bond broke or the step is too large",
-                    self.guards.energy_jump_warn
-                ),
+        if jump.abs() > self.guards.energy_jump_warn && self.count_warning(2) {
+            let msg = format!(
+                "the potential energy changed by {jump:+.3} kT per particle in one step \
+                 (guards.energy_jump_warn = {}): a bond broke or the step is too large",
+                self.guards.energy_jump_warn
             );
+            self.push_warning("energy", msg);
         }
         if self.guards.fene_warn.is_infinite() {
             return;
         }
-        let mut worst: Option<(f64, String)> = None;
-        for t in &self.terms {
-            if let Some((ratio, bond, [i, j])) = t.max_extension_ratio(&self.positions, &self.cell)
-            {
-                if ratio > self.guards.fene_warn && worst.as_ref().is_none_or(|w| ratio > w.0) {
-                    worst = Some((
-                        ratio,
-                        format!(
-                            "{} bond {bond} (particles {i} and {j}) is at {ratio:.4} of its \
-                             maximum extension (guards.fene_warn = {})",
-                            t.name(),
-                            self.guards.fene_warn
-                        ),
-                    ));
+        // the worst bond over all terms: (ratio, term, bond, particles)
+        let mut worst: Option<(f64, usize, usize, [usize; 2])> = None;
+        for (k, t) in self.terms.iter().enumerate() {
+            if let Some((ratio, bond, pair)) = t.max_extension_ratio(&self.positions, &self.cell) {
+                if ratio > self.guards.fene_warn && worst.is_none_or(|w| ratio > w.0) {
+                    worst = Some((ratio, k, bond, pair));
                 }
             }
         }
-        if let Some((_, msg)) = worst {
-            self.warn(1, "fene", msg);
+        if let Some((ratio, k, bond, [i, j])) = worst {
+            if self.count_warning(1) {
+                let msg = format!(
+                    "{} bond {bond} (particles {i} and {j}) is at {ratio:.4} of its maximum \
+                     extension (guards.fene_warn = {})",
+                    self.terms[k].name(),
+                    self.guards.fene_warn
+                );
+                self.push_warning("fene", msg);
+            }
         }
     }
 
-    fn warn(&mut self, kind_index: usize, kind: &'static str, message: String) {
+    /// Counts a warning of one kind; true for the first few, which are reported in full (the
+    /// message is formatted only then, so a guard firing every step allocates nothing).
+    fn count_warning(&mut self, kind_index: usize) -> bool {
         self.warning_counts[kind_index] += 1;
-        if self.warning_counts[kind_index] <= WARNINGS_PER_KIND {
-            self.warnings.push(GuardWarning {
-                step: self.step,
-                time: self.time(),
-                kind,
-                message,
-            });
-        }
+        self.warning_counts[kind_index] <= WARNINGS_PER_KIND
+    }
+
+    fn push_warning(&mut self, kind: &'static str, message: String) {
+        self.warnings.push(GuardWarning {
+            step: self.step,
+            time: self.time(),
+            kind,
+            message,
+        });
     }
 
     /// Replaces the guard thresholds.
@@ -785,11 +783,7 @@ impl Simulation {
             broken: self.broken_count,
             fluid: match &self.solver {
                 Hydro::QuasiSteady(_) => Vec::new(),
-                Hydro::TimeDependent(td) => td
-                    .state()
-                    .iter()
-                    .flat_map(|c| c.iter().flat_map(|v| [v.re, v.im]))
-                    .collect(),
+                Hydro::TimeDependent(td) => td.flat_state(),
             },
         }
     }
@@ -827,20 +821,16 @@ impl Simulation {
                 ));
             }
         }
-        if let Hydro::TimeDependent(td) = &mut self.solver {
-            let want = 6 * self.params.grid.spectrum_len();
-            if s.fluid.len() != want {
-                return Err(bad("fluid state", s.fluid.len(), want));
-            }
-            let per = want / 3;
-            for (c, comp) in td.state_mut().iter_mut().enumerate() {
-                for (k, v) in comp.iter_mut().enumerate() {
-                    let o = c * per + 2 * k;
-                    *v = rustfft::num_complex::Complex64::new(s.fluid[o], s.fluid[o + 1]);
-                }
-            }
-        } else if !s.fluid.is_empty() {
-            return Err(bad("fluid state", s.fluid.len(), 0));
+        let fits = match &mut self.solver {
+            Hydro::TimeDependent(td) => td.set_flat_state(&s.fluid),
+            Hydro::QuasiSteady(_) => s.fluid.is_empty(),
+        };
+        if !fits {
+            let want = match &self.solver {
+                Hydro::TimeDependent(td) => td.flat_state().len(),
+                Hydro::QuasiSteady(_) => 0,
+            };
+            return Err(bad("fluid state", s.fluid.len(), want));
         }
         self.step = s.step;
         self.positions = s.positions;

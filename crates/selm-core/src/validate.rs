@@ -281,30 +281,8 @@ pub fn mobility_symmetric_psd(size: Size) -> Vec<Check> {
 /// Cell-averaged 6 pi mu dx mu_self on an N^3 mesh: midpoint rule over g^3 sub-cell offsets
 /// (the self mobility is smooth and periodic in the offset, so this converges fast).
 pub fn cell_averaged_self_mobility(n: usize, g: usize) -> f64 {
-    let grid = Grid::new([n, n, n], 1.0);
-    let cell = Cell::new(grid.lengths(), 0.0);
-    let mut qs = QuasiSteady::new(grid, 1.0);
-    let mut acc = 0.0;
-    let mut v = [[0.0; 3]];
-    let mut t = StageTimers::default();
-    for i in 0..g {
-        for j in 0..g {
-            for k in 0..g {
-                let x = [
-                    3.0 + (i as f64 + 0.5) / g as f64,
-                    3.0 + (j as f64 + 0.5) / g as f64,
-                    3.0 + (k as f64 + 0.5) / g as f64,
-                ];
-                for a in 0..3 {
-                    let mut f = [[0.0; 3]];
-                    f[0][a] = 1.0;
-                    qs.solve(&[x], &cell, Some(&f), 1.0, None, &mut v, &mut t);
-                    acc += v[0][a];
-                }
-            }
-        }
-    }
-    6.0 * PI * acc / (3 * g * g * g) as f64
+    let h = cell_averaged_mobility_tensor(n, g, 0.0);
+    (h[0][0] + h[1][1] + h[2][2]) / 3.0
 }
 
 /// The self-mobility tensor of one particle on an N^3 mesh (dx = 1, mu = 1) at frame strain

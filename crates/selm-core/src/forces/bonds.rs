@@ -5,7 +5,7 @@
 //! broken irreversibly once |r - r0| > 3 sigma). Bond vectors use the minimum image in the
 //! sheared frame (PHYSICS-NOTES sec. 6).
 
-use super::{BondStats, BrokenTuple, Force, ForceError, TupleVisitor};
+use super::{Active, BondStats, BrokenTuple, Force, ForceError, TupleVisitor};
 use crate::geom::{add, norm2, Cell, Vec3};
 
 /// A pair potential phi(r).
@@ -128,7 +128,7 @@ pub struct Bonds<P: BondPotential> {
     name: String,
     pairs: Vec<[usize; 2]>,
     potentials: Vec<P>,
-    active: Vec<bool>,
+    active: Active,
 }
 
 impl<P: BondPotential + Clone> Bonds<P> {
@@ -148,7 +148,7 @@ impl<P: BondPotential> Bonds<P> {
             name: P::NAME.to_string(),
             pairs,
             potentials,
-            active: vec![true; n],
+            active: Active::all(n),
         }
     }
     /// The name used in outputs (stress columns, events).
@@ -163,7 +163,7 @@ impl<P: BondPotential> Bonds<P> {
         &self.potentials
     }
     pub fn is_active(&self, bond: usize) -> bool {
-        self.active[bond]
+        self.active.is(bond)
     }
 
     fn active_bonds(&self) -> impl Iterator<Item = (usize, [usize; 2], &P)> {
@@ -171,7 +171,7 @@ impl<P: BondPotential> Bonds<P> {
             .iter()
             .zip(&self.potentials)
             .enumerate()
-            .filter(|(b, _)| self.active[*b])
+            .filter(|(b, _)| self.active.is(*b))
             .map(|(b, (pair, p))| (b, *pair, p))
     }
 
@@ -283,13 +283,13 @@ impl<P: BondPotential> Force for Bonds<P> {
 
     fn break_tuples(&mut self, positions: &[Vec3], cell: &Cell, out: &mut Vec<BrokenTuple>) {
         for b in 0..self.pairs.len() {
-            if !self.active[b] {
+            if !self.active.is(b) {
                 continue;
             }
             let [i, j] = self.pairs[b];
             let r = norm2(cell.separation(positions[i], positions[j])).sqrt();
             if self.potentials[b].breaks(r) {
-                self.active[b] = false;
+                self.active.remove(b);
                 out.push(BrokenTuple {
                     term: self.name.clone(),
                     tuple: b,
@@ -301,19 +301,15 @@ impl<P: BondPotential> Force for Bonds<P> {
     }
 
     fn active_tuples(&self) -> usize {
-        self.active.iter().filter(|a| **a).count()
+        self.active.count()
     }
 
     fn active_flags(&self) -> Vec<bool> {
-        self.active.clone()
+        self.active.flags()
     }
 
     fn set_active_flags(&mut self, flags: &[bool]) -> bool {
-        if flags.len() != self.active.len() {
-            return false;
-        }
-        self.active.copy_from_slice(flags);
-        true
+        self.active.set(flags)
     }
 }
 

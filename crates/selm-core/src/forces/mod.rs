@@ -138,6 +138,38 @@ pub trait Force: Send + Sync {
     }
 }
 
+/// Which tuples of a term are still present: all at the start, fewer as bonds break (and
+/// angles go with them). Shared by the tuple terms; a checkpoint keeps the flags.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Active(Vec<bool>);
+
+impl Active {
+    pub(crate) fn all(n: usize) -> Self {
+        Active(vec![true; n])
+    }
+    #[inline]
+    pub(crate) fn is(&self, t: usize) -> bool {
+        self.0[t]
+    }
+    pub(crate) fn remove(&mut self, t: usize) {
+        self.0[t] = false;
+    }
+    pub(crate) fn count(&self) -> usize {
+        self.0.iter().filter(|a| **a).count()
+    }
+    pub(crate) fn flags(&self) -> Vec<bool> {
+        self.0.clone()
+    }
+    /// False (and nothing changed) if the flags are for another number of tuples.
+    pub(crate) fn set(&mut self, flags: &[bool]) -> bool {
+        if flags.len() != self.0.len() {
+            return false;
+        }
+        self.0.copy_from_slice(flags);
+        true
+    }
+}
+
 /// Summary of a bond set for the thermodynamic output.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BondStats {

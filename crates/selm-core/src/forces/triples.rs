@@ -7,7 +7,7 @@
 //! A triple can depend on a bond of another term (the gel's angle at a binding site depends
 //! on the inter-chain bond): when that bond breaks, the triple is dropped with it.
 
-use super::{BrokenTuple, Force, ForceError, TupleVisitor};
+use super::{Active, BrokenTuple, Force, ForceError, TupleVisitor};
 use crate::geom::{add, dot, norm2, scale, sub, Cell, Vec3};
 
 /// A potential of the two arms a = X_i - X_j, c = X_k - X_j of a triple.
@@ -94,7 +94,7 @@ pub struct Triples<P: TriplePotential> {
     name: String,
     triples: Vec<[usize; 3]>,
     potential: P,
-    active: Vec<bool>,
+    active: Active,
     /// Triple t is dropped when bond `depends.1[t]` of the term named `depends.0` breaks.
     depends: Option<(String, Vec<usize>)>,
 }
@@ -106,7 +106,7 @@ impl<P: TriplePotential> Triples<P> {
             name: P::NAME.to_string(),
             triples,
             potential,
-            active: vec![true; n],
+            active: Active::all(n),
             depends: None,
         }
     }
@@ -124,7 +124,7 @@ impl<P: TriplePotential> Triples<P> {
         &self.triples
     }
     pub fn is_active(&self, t: usize) -> bool {
-        self.active[t]
+        self.active.is(t)
     }
 
     /// The arms of triple [i, j, k] (minimum images from the vertex) and the unwrapped
@@ -151,7 +151,7 @@ impl<P: TriplePotential> Force for Triples<P> {
     ) -> Result<f64, ForceError> {
         let mut energy = 0.0;
         for (t, &tr) in self.triples.iter().enumerate() {
-            if !self.active[t] {
+            if !self.active.is(t) {
                 continue;
             }
             let [a, c, ..] = self.geometry(tr, positions, cell);
@@ -174,7 +174,7 @@ impl<P: TriplePotential> Force for Triples<P> {
         visit: TupleVisitor<'_>,
     ) -> Result<(), ForceError> {
         for (t, &tr) in self.triples.iter().enumerate() {
-            if !self.active[t] {
+            if !self.active.is(t) {
                 continue;
             }
             let [a, c, xi, xj, xk] = self.geometry(tr, positions, cell);
@@ -194,7 +194,7 @@ impl<P: TriplePotential> Force for Triples<P> {
             if *term == broken.term {
                 for (t, &b) in bonds.iter().enumerate() {
                     if b == broken.tuple {
-                        self.active[t] = false;
+                        self.active.remove(t);
                     }
                 }
             }
@@ -202,19 +202,15 @@ impl<P: TriplePotential> Force for Triples<P> {
     }
 
     fn active_tuples(&self) -> usize {
-        self.active.iter().filter(|a| **a).count()
+        self.active.count()
     }
 
     fn active_flags(&self) -> Vec<bool> {
-        self.active.clone()
+        self.active.flags()
     }
 
     fn set_active_flags(&mut self, flags: &[bool]) -> bool {
-        if flags.len() != self.active.len() {
-            return false;
-        }
-        self.active.copy_from_slice(flags);
-        true
+        self.active.set(flags)
     }
 }
 
