@@ -11,5 +11,6 @@ pub mod mobility;
 pub mod output;
 pub mod plot;
 pub mod run;
+pub mod studies;
 pub mod sweep;
 pub mod validate;

@@ -18,11 +18,46 @@ fn register_font() {
     });
 }
 
-/// One curve: (x, y, standard error of y) points and its legend label.
+/// One curve: (x, y, standard error of y) points and its legend label. Data are drawn with
+/// markers and error bars; a model curve (`markers: false`) as a plain line.
 #[derive(Clone, Debug)]
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64, f64)>,
+    pub markers: bool,
+}
+
+impl Series {
+    pub fn data(label: impl Into<String>, points: Vec<(f64, f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            markers: true,
+        }
+    }
+    /// A model curve y = f(x) sampled at `xs`.
+    pub fn model(label: impl Into<String>, xs: &[f64], f: impl Fn(f64) -> f64) -> Self {
+        Series {
+            label: label.into(),
+            points: xs.iter().map(|&x| (x, f(x), 0.0)).collect(),
+            markers: false,
+        }
+    }
+}
+
+/// `n` points from `lo` to `hi`, evenly spaced (on a log scale with `log`).
+pub fn grid(lo: f64, hi: f64, n: usize, log: bool) -> Vec<f64> {
+    let n = n.max(2);
+    (0..n)
+        .map(|i| {
+            let f = i as f64 / (n - 1) as f64;
+            if log {
+                (lo.ln() + f * (hi.ln() - lo.ln())).exp()
+            } else {
+                lo + f * (hi - lo)
+            }
+        })
+        .collect()
 }
 
 /// A figure: title, axis labels (with units), log axes.
@@ -134,6 +169,9 @@ where
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                     });
+                if !s.markers {
+                    continue;
+                }
                 chart
                     .draw_series(pts.iter().map(|p| Circle::new(*p, 4, c.filled())))
                     .map_err(|e| anyhow!("plot: {e}"))?;

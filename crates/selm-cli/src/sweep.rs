@@ -229,7 +229,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     });
     bar.finish_and_clear();
     let failures = failures.into_inner().expect("not poisoned");
-    aggregate(&a.out, &pts, replicas, &source)?;
+    aggregate(&a.out, &pts, replicas, &source, sw.mode == "zip")?;
     for f in &failures {
         eprintln!("error: {f}");
     }
@@ -271,7 +271,9 @@ fn metrics(summary: &Value) -> Vec<(&'static str, f64)> {
     ]
 }
 
-fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<()> {
+/// `zipped`: the parameters move together, so the plots have one curve per result (in a
+/// product, one curve per value of the other parameters).
+fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str, zipped: bool) -> Result<()> {
     let mut rows = Vec::new();
     let mut names: Vec<&str> = Vec::new();
     for p in pts {
@@ -359,10 +361,8 @@ fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<(
                 if *done == 1 && i < single_se.len() {
                     se = single_se[i];
                 }
-                let key: Vec<String> = p.values[1..]
-                    .iter()
-                    .map(|(k, v)| format!("{k} = {v}"))
-                    .collect();
+                let others = if zipped { &[][..] } else { &p.values[1..] };
+                let key: Vec<String> = others.iter().map(|(k, v)| format!("{k} = {v}")).collect();
                 let label = if key.is_empty() {
                     n.to_string()
                 } else {
@@ -375,7 +375,7 @@ fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<(
                 .map(|(label, mut points)| {
                     points
                         .sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
-                    crate::plot::Series { label, points }
+                    crate::plot::Series::data(label, points)
                 })
                 .filter(|s| s.points.iter().filter(|p| p.1.is_finite()).count() >= 2)
                 .collect();
@@ -408,11 +408,13 @@ fn aggregate(out: &Path, pts: &[Point], replicas: u64, source: &str) -> Result<(
         "sweep.json",
         &json!({
             "case_source": source,
+            "x": pts.first().and_then(|p| p.values.first()).map(|v| v.0.clone()),
             "replicas": replicas,
             "errors": "standard error over replicas (spread / sqrt(R)); with one replica, the run's own blocking error",
             "points": json_points,
         }),
-    )
+    )?;
+    crate::studies::figures(out)
 }
 
 fn toml_to_json(v: &toml::Value) -> Value {

@@ -1346,4 +1346,139 @@ fn fene_shear_quick_sweep_shows_shear_thinning() {
         );
     }
     assert!(d.join("plots/eta_p.png").exists() && d.join("plots/psi_1.svg").exists());
+    // FENE-P overlay, lambda fitted at the lowest rate: the model meets the first point
+    let (h, fp) = csv_table(&d.join("fene_p.csv"));
+    let (e, m) = (col(&h, "eta_p_mean"), col(&h, "eta_p_fene_p"));
+    assert!((fp[0][m] / fp[0][e] - 1.0).abs() < 1e-6, "{fp:?}");
+    assert!(fp.windows(2).all(|w| w[1][m] < w[0][m]), "FENE-P thins");
+}
+
+/// A CSV written by selm as (header, rows of numbers); `#` lines are comments.
+fn csv_table(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let rows: Vec<String> = csv_rows(path)
+        .into_iter()
+        .filter(|r| !r.starts_with('#'))
+        .collect();
+    let head = rows[0].split(',').map(String::from).collect();
+    let body = rows[1..]
+        .iter()
+        .map(|r| {
+            r.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (head, body)
+}
+
+fn col(head: &[String], name: &str) -> usize {
+    head.iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {head:?}"))
+}
+
+fn quick_sweep(example: &str) -> PathBuf {
+    let d = tmpdir(example);
+    let o = selm()
+        .args(["sweep"])
+        .arg(repo().join(format!("examples/{example}.toml")))
+        .args(["--quick", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    d
+}
+
+/// Figs. 8.5-8.7 at the quick scale: a dilute elastic particle is a viscoelastic liquid,
+/// G'' > G' at low w with G'' ~ w and G' ~ w^2, G' > G'' at high w; the stress follows the
+/// rate (cos) at low w and the strain (sin) at high w.
+///
+/// Tolerances: the slope between two frequencies has the standard error
+/// sqrt((se_a/G_a)^2 + (se_b/G_b)^2)/ln(w_b/w_a) from the runs' own errors; we allow 3 of
+/// those plus the curvature of a single-mode (Maxwell) response over the interval, whose
+/// local slopes are 1 - 2x^2/(1+x^2) for G'' and 2 - 2x^2/(1+x^2) for G' (x = w tau): with
+/// the measured crossover (tau about 4 ns) that is below 0.1 for G'' at w <= 0.03 and below
+/// 0.3 for G' at w <= 0.1.
+#[test]
+fn vesicle_quick_sweep_shows_viscoelastic_moduli() {
+    let d = quick_sweep("vesicle-oscillatory");
+    let (h, rows) = csv_table(&d.join("sweep.csv"));
+    let (w, g1, s1, g2, s2) = (
+        col(&h, "shear.omega"),
+        col(&h, "storage_modulus_mean"),
+        col(&h, "storage_modulus_se"),
+        col(&h, "loss_modulus_mean"),
+        col(&h, "loss_modulus_se"),
+    );
+    assert_eq!(rows.len(), 9);
+    for r in &rows[..2] {
+        assert!(
+            r[g2] - r[g1] > 3.0 * r[s1].hypot(r[s2]),
+            "G'' > G' at low w: {r:?}"
+        );
+    }
+    let last = &rows[rows.len() - 1];
+    assert!(
+        last[g1] - last[g2] > 3.0 * last[s1].hypot(last[s2]),
+        "{last:?}"
+    );
+    let slope = |a: &[f64], b: &[f64], m: usize, s: usize| {
+        let l = (b[w] / a[w]).ln();
+        ((b[m] / a[m]).ln() / l, (a[s] / a[m]).hypot(b[s] / b[m]) / l)
+    };
+    let (k2, e2) = slope(&rows[0], &rows[1], g2, s2);
+    assert!((k2 - 1.0).abs() < 0.1 + 3.0 * e2, "G'' slope {k2} +- {e2}");
+    let (k1, e1) = slope(&rows[1], &rows[2], g1, s1);
+    assert!((k1 - 2.0).abs() < 0.3 + 3.0 * e1, "G' slope {k1} +- {e1}");
+    // phase: the binned stress against cos (rate) and sin (strain)
+    let (h, ph) = csv_table(&d.join("sigma_xz_phase.csv"));
+    let (cw, ct, cm) = (col(&h, "omega"), col(&h, "phase"), col(&h, "sigma_xz_mean"));
+    for (omega, basis) in [(0.01, f64::cos as fn(f64) -> f64), (100.0, f64::sin)] {
+        let sel: Vec<&Vec<f64>> = ph.iter().filter(|r| r[cw] == omega).collect();
+        assert_eq!(sel.len(), 24);
+        let dot: f64 = sel.iter().map(|r| r[cm] * basis(r[ct])).sum();
+        let norm: f64 = sel.iter().map(|r| r[cm] * r[cm]).sum::<f64>().sqrt()
+            * sel.iter().map(|r| basis(r[ct]).powi(2)).sum::<f64>().sqrt();
+        assert!(dot / norm > 0.9, "w = {omega}: correlation {}", dot / norm);
+    }
+    for f in ["moduli.png", "moduli.svg", "sigma_xz_phase.png"] {
+        assert!(d.join("plots").join(f).exists(), "{f}");
+    }
+}
+
+/// Figs. 8.9-8.10 at the quick scale: under steady shear the gel's eta_p(t) rises while the
+/// network is stretched, peaks, and falls as links break; breakings accumulate. The bin
+/// errors are blocking errors of the bin's samples; the peak must exceed the first bin by a
+/// factor 3 and the last bin by 20 % and by 5 errors.
+#[test]
+fn gel_quick_sweep_peaks_then_falls_as_links_break() {
+    let d = quick_sweep("gel-shear");
+    let (h, rows) = csv_table(&d.join("eta_p_t.csv"));
+    let (m, s, b) = (
+        col(&h, "eta_p_mean"),
+        col(&h, "eta_p_se"),
+        col(&h, "broken_mean"),
+    );
+    let n = rows.len();
+    assert_eq!(n, 40);
+    let (k, peak) = rows
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1[m].total_cmp(&b.1[m]))
+        .map(|(k, r)| (k, r[m]))
+        .unwrap();
+    assert!((3..n - 3).contains(&k), "peak in bin {k} of {n}");
+    assert!(peak > 3.0 * rows[0][m], "{peak} vs {}", rows[0][m]);
+    let end = &rows[n - 1];
+    assert!(
+        end[m] < 0.8 * peak && peak - end[m] > 5.0 * end[s].hypot(rows[k][s]),
+        "{peak} then {}",
+        end[m]
+    );
+    assert!(rows.windows(2).all(|w| w[1][b] >= w[0][b]));
+    assert!(end[b] >= 10.0, "only {} links broke", end[b]);
+    for f in ["eta_p_t.png", "broken_t.png"] {
+        assert!(d.join("plots").join(f).exists(), "{f}");
+    }
 }

@@ -20,6 +20,7 @@ pub mod shear;
 pub mod sim;
 pub mod stokes;
 pub mod stress;
+pub mod theory;
 pub mod timers;
 pub mod units;
 pub mod validate;
