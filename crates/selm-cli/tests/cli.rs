@@ -117,7 +117,9 @@ fn default_and_example_cases_run_and_write_outputs() {
     let mut cases: Vec<Option<PathBuf>> = vec![None];
     for e in std::fs::read_dir(repo().join("examples")).unwrap() {
         let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "toml") {
+        // the pair-mobility study is not a run case; its own test runs it
+        let study = std::fs::read_to_string(&p).is_ok_and(|t| t.contains("[pair_mobility]"));
+        if p.extension().is_some_and(|x| x == "toml") && !study {
             cases.push(Some(p));
         }
     }
@@ -1481,4 +1483,65 @@ fn gel_quick_sweep_peaks_then_falls_as_links_break() {
     for f in ["eta_p_t.png", "broken_t.png"] {
         assert!(d.join("plots").join(f).exists(), "{f}");
     }
+}
+
+/// Fig. 7.1 at the quick scale (32^3): the immersed-boundary pair tensor follows RPY in the
+/// far field and is softer in the near field, vanishing as the blobs coincide.
+///
+/// Tolerance at r >= 3 dx: PHYSICS-NOTES sec. 9 gives the pair mobility mu_12 within
+/// 1.3 % of RPY there. H_rel / (2/(6 pi mu a)) = 1 - mu_12/mu_0, so a relative error e of
+/// mu_12 is an absolute error e (1 - H_rel) here; we add 3 standard errors of the sample
+/// mean and 0.003 for what the periodic box leaves after the back-flows cancel (the
+/// O(r^2/L^3) image terms; 0.2 % at r = L/4 between 32^3 and 64^3).
+#[test]
+fn mobility_quick_study_matches_rpy_far_and_is_softer_near() {
+    let d = tmpdir("mobility-study");
+    let o = selm()
+        .args(["mobility"])
+        .arg(repo().join("examples/mobility.toml"))
+        .args(["--quick", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (h, rows) = csv_table(&d.join("pair_mobility.csv"));
+    let c = |n: &str| col(&h, n);
+    let (r, ra) = (c("r_over_dx"), c("r_over_a"));
+    assert_eq!(rows.len(), 24);
+    for row in &rows {
+        for (m, s, rpy) in [
+            (c("parallel_mean"), c("parallel_se"), c("rpy_parallel")),
+            (
+                c("perpendicular_mean"),
+                c("perpendicular_se"),
+                c("rpy_perpendicular"),
+            ),
+        ] {
+            if row[r] >= 3.0 {
+                let tol = 0.013 * (1.0 - row[rpy]) + 3.0 * row[s] + 0.003;
+                assert!((row[m] - row[rpy]).abs() < tol, "r = {}: {row:?}", row[r]);
+            }
+            if row[ra] < 1.5 {
+                assert!(row[m] < row[rpy], "softer near field at r = {}", row[r]);
+            }
+        }
+    }
+    assert!(rows[0][c("parallel_mean")] < 0.02 && rows[0][c("perpendicular_mean")] < 0.03);
+    assert!(rows
+        .windows(2)
+        .all(|w| w[1][c("parallel_mean")] > w[0][c("parallel_mean")]));
+    assert!(d.join("plots/pair_mobility.png").exists());
+    // a bad study file names the field and the fix
+    let bad = d.join("bad.toml");
+    let text_in = std::fs::read_to_string(repo().join("examples/mobility.toml"))
+        .unwrap()
+        .replace("r_max = 12.0", "r_max = 40.0");
+    std::fs::write(&bad, text_in).unwrap();
+    let o = selm().args(["mobility"]).arg(&bad).output().unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("pair_mobility.r_max: 40 is not below half the box"),
+        "{}",
+        text(&o)
+    );
 }

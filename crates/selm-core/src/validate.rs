@@ -319,6 +319,63 @@ pub fn cell_averaged_mobility_tensor(n: usize, g: usize, strain: f64) -> [[f64; 
     acc.map(|row| row.map(|h| 6.0 * PI * h / (g * g * g) as f64))
 }
 
+/// The relative-motion tensor H_rel = H11 + H22 - H12 - H21 of two particles a distance
+/// `r` apart (paper sec. 7.1.1, fig. 7.1) on an N^3 mesh with dx = 1 and mu = 1, as its
+/// (parallel, perpendicular) components along z = X2 - X1, averaged over `samples` random
+/// orientations of z and positions of X1 in a cell (the rotations and sub-grid shifts of
+/// the paper). Each sample is three solves with forces (-e_b, e_b), which give
+/// v2 - v1 = H_rel e_b directly. Returns the sample means and their standard errors
+/// (spread / sqrt(samples)), in units of 1/(mu dx).
+pub fn pair_relative_tensor(
+    n: usize,
+    r: f64,
+    samples: usize,
+    streams: &Streams,
+    key: u64,
+) -> (crate::rheology::Estimate, crate::rheology::Estimate) {
+    let grid = Grid::new([n, n, n], 1.0);
+    let cell = Cell::new(grid.lengths(), 0.0);
+    let mut qs = QuasiSteady::new(grid, 1.0);
+    let mut v = [[0.0; 3]; 2];
+    let mut t = StageTimers::default();
+    let (mut par, mut perp) = (Vec::with_capacity(samples), Vec::with_capacity(samples));
+    for k in 0..samples {
+        let mut rng = streams.rng(Purpose::Validation, key, k as u64);
+        // uniform on the sphere: z = cos(theta) uniform, azimuth uniform
+        let c = 2.0 * rng.uniform() - 1.0;
+        let phi = 2.0 * PI * rng.uniform();
+        let s = (1.0 - c * c).max(0.0).sqrt();
+        let u = [s * phi.cos(), s * phi.sin(), c];
+        let x1 = [rng.uniform(), rng.uniform(), rng.uniform()];
+        let x2 = [x1[0] + r * u[0], x1[1] + r * u[1], x1[2] + r * u[2]];
+        let mut h = [[0.0; 3]; 3];
+        for b in 0..3 {
+            let mut f = [[0.0; 3]; 2];
+            f[0][b] = -1.0;
+            f[1][b] = 1.0;
+            qs.solve(&[x1, x2], &cell, Some(&f), 1.0, None, &mut v, &mut t);
+            for a in 0..3 {
+                h[a][b] = v[1][a] - v[0][a];
+            }
+        }
+        let along: f64 = (0..3)
+            .map(|a| (0..3).map(|b| u[a] * h[a][b] * u[b]).sum::<f64>())
+            .sum();
+        par.push(along);
+        perp.push(0.5 * (h[0][0] + h[1][1] + h[2][2] - along));
+    }
+    let est = |v: &[f64]| {
+        let m = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / m;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
+        crate::rheology::Estimate {
+            mean,
+            se: (var / m).sqrt(),
+        }
+    };
+    (est(&par), est(&perp))
+}
+
 /// Hasimoto's periodic correction: 6 pi mu dx mu_self as a function of a/dx and N.
 pub fn hasimoto(a_over_dx: f64, n: usize) -> f64 {
     let x = a_over_dx / n as f64;
