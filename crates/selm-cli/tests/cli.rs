@@ -1545,3 +1545,68 @@ fn mobility_quick_study_matches_rpy_far_and_is_softer_near() {
         text(&o)
     );
 }
+
+/// The cost studies of `selm bench` at toy sizes: files, fitted exponents, the crossover
+/// and the covariance check are written, and what they report is sane (the dense route's
+/// time grows faster than the FFT route's; both routes sample 2 kT dt H: 324 entries at
+/// 5 standard errors, a family-wise false alarm below 324 * 5.7e-7 = 2e-4).
+#[test]
+fn bench_studies_write_scaling_cholesky_and_memory() {
+    let d = tmpdir("bench-studies");
+    let o = selm()
+        .args([
+            "bench",
+            "--scaling",
+            "--cholesky",
+            "--memory",
+            "--cells",
+            "12",
+            "--steps",
+            "6",
+            "--particles",
+            "10",
+            "--scaling-cells",
+            "12,16",
+            "--scaling-particles",
+            "100,2000",
+            "--scaling-mesh",
+            "12",
+            "--cholesky-sizes",
+            "20,120",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (h, rows) = csv_table(&d.join("scaling.csv"));
+    assert_eq!(rows.len(), 2 + 3);
+    assert!(rows.iter().all(|r| r[col(&h, "step_seconds")] > 0.0));
+    let s = summary_of(&d.join("scaling.json"));
+    assert!(s["exponent_step_vs_nodes"].as_f64().unwrap() > 0.0);
+    let c = summary_of(&d.join("cholesky.json"));
+    let (kc, kf) = (
+        c["exponent_cholesky"].as_f64().unwrap(),
+        c["exponent_fft"].as_f64().unwrap(),
+    );
+    assert!(kc > kf + 1.0, "dense {kc} vs FFT {kf}");
+    for k in ["worst_se_fft", "worst_se_cholesky", "worst_se_between"] {
+        let w = c["covariance_check"][k].as_f64().unwrap();
+        assert!(w < 5.0, "{k}: {w}");
+    }
+    let m = summary_of(&d.join("memory.json"));
+    let (pn, pp) = (
+        m["bytes_per_node"].as_f64().unwrap(),
+        m["bytes_per_particle"].as_f64().unwrap(),
+    );
+    // at least the three real and half-spectrum complex fields: 3 (8 + 16/2) bytes per node
+    assert!(pn > 48.0 && pn < 1000.0, "{pn}");
+    assert!(pp > 24.0 && pp < 10_000.0, "{pp}");
+    for f in ["plots/scaling_n.png", "plots/cholesky.png", "memory.csv"] {
+        assert!(d.join(f).exists(), "{f}");
+    }
+}
+
+fn summary_of(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}

@@ -30,12 +30,26 @@ fn normals(c: &mut Criterion) {
     let n = 1 << 16;
     g.throughput(Throughput::Elements(n));
     let s = Streams::new(1);
-    g.bench_function("keyed_stream", |b| {
+    g.bench_function("selm_ziggurat", |b| {
         b.iter(|| {
             let mut r = s.rng(Purpose::FluidNoise, 3, 7);
             let mut acc = 0.0;
             for _ in 0..n {
                 acc += r.normal();
+            }
+            black_box(acc)
+        })
+    });
+    // baseline: rand_distr's ziggurat through the generic Rng interface on SplitMix64
+    g.bench_function("rand_distr_ziggurat", |b| {
+        use rand_distr::{Distribution, StandardNormal};
+        use rand_xoshiro::rand_core::SeedableRng;
+        b.iter(|| {
+            let mut r = rand_xoshiro::SplitMix64::seed_from_u64(7);
+            let mut acc = 0.0;
+            for _ in 0..n {
+                let x: f64 = StandardNormal.sample(&mut r);
+                acc += x;
             }
             black_box(acc)
         })

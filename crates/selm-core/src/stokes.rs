@@ -12,7 +12,7 @@
 use crate::geom::Vec3;
 use crate::mesh::grid::signed_wavenumber;
 use crate::mesh::Grid;
-use crate::noise::{Purpose, Streams};
+use crate::noise::{Draws, Purpose, Streams};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 use std::f64::consts::PI;
@@ -149,27 +149,97 @@ impl ModeFactors {
 
     /// amp (e1 g1 + e2 g2) / sqrt(mu lam) with g1, g2 complex normals (E|g|^2 = 1) from four
     /// unit normals: in distribution amp P xi / sqrt(mu lam) for xi three such normals.
+    /// With `conjugate`, the conjugate of the draw of the partner mode -n (whose d is -d,
+    /// so whose c is -c and e the same): -conj(g1) e1 + conj(g2) e2. The axis left out of c
+    /// is selected arithmetically: a branch on it mispredicts about every other mode.
     #[inline]
-    fn noise(&self, amp: f64, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
+    fn noise(&self, amp: f64, conjugate: bool, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
         let d = self.d;
-        let c = match self.axis {
-            0 => [0.0, d[2], -d[1]],
-            1 => [-d[2], 0.0, d[0]],
-            _ => [d[1], -d[0], 0.0],
-        };
+        let m = [
+            (self.axis == 0) as u8 as f64,
+            (self.axis == 1) as u8 as f64,
+            (self.axis == 2) as u8 as f64,
+        ];
+        let c = [
+            m[2] * d[1] - m[1] * d[2],
+            m[0] * d[2] - m[2] * d[0],
+            m[1] * d[0] - m[0] * d[1],
+        ];
         let e = [
             d[1] * c[2] - d[2] * c[1],
             d[2] * c[0] - d[0] * c[2],
             d[0] * c[1] - d[1] * c[0],
         ];
         let (s1, s2) = (amp * self.s1, amp * self.s2);
-        let g1 = Complex64::new(s1 * normal(), s1 * normal());
-        let g2 = Complex64::new(s2 * normal(), s2 * normal());
+        let mut g1 = Complex64::new(s1 * normal(), s1 * normal());
+        let mut g2 = Complex64::new(s2 * normal(), s2 * normal());
+        if conjugate {
+            g1 = -g1.conj();
+            g2 = g2.conj();
+        }
         [
             g1 * c[0] + g2 * e[0],
             g1 * c[1] + g2 * e[1],
             g1 * c[2] + g2 * e[2],
         ]
+    }
+}
+
+/// How a mode of the planes k1 = 0 and k1 = N1/2 takes its noise: the mode and its partner
+/// (k1, -k2, -k3) are both stored and share one draw, from the stream of the lower row
+/// (k2 + N2 k3) of the two (sub-stream 1 in the plane k1 = 0, 2 at N1/2; sub-stream 0 of a
+/// row is its modes 0 < k1 < N1/2); the member in the higher row takes the conjugate.
+/// Self-conjugate modes (every theta in {0, pi}; d = 0, so P = I) are real.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pairing {
+    Own,
+    Conjugate,
+    SelfConjugate,
+}
+
+/// The keyed row streams of one noise draw.
+#[derive(Clone, Copy, Debug)]
+struct RowKeys {
+    step_key: u64,
+    base: u64,
+}
+
+impl RowKeys {
+    fn new(streams: Streams, step: u64, grid: &Grid) -> Self {
+        RowKeys {
+            step_key: streams.step_key(Purpose::FluidNoise, step),
+            // row items start after the mode indices of the earlier per-mode keying
+            base: grid.spectrum_len() as u64,
+        }
+    }
+    #[inline]
+    fn row(&self, row: usize) -> u64 {
+        Streams::item_key(self.step_key, self.base + row as u64)
+    }
+    /// The stream and pairing of mode (k1, k2, k3) with k1 = 0 or N1/2.
+    #[inline]
+    fn paired(&self, k: [usize; 3], n: [usize; 3]) -> (Draws, Pairing) {
+        let own = k[1] + n[1] * k[2];
+        let partner = (n[1] - k[1]) % n[1] + n[1] * ((n[2] - k[2]) % n[2]);
+        let sub = if k[0] == 0 { 1 } else { 2 };
+        let pairing = match own.cmp(&partner) {
+            std::cmp::Ordering::Less => Pairing::Own,
+            std::cmp::Ordering::Greater => Pairing::Conjugate,
+            std::cmp::Ordering::Equal => Pairing::SelfConjugate,
+        };
+        (Draws::sub(self.row(own.min(partner)), sub), pairing)
+    }
+}
+
+/// The noise of a paired mode (see [`Pairing`]) with factors `mf` of the mode itself.
+#[inline]
+fn paired_noise(mf: &ModeFactors, amp: f64, mut draws: Draws, pairing: Pairing) -> [Complex64; 3] {
+    match pairing {
+        Pairing::SelfConjugate => {
+            let a = amp * mf.inv_mu_lam.sqrt();
+            std::array::from_fn(|_| Complex64::new(a * draws.normal(), 0.0))
+        }
+        p => mf.noise(amp, p == Pairing::Conjugate, || draws.normal()),
     }
 }
 
@@ -272,8 +342,8 @@ impl Stokes {
         let plane = nh * n2;
         let [sx, sy, sz] = spec;
         let zero = Complex64::new(0.0, 0.0);
-        // flat indices >= spectrum_len key the row streams, so they never meet a mode key
-        let row_key_base = self.grid.spectrum_len() as u64;
+        let n = self.grid.n;
+        let keys = noise.map(|nd| RowKeys::new(nd.streams, nd.step, &self.grid));
         let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
         sx.par_chunks_mut(plane)
             .zip(sy.par_chunks_mut(plane))
@@ -282,13 +352,7 @@ impl Stokes {
             .for_each(|(k3, ((px, py), pz))| {
                 let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
                 for k2 in 0..n2 {
-                    let mut row_rng = noise.map(|nd| {
-                        nd.streams.rng(
-                            Purpose::FluidNoise,
-                            nd.step,
-                            row_key_base + (k2 + n2 * k3) as u64,
-                        )
-                    });
+                    let mut row_rng = keys.map(|k| Draws::from_key(k.row(k2 + n2 * k3)));
                     for k1 in 0..nh {
                         let i = k1 + nh * k2;
                         if k1 == 0 && k2 == 0 && k3 == 0 {
@@ -313,10 +377,12 @@ impl Stokes {
                         }
                         if let Some(nd) = noise {
                             let xi = if k1 == 0 || Some(k1) == nyquist1 {
-                                this.paired_noise([k1, k2, k3], strain, nd)
+                                let keys = keys.expect("row keys exist with noise");
+                                let (draws, pairing) = keys.paired([k1, k2, k3], n);
+                                paired_noise(&mf, nd.amplitude, draws, pairing)
                             } else {
                                 let rng = row_rng.as_mut().expect("row stream exists with noise");
-                                mf.noise(nd.amplitude, || rng.normal())
+                                mf.noise(nd.amplitude, false, || rng.normal())
                             };
                             for j in 0..3 {
                                 u[j] += xi[j];
@@ -370,20 +436,12 @@ impl Stokes {
         let plane = nh * n2;
         let n_total = self.grid.len() as f64;
         let inv_n = 1.0 / n_total;
-        let row_key_base = self.grid.spectrum_len() as u64;
+        let n = self.grid.n;
         let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
         let draws = noise.map(|(streams, step, s2)| {
             (
-                NoiseDraw {
-                    streams,
-                    step: 2 * step,
-                    amplitude: 1.0,
-                },
-                NoiseDraw {
-                    streams,
-                    step: 2 * step + 1,
-                    amplitude: 1.0,
-                },
+                RowKeys::new(streams, 2 * step, &self.grid),
+                RowKeys::new(streams, 2 * step + 1, &self.grid),
                 s2.sqrt(),
             )
         });
@@ -399,12 +457,9 @@ impl Stokes {
             .for_each(|(k3, (((((wx, wy), wz), px), py), pz))| {
                 let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
                 for k2 in 0..n2 {
-                    let row = row_key_base + (k2 + n2 * k3) as u64;
+                    let row = k2 + n2 * k3;
                     let mut rows = draws.map(|(d1, d2, _)| {
-                        (
-                            d1.streams.rng(Purpose::FluidNoise, d1.step, row),
-                            d2.streams.rng(Purpose::FluidNoise, d2.step, row),
-                        )
+                        (Draws::from_key(d1.row(row)), Draws::from_key(d2.row(row)))
                     });
                     for k1 in 0..nh {
                         let i = k1 + nh * k2;
@@ -472,13 +527,18 @@ impl Stokes {
                             // unit-covariance (P) plane draws: Regime II's draws times sqrt(mu lam)
                             let root = (1.0 / mf.inv_mu_lam).sqrt();
                             let (g1, g2) = if k1 == 0 || Some(k1) == nyquist1 {
+                                let k = [k1, k2, k3];
+                                let ((a1, p1), (a2, p2)) = (d1.paired(k, n), d2.paired(k, n));
                                 (
-                                    this.paired_noise([k1, k2, k3], strain, d1),
-                                    this.paired_noise([k1, k2, k3], strain, d2),
+                                    paired_noise(&mf, 1.0, a1, p1),
+                                    paired_noise(&mf, 1.0, a2, p2),
                                 )
                             } else {
                                 let (r1, r2) = rows.as_mut().expect("row streams exist with noise");
-                                (mf.noise(1.0, || r1.normal()), mf.noise(1.0, || r2.normal()))
+                                (
+                                    mf.noise(1.0, false, || r1.normal()),
+                                    mf.noise(1.0, false, || r2.normal()),
+                                )
                             };
                             for j in 0..3 {
                                 wn[j] += g1[j] * (root * l11);
@@ -494,34 +554,6 @@ impl Stokes {
                     }
                 }
             });
-    }
-
-    /// Noise of a mode in a plane k1 = 0 or N1/2, where the mode and its partner
-    /// (k1, -k2, -k3) are both stored: the pair shares one draw, keyed by the lower flat index,
-    /// and the member with the higher index takes the complex conjugate. Self-conjugate modes
-    /// (every theta in {0, pi}; d = 0 there, so P = I) are real with unit variance.
-    fn paired_noise(&self, k: [usize; 3], strain: f64, nd: NoiseDraw) -> [Complex64; 3] {
-        let [_, n2, n3] = self.grid.n;
-        let nh = self.grid.n1_half();
-        let flat = |k: [usize; 3]| (k[0] + nh * (k[1] + n2 * k[2])) as u64;
-        let partner = [k[0], (n2 - k[1]) % n2, (n3 - k[2]) % n3];
-        let (key_mode, conj) = if flat(partner) < flat(k) {
-            (partner, true)
-        } else {
-            (k, false)
-        };
-        let sym = self.symbol(key_mode, strain);
-        let amp = nd.amplitude / (self.viscosity * sym.lam).sqrt();
-        let mut rng = nd.streams.rng(Purpose::FluidNoise, nd.step, flat(key_mode));
-        if partner == k {
-            return std::array::from_fn(|_| Complex64::new(amp * rng.normal(), 0.0));
-        }
-        let out = ModeFactors::new(sym, self.viscosity).noise(nd.amplitude, || rng.normal());
-        if conj {
-            out.map(|o| o.conj())
-        } else {
-            out
-        }
     }
 }
 
@@ -571,7 +603,7 @@ mod tests {
             let mut c = [[0.0; 3]; 3];
             for k in 0..n {
                 let mut r = s.rng(Purpose::Validation, 0, k);
-                let v = mf.noise(1.0, || r.normal());
+                let v = mf.noise(1.0, false, || r.normal());
                 let dv: Complex64 = (0..3).map(|j| v[j] * d[j]).sum();
                 assert!(dv.norm() < 1e-12);
                 for i in 0..3 {

@@ -4,6 +4,13 @@
 //! positions, dx = 11.25 nm, water at 300 K, dt = 1 ns unless flags say otherwise. With
 //! `--shear-rate` the same system under steady shear is timed against the unsheared one in
 //! the same process, in alternating blocks (so drifts of a shared machine hit both alike).
+//! Studies of the cost (docs/performance.md): `--scaling` (step time against N and M,
+//! [`scaling`]), `--cholesky` (the FFT route against a dense Cholesky factor of H,
+//! [`cholesky`]), `--memory` (peak resident memory per node and per particle, [`memory`]).
+
+pub mod cholesky;
+pub mod memory;
+pub mod scaling;
 
 use anyhow::{bail, Result};
 use rustfft::num_complex::Complex64;
@@ -49,6 +56,41 @@ pub struct Args {
     /// One JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Step time against the mesh size (at --particles) and against the particle count (on
+    /// a --scaling-mesh^3 mesh), with fitted exponents: DIR/scaling.csv and plots.
+    #[arg(long)]
+    scaling: bool,
+    /// Meshes (nodes per axis) of --scaling.
+    #[arg(long, value_delimiter = ',', default_value = "24,32,48,64,96,128")]
+    scaling_cells: Vec<usize>,
+    /// Particle counts of --scaling.
+    #[arg(long, value_delimiter = ',', default_value = "100,1000,10000,100000")]
+    scaling_particles: Vec<usize>,
+    /// Mesh (nodes per axis) of the particle series of --scaling.
+    #[arg(long, default_value_t = 64)]
+    scaling_mesh: usize,
+    /// Stochastic displacements by the FFT route against a dense H, Cholesky factor and
+    /// matrix-vector product (nalgebra) for the particle counts of --cholesky-sizes on a
+    /// --cells^3 mesh: DIR/cholesky.csv, plot, crossover, and a covariance check of both.
+    #[arg(long)]
+    cholesky: bool,
+    /// Particle counts of --cholesky.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "50,100,200,500,1000,2000"
+    )]
+    cholesky_sizes: Vec<usize>,
+    /// Peak resident memory against mesh size and particle count (child processes), fitted
+    /// to bytes per node and per particle: DIR/memory.csv.
+    #[arg(long)]
+    memory: bool,
+    /// Internal: build one system, run a few steps, print the peak RSS (used by --memory).
+    #[arg(long, hide = true)]
+    memory_probe: bool,
+    /// Output directory of --scaling, --cholesky and --memory.
+    #[arg(long, default_value = "bench")]
+    out: std::path::PathBuf,
 }
 
 /// Median step time and the mean time per step of each stage.
@@ -97,7 +139,114 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
+/// FENE dimers (Table 8.2 spring) at random positions on a cubic mesh, water at 300 K, with
+/// thermal noise: the benchmark's system.
+pub(crate) struct System {
+    pub params: SimulationParams,
+    pub pos: Vec<selm_core::Vec3>,
+    pairs: Vec<[usize; 2]>,
+    fene: Fene,
+}
+
+impl System {
+    pub fn new(cells: usize, particles: usize, dx: f64, dt: f64) -> Self {
+        let grid = Grid::new([cells; 3], dx);
+        let params = SimulationParams {
+            grid,
+            fluid: FluidParams {
+                viscosity: units::WATER_VISCOSITY,
+                density: units::WATER_DENSITY,
+                temperature: 300.0,
+                fluctuations: true,
+            },
+            dt,
+            seed: 1,
+            shear: ShearProtocol::None,
+        };
+        let fene = Fene {
+            stiffness: 8.9796e3,
+            max_extension: 200.0,
+        };
+        let cell = Cell::new(grid.lengths(), 0.0);
+        let (pos, pairs) = selm_core::builders::random_dimers(
+            particles / 2,
+            &fene,
+            params.fluid.kt(),
+            &cell,
+            &Streams::new(1),
+            0,
+        );
+        System {
+            params,
+            pos,
+            pairs,
+            fene,
+        }
+    }
+
+    pub fn simulation(&self, params: SimulationParams) -> Result<Simulation> {
+        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(self.pairs.clone(), self.fene))];
+        Simulation::new(params, self.pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
+    }
+}
+
+/// Timed steps for about 2 s of work on an N-node mesh (at least 10, at most 2000).
+pub(crate) fn default_steps(nodes: usize) -> usize {
+    let n = nodes as f64;
+    ((2.0e8 / (n * n.ln())) as usize).clamp(10, 2000)
+}
+
+/// The FFT floor: the median over `reps` of 3 r2c + 3 c2r transforms of the mesh.
+pub(crate) fn fft_floor(grid: Grid, reps: usize) -> f64 {
+    let fft = Fft3::new(grid);
+    let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
+    let mut spec: Vec<Vec<Complex64>> = (0..3)
+        .map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()])
+        .collect();
+    let mut times = Vec::with_capacity(reps);
+    for i in 0..reps + 3 {
+        let t = Instant::now();
+        for c in 0..3 {
+            fft.forward(&mut real[c], &mut spec[c]);
+        }
+        for c in 0..3 {
+            fft.inverse(&mut spec[c], &mut real[c]);
+        }
+        let el = t.elapsed().as_secs_f64();
+        // untimed: reset the data so repeated round trips do not overflow
+        for r in real.iter_mut() {
+            r.iter_mut().for_each(|v| *v = 0.5);
+        }
+        if i >= 3 {
+            times.push(el);
+        }
+    }
+    median(&mut times)
+}
+
+/// Median step time of `steps` steps of a system (after 5 warm-up steps).
+pub(crate) fn step_time(sys: &System, steps: usize) -> Result<f64> {
+    let mut sim = sys.simulation(sys.params)?;
+    Ok(time_steps(std::slice::from_mut(&mut sim), steps, 1)?[0].0)
+}
+
 pub fn run(a: &Args) -> Result<ExitCode> {
+    if a.memory_probe {
+        return memory::probe(a);
+    }
+    if a.scaling || a.cholesky || a.memory {
+        crate::output::prepare_dir(&a.out)?;
+        if a.scaling {
+            scaling::run(a)?;
+        }
+        if a.cholesky {
+            cholesky::run(a)?;
+        }
+        if a.memory {
+            memory::run(a)?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if a.cells < 4 {
         bail!("--cells {}: at least 4 nodes per axis", a.cells);
     }
@@ -110,38 +259,13 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if !(a.dx > 0.0 && a.dt > 0.0) {
         bail!("--dx and --dt must be > 0");
     }
-    let grid = Grid::new([a.cells; 3], a.dx);
-    let params = SimulationParams {
-        grid,
-        fluid: FluidParams {
-            viscosity: units::WATER_VISCOSITY,
-            density: units::WATER_DENSITY,
-            temperature: 300.0,
-            fluctuations: true,
-        },
-        dt: a.dt,
-        seed: 1,
-        shear: ShearProtocol::None,
-    };
-    let fene = Fene {
-        stiffness: 8.9796e3,
-        max_extension: 200.0,
-    };
-    let cell = Cell::new(grid.lengths(), 0.0);
-    let (pos, pairs) = selm_core::builders::random_dimers(
-        a.particles / 2,
-        &fene,
-        params.fluid.kt(),
-        &cell,
-        &Streams::new(1),
-        0,
-    );
-    let n = grid.len() as f64;
-    // enough steps for ~2 s of timing, at least 10
+    let sys = System::new(a.cells, a.particles, a.dx, a.dt);
+    let params = sys.params;
+    let grid = params.grid;
     let steps = if a.steps > 0 {
         a.steps
     } else {
-        ((2.0e8 / (n * n.ln())) as usize).clamp(10, 2000)
+        default_steps(grid.len())
     };
     let mut runs = vec![params];
     if let Some(rate) = a.shear_rate {
@@ -156,17 +280,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     }
     let mut sims = runs
         .iter()
-        .map(|p| {
-            let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
-            Simulation::new(*p, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
-        })
+        .map(|p| sys.simulation(*p))
         .collect::<Result<Vec<_>>>()?;
     let td_index = if a.time_dependent {
-        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
+        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(sys.pairs.clone(), sys.fene))];
         sims.push(
             Simulation::with_regime(
                 params,
-                pos.clone(),
+                sys.pos.clone(),
                 terms,
                 selm_core::Regime::TimeDependent { keep_mean: false },
             )
@@ -177,9 +298,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         None
     };
     if a.overheads {
-        let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(pairs.clone(), fene))];
-        let mut off =
-            Simulation::new(params, pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut off = sys.simulation(params)?;
         let inf = f64::INFINITY;
         off.set_guards(selm_core::Guards {
             step_warn: inf,
@@ -222,31 +341,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     } else {
         None
     };
-    // FFT floor: 3 r2c + 3 c2r on the same mesh
-    let fft = Fft3::new(grid);
-    let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
-    let mut spec: Vec<Vec<Complex64>> = (0..3)
-        .map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()])
-        .collect();
-    let mut floor_times = Vec::with_capacity(steps);
-    for i in 0..steps + 3 {
-        let t = Instant::now();
-        for c in 0..3 {
-            fft.forward(&mut real[c], &mut spec[c]);
-        }
-        for c in 0..3 {
-            fft.inverse(&mut spec[c], &mut real[c]);
-        }
-        let el = t.elapsed().as_secs_f64();
-        // untimed: reset the data so repeated round trips do not overflow
-        for r in real.iter_mut() {
-            r.iter_mut().for_each(|v| *v = 0.5);
-        }
-        if i >= 3 {
-            floor_times.push(el);
-        }
-    }
-    let floor = median(&mut floor_times);
+    let floor = fft_floor(grid, steps);
     let ratio = step_median / floor;
     if a.json {
         let bd: serde_json::Map<String, serde_json::Value> = breakdown
