@@ -361,9 +361,15 @@ impl Stokes {
                             pz[i] = zero;
                             continue;
                         }
-                        let mf = match cache {
-                            Some(c) => c[i],
-                            None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
+                        // by reference: a by-value copy of the cached factors compiles to
+                        // mixed-width stack moves whose reloads stall store forwarding
+                        let computed;
+                        let mf: &ModeFactors = match cache {
+                            Some(c) => &c[i],
+                            None => {
+                                computed = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
+                                &computed
+                            }
                         };
                         let d = mf.d;
                         let mut u = [zero; 3];
@@ -379,7 +385,7 @@ impl Stokes {
                             let xi = if k1 == 0 || Some(k1) == nyquist1 {
                                 let keys = keys.expect("row keys exist with noise");
                                 let (draws, pairing) = keys.paired([k1, k2, k3], n);
-                                paired_noise(&mf, nd.amplitude, draws, pairing)
+                                paired_noise(mf, nd.amplitude, draws, pairing)
                             } else {
                                 let rng = row_rng.as_mut().expect("row stream exists with noise");
                                 mf.noise(nd.amplitude, false, || rng.normal())
@@ -486,9 +492,15 @@ impl Stokes {
                             [wx[i], wy[i], wz[i]] = [w[0] + acc[0], w[1] + acc[1], w[2] + acc[2]];
                             continue;
                         }
-                        let mf = match cache {
-                            Some(c) => c[i],
-                            None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
+                        // by reference: a by-value copy of the cached factors compiles to
+                        // mixed-width stack moves whose reloads stall store forwarding
+                        let computed;
+                        let mf: &ModeFactors = match cache {
+                            Some(c) => &c[i],
+                            None => {
+                                computed = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
+                                &computed
+                            }
                         };
                         let d = mf.d;
                         // P f / rho
