@@ -40,6 +40,58 @@ pub struct Args {
     /// Override a case key for every run (repeatable).
     #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
     pub set: Vec<String>,
+    /// Replace a different sweep found in the output directory.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The file that names the sweep a directory holds: its runs' case hashes, fingerprinted.
+const PLAN: &str = "sweep-plan.json";
+
+/// Refuses an output directory that holds another sweep (or point directories of an
+/// unknown one), unless `force`; with `force`, the other sweep's runs are removed. Then
+/// records this sweep's plan.
+fn claim_dir(out: &Path, fingerprint: &str, source: &str, runs: usize, force: bool) -> Result<()> {
+    let plan = out.join(PLAN);
+    let held = std::fs::read_to_string(&plan)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    let has_points = std::fs::read_dir(out).is_ok_and(|d| {
+        d.flatten()
+            .any(|e| e.file_name().to_string_lossy().starts_with("point-"))
+    });
+    let other = match &held {
+        Some(v) => v["fingerprint"] != fingerprint,
+        None => has_points,
+    };
+    if other {
+        let what = held
+            .as_ref()
+            .map_or("runs of an unknown sweep".to_string(), |v| {
+                format!(
+                    "a different sweep (from {}, {} runs)",
+                    v["case_source"].as_str().unwrap_or("?"),
+                    v["runs"]
+                )
+            });
+        if !force {
+            bail!(
+                "--out {}: the directory holds {what}; choose another --out, or pass --force to replace it",
+                out.display()
+            );
+        }
+        for e in std::fs::read_dir(out)?.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with("point-") || name == "plots" {
+                std::fs::remove_dir_all(e.path())?;
+            }
+        }
+    }
+    output::write_summary_as(
+        out,
+        PLAN,
+        &json!({"fingerprint": fingerprint, "case_source": source, "runs": runs}),
+    )
 }
 
 /// One point: its index and its overrides (key, TOML value).
@@ -171,6 +223,17 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         }
     }
     output::prepare_dir(&a.out)?;
+    let fingerprint = format!(
+        "{:016x}",
+        checkpoint::fnv1a(
+            runs.iter()
+                .map(|r| r.4.as_str())
+                .collect::<Vec<_>>()
+                .join(",")
+                .as_bytes()
+        )
+    );
+    claim_dir(&a.out, &fingerprint, &source, runs.len(), a.force)?;
     let cores = rayon::current_num_threads().max(1);
     let jobs = a.jobs.unwrap_or(cores).clamp(1, runs.len().max(1));
     let threads = (cores / jobs).max(1);

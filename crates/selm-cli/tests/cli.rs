@@ -1610,3 +1610,46 @@ fn bench_studies_write_scaling_cholesky_and_memory() {
 fn summary_of(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
+
+/// An output directory that holds another sweep is refused with the fix named, and replaced
+/// with --force; the same sweep again resumes (every run already complete).
+#[test]
+fn a_directory_holding_a_different_sweep_is_refused_unless_forced() {
+    let d = tmpdir("sweep-other");
+    let case = d.join("case.toml");
+    std::fs::write(&case, SWEEP_CASE).unwrap();
+    let out = d.join("out");
+    let sweep = |extra: &[&str]| {
+        selm()
+            .args(["sweep"])
+            .arg(&case)
+            .args(["--quick", "--replicas", "1", "--out"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = sweep(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sweep(&[]);
+    assert!(
+        o.status.success() && text(&o).contains("(4 already complete)"),
+        "{}",
+        text(&o)
+    );
+    let other = ["--set", "fluid.temperature=310"];
+    let o = sweep(&other);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("the directory holds a different sweep (from")
+            && t.contains("choose another --out, or pass --force to replace it"),
+        "{t}"
+    );
+    let o = sweep(&[other[0], other[1], "--force"]);
+    assert!(
+        o.status.success() && text(&o).contains("(0 already complete)"),
+        "{}",
+        text(&o)
+    );
+}

@@ -154,6 +154,14 @@ impl ModeFactors {
     /// is selected arithmetically: a branch on it mispredicts about every other mode.
     #[inline]
     fn noise(&self, amp: f64, conjugate: bool, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
+        let g = [normal(), normal(), normal(), normal()];
+        self.noise_from(amp, conjugate, g)
+    }
+
+    /// [`ModeFactors::noise`] from four given unit normals (in the order g1.re, g1.im,
+    /// g2.re, g2.im).
+    #[inline(always)]
+    fn noise_from(&self, amp: f64, conjugate: bool, g: [f64; 4]) -> [Complex64; 3] {
         let d = self.d;
         let m = [
             (self.axis == 0) as u8 as f64,
@@ -171,8 +179,8 @@ impl ModeFactors {
             d[0] * c[1] - d[1] * c[0],
         ];
         let (s1, s2) = (amp * self.s1, amp * self.s2);
-        let mut g1 = Complex64::new(s1 * normal(), s1 * normal());
-        let mut g2 = Complex64::new(s2 * normal(), s2 * normal());
+        let mut g1 = Complex64::new(s1 * g[0], s1 * g[1]);
+        let mut g2 = Complex64::new(s2 * g[2], s2 * g[3]);
         if conjugate {
             g1 = -g1.conj();
             g2 = g2.conj();
@@ -345,15 +353,45 @@ impl Stokes {
         let n = self.grid.n;
         let keys = noise.map(|nd| RowKeys::new(nd.streams, nd.step, &self.grid));
         let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
+        // The interior modes 0 < k1 < N1/2 of a row take their normals in order from the
+        // row's stream; they are drawn for a chunk of the row first, in a tight loop, and
+        // used by a branch-free arithmetic loop after (the same numbers as drawing them
+        // mode by mode, faster).
+        const CHUNK: usize = 32;
+        let interior_end = nyquist1.unwrap_or(nh);
         sx.par_chunks_mut(plane)
             .zip(sy.par_chunks_mut(plane))
             .zip(sz.par_chunks_mut(plane))
             .enumerate()
             .for_each(|(k3, ((px, py), pz))| {
                 let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
+                let factors = |k1: usize, k2: usize| match cache {
+                    Some(c) => c[k1 + nh * k2],
+                    None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
+                };
+                // the forced part of the displacement of stored mode i
+                let forced_part = |px: &[Complex64],
+                                   py: &[Complex64],
+                                   pz: &[Complex64],
+                                   i: usize,
+                                   mf: &ModeFactors| {
+                    if !forced {
+                        return [zero; 3];
+                    }
+                    let d = mf.d;
+                    let f = [px[i], py[i], pz[i]];
+                    let c = a * mf.inv_mu_lam;
+                    let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
+                    [
+                        (f[0] - proj * d[0]) * c,
+                        (f[1] - proj * d[1]) * c,
+                        (f[2] - proj * d[2]) * c,
+                    ]
+                };
+                let mut normals = [0.0f64; 4 * CHUNK];
                 for k2 in 0..n2 {
-                    let mut row_rng = keys.map(|k| Draws::from_key(k.row(k2 + n2 * k3)));
-                    for k1 in 0..nh {
+                    // the paired modes (planes k1 = 0 and N1/2), from their sub-streams
+                    for k1 in std::iter::once(0).chain(nyquist1) {
                         let i = k1 + nh * k2;
                         if k1 == 0 && k2 == 0 && k3 == 0 {
                             px[i] = zero;
@@ -361,35 +399,11 @@ impl Stokes {
                             pz[i] = zero;
                             continue;
                         }
-                        // by reference: a by-value copy of the cached factors compiles to
-                        // mixed-width stack moves whose reloads stall store forwarding
-                        let computed;
-                        let mf: &ModeFactors = match cache {
-                            Some(c) => &c[i],
-                            None => {
-                                computed = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
-                                &computed
-                            }
-                        };
-                        let d = mf.d;
-                        let mut u = [zero; 3];
-                        if forced {
-                            let f = [px[i], py[i], pz[i]];
-                            let c = a * mf.inv_mu_lam;
-                            let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
-                            for j in 0..3 {
-                                u[j] = (f[j] - proj * d[j]) * c;
-                            }
-                        }
-                        if let Some(nd) = noise {
-                            let xi = if k1 == 0 || Some(k1) == nyquist1 {
-                                let keys = keys.expect("row keys exist with noise");
-                                let (draws, pairing) = keys.paired([k1, k2, k3], n);
-                                paired_noise(mf, nd.amplitude, draws, pairing)
-                            } else {
-                                let rng = row_rng.as_mut().expect("row stream exists with noise");
-                                mf.noise(nd.amplitude, false, || rng.normal())
-                            };
+                        let mf = factors(k1, k2);
+                        let mut u = forced_part(px, py, pz, i, &mf);
+                        if let (Some(nd), Some(keys)) = (noise, keys) {
+                            let (draws, pairing) = keys.paired([k1, k2, k3], n);
+                            let xi = paired_noise(&mf, nd.amplitude, draws, pairing);
                             for j in 0..3 {
                                 u[j] += xi[j];
                             }
@@ -397,6 +411,40 @@ impl Stokes {
                         px[i] = u[0];
                         py[i] = u[1];
                         pz[i] = u[2];
+                    }
+                    let mut row_rng = keys.map(|k| Draws::from_key(k.row(k2 + n2 * k3)));
+                    let mut k1 = 1;
+                    while k1 < interior_end {
+                        let count = CHUNK.min(interior_end - k1);
+                        if let Some(r) = row_rng.as_mut() {
+                            for v in &mut normals[..4 * count] {
+                                *v = r.normal();
+                            }
+                        }
+                        for j in 0..count {
+                            let i = k1 + j + nh * k2;
+                            let computed;
+                            let mf: &ModeFactors = match cache {
+                                Some(c) => &c[i],
+                                None => {
+                                    computed = factors(k1 + j, k2);
+                                    &computed
+                                }
+                            };
+                            let mut u = forced_part(px, py, pz, i, mf);
+                            if let Some(nd) = noise {
+                                let g = &normals[4 * j..4 * j + 4];
+                                let xi =
+                                    mf.noise_from(nd.amplitude, false, [g[0], g[1], g[2], g[3]]);
+                                for c in 0..3 {
+                                    u[c] += xi[c];
+                                }
+                            }
+                            px[i] = u[0];
+                            py[i] = u[1];
+                            pz[i] = u[2];
+                        }
+                        k1 += count;
                     }
                 }
             });
