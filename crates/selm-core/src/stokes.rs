@@ -589,10 +589,7 @@ impl Stokes {
                             let (g1, g2) = if k1 == 0 || Some(k1) == nyquist1 {
                                 let k = [k1, k2, k3];
                                 let ((a1, p1), (a2, p2)) = (d1.paired(k, n), d2.paired(k, n));
-                                (
-                                    paired_noise(&mf, 1.0, a1, p1),
-                                    paired_noise(&mf, 1.0, a2, p2),
-                                )
+                                (paired_noise(mf, 1.0, a1, p1), paired_noise(mf, 1.0, a2, p2))
                             } else {
                                 let (r1, r2) = rows.as_mut().expect("row streams exist with noise");
                                 (
