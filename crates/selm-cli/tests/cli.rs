@@ -1314,15 +1314,7 @@ fn slow_mesh_sizes_are_warned_about() {
 /// each drop larger than 3 combined standard errors, and the figure is written.
 #[test]
 fn fene_shear_quick_sweep_shows_shear_thinning() {
-    let d = tmpdir("fene-shear");
-    let o = selm()
-        .args(["sweep"])
-        .arg(repo().join("examples/fene-shear.toml"))
-        .args(["--quick", "--out"])
-        .arg(&d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let d = quick_sweep("fene-shear");
     let rows = csv_rows(&d.join("sweep.csv"));
     let head: Vec<&str> = rows[0].split(',').collect();
     let (cm, cs) = (
