@@ -123,17 +123,29 @@ impl ModeFactors {
                 ..Default::default()
             };
         }
+        Self::new_nonzero(sym, mu)
+    }
+
+    /// [`ModeFactors::new`] for d != 0 (every mode 0 < k1 < N1/2), without branches: the
+    /// axis left out of c is picked by comparisons turned into numbers, so that a loop over
+    /// a row's modes runs without mispredictions (and may vectorise).
+    #[inline(always)]
+    fn new_nonzero(sym: ModeSymbol, mu: f64) -> Self {
+        let d = sym.d;
         let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
-        let axis = if ad[0] <= ad[1] && ad[0] <= ad[2] {
-            0
-        } else if ad[1] <= ad[2] {
-            1
-        } else {
-            2
-        };
+        // the smallest |d_i|, ties to the lower index
+        let not0 = !((ad[0] <= ad[1]) & (ad[0] <= ad[2]));
+        let axis = (not0 as u8) * (1 + (ad[1] > ad[2]) as u8);
+        let m = [
+            (axis == 0) as u8 as f64,
+            (axis == 1) as u8 as f64,
+            (axis == 2) as u8 as f64,
+        ];
+        let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         // c2 >= 2 d2 / 3 > 0 (the axis of the smallest |d_i| is left out), and lam > 0
         // wherever d != 0
-        let c2 = d2 - d[axis] * d[axis];
+        let c2 = d2 - da * da;
         let mu_lam = mu * sym.lam;
         let r = 1.0 / (mu_lam * c2 * d2);
         let s2 = (0.5 * r).sqrt();
@@ -143,7 +155,7 @@ impl ModeFactors {
             inv_mu_lam: r * c2 * d2,
             s1: s2 * d2.sqrt(),
             s2,
-            axis: axis as u8,
+            axis,
         }
     }
 
@@ -427,7 +439,10 @@ impl Stokes {
                             let mf: &ModeFactors = match cache {
                                 Some(c) => &c[i],
                                 None => {
-                                    computed = factors(k1 + j, k2);
+                                    computed = ModeFactors::new_nonzero(
+                                        this.symbol([k1 + j, k2, k3], strain),
+                                        mu,
+                                    );
                                     &computed
                                 }
                             };
