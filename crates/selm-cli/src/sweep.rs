@@ -48,10 +48,13 @@ pub struct Args {
 /// The file that names the sweep a directory holds: its runs' case hashes, fingerprinted.
 const PLAN: &str = "sweep-plan.json";
 
-/// Refuses an output directory that holds another sweep (or point directories of an
-/// unknown one), unless `force`; with `force`, the other sweep's runs are removed. Then
-/// records this sweep's plan.
-fn claim_dir(out: &Path, fingerprint: &str, source: &str, runs: usize, force: bool) -> Result<()> {
+/// Refuses an output directory that holds a different sweep (none of its runs is a run of
+/// this one) or point directories of an unknown one, unless `force`; with `force`, the
+/// other sweep's runs are removed. An edited sweep (some runs in common, e.g. one point
+/// changed) goes on: the runs in common are complete and kept, the others are run again.
+/// Then records this sweep's plan.
+fn claim_dir(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result<()> {
+    let fingerprint = format!("{:016x}", checkpoint::fnv1a(hashes.join(",").as_bytes()));
     let plan = out.join(PLAN);
     let held = std::fs::read_to_string(&plan)
         .ok()
@@ -60,18 +63,30 @@ fn claim_dir(out: &Path, fingerprint: &str, source: &str, runs: usize, force: bo
         d.flatten()
             .any(|e| e.file_name().to_string_lossy().starts_with("point-"))
     });
+    let shared = held.as_ref().map_or(0, |v| {
+        let old: Vec<&str> = v["runs"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|h| h.as_str()).collect())
+            .unwrap_or_default();
+        hashes.iter().filter(|h| old.contains(h)).count()
+    });
     let other = match &held {
-        Some(v) => v["fingerprint"] != fingerprint,
+        Some(v) => v["fingerprint"] != fingerprint.as_str() && shared == 0,
         None => has_points,
     };
-    if other {
+    if other
+        || (force
+            && held
+                .as_ref()
+                .is_some_and(|v| v["fingerprint"] != fingerprint.as_str()))
+    {
         let what = held
             .as_ref()
             .map_or("runs of an unknown sweep".to_string(), |v| {
                 format!(
-                    "a different sweep (from {}, {} runs)",
+                    "a different sweep (from {}, {} runs, none of them a run of this one)",
                     v["case_source"].as_str().unwrap_or("?"),
-                    v["runs"]
+                    v["runs"].as_array().map_or(0, |a| a.len())
                 )
             });
         if !force {
@@ -86,11 +101,20 @@ fn claim_dir(out: &Path, fingerprint: &str, source: &str, runs: usize, force: bo
                 std::fs::remove_dir_all(e.path())?;
             }
         }
+    } else if let Some(v) = held
+        .as_ref()
+        .filter(|v| v["fingerprint"] != fingerprint.as_str())
+    {
+        eprintln!(
+            "selm sweep: {} edited since its last run here: {shared} of {} runs carried over, the others run again",
+            v["case_source"].as_str().unwrap_or("the sweep"),
+            hashes.len()
+        );
     }
     output::write_summary_as(
         out,
         PLAN,
-        &json!({"fingerprint": fingerprint, "case_source": source, "runs": runs}),
+        &json!({"fingerprint": fingerprint, "case_source": source, "runs": hashes}),
     )
 }
 
@@ -223,17 +247,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         }
     }
     output::prepare_dir(&a.out)?;
-    let fingerprint = format!(
-        "{:016x}",
-        checkpoint::fnv1a(
-            runs.iter()
-                .map(|r| r.4.as_str())
-                .collect::<Vec<_>>()
-                .join(",")
-                .as_bytes()
-        )
-    );
-    claim_dir(&a.out, &fingerprint, &source, runs.len(), a.force)?;
+    let hashes: Vec<&str> = runs.iter().map(|r| r.4.as_str()).collect();
+    claim_dir(&a.out, &hashes, &source, a.force)?;
     let cores = rayon::current_num_threads().max(1);
     let jobs = a.jobs.unwrap_or(cores).clamp(1, runs.len().max(1));
     let threads = (cores / jobs).max(1);
