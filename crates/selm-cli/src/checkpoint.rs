@@ -52,6 +52,11 @@ pub fn case_hash(case: &crate::case::Case) -> Result<String> {
     if let Some(i) = v.get_mut("integrator").and_then(|i| i.as_object_mut()) {
         i.remove("steps");
     }
+    // the [sweep] table says how runs are grouped, not what a run is: editing a sweep
+    // must not invalidate the runs it keeps
+    if let Some(o) = v.as_object_mut() {
+        o.remove("sweep");
+    }
     Ok(format!(
         "{:016x}",
         fnv1a(serde_json::to_string(&v)?.as_bytes())

@@ -78,7 +78,14 @@ impl Cell {
         self.to_physical(q)
     }
 
-    /// Physical separation x_b - x_a of the nearest images: minimum image in q, mapped to x.
+    /// Physical separation x_b - x_a of the nearest images. The minimum image in q, mapped
+    /// to x, is the nearest image in x only for separations well below half the box: the
+    /// sheared lattice is skewed, so a separation near L/2 along x1 can have its nearest
+    /// image one cell over in q1 (or q3), and which one flips when the frame strain jumps
+    /// from +c/2 to -c/2 at a remap. So the q-rounded image and its neighbours q1 +- L1,
+    /// q3 +- L3 (and both) are compared by physical length; the rounded one wins ties.
+    /// Any separation shorter than half the shortest lattice vector gets its unique
+    /// nearest image, whatever the frame strain.
     #[inline]
     pub fn separation(&self, xa: Vec3, xb: Vec3) -> Vec3 {
         let qa = self.to_frame(xa);
@@ -87,13 +94,84 @@ impl Cell {
         for (d, l) in dq.iter_mut().zip(self.lengths) {
             *d -= l * (*d / l).round();
         }
-        self.to_physical(dq)
+        let best = self.to_physical(dq);
+        let mut best_len = dot(best, best);
+        let mut out = best;
+        for m in [-1.0, 0.0, 1.0] {
+            for k in [-1.0, 0.0, 1.0] {
+                if m == 0.0 && k == 0.0 {
+                    continue;
+                }
+                let c = self.to_physical([
+                    dq[0] + k * self.lengths[0],
+                    dq[1],
+                    dq[2] + m * self.lengths[2],
+                ]);
+                let len = dot(c, c);
+                if len < best_len {
+                    best_len = len;
+                    out = c;
+                }
+            }
+        }
+        out
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A separation of 190 along x1 and 30 along x3 in a 405-wide box, at frame strains
+    /// +1/2 and -1/2 (the two sides of a remap): the rounded q image at -1/2 would be
+    /// (-215, 0, 30); the nearest image is (190, 0, 30) at both. Against a brute-force
+    /// search over 5^3 images at many strains and separations.
+    #[test]
+    fn separation_is_the_nearest_image_across_a_remap() {
+        let l = 405.0;
+        for s in [0.5, -0.5] {
+            let cell = Cell::new([l; 3], s);
+            let r = cell.separation([10.0, 20.0, 30.0], [200.0, 20.0, 60.0]);
+            assert!(
+                (r[0] - 190.0).abs() < 1e-9 && r[1].abs() < 1e-9 && (r[2] - 30.0).abs() < 1e-9,
+                "{s}: {r:?}"
+            );
+        }
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..2000 {
+            let s = next() - 0.5;
+            let cell = Cell::new([10.0, 8.0, 12.0], s);
+            let a = [next() * 30.0 - 10.0, next() * 20.0, next() * 30.0 - 10.0];
+            let b = [next() * 30.0 - 10.0, next() * 20.0, next() * 30.0 - 10.0];
+            let r = cell.separation(a, b);
+            let d = sub(b, a);
+            let mut best = f64::INFINITY;
+            for i in -4..=4 {
+                for j in -4..=4 {
+                    for k in -4..=4 {
+                        let (i, j, k) = (i as f64, j as f64, k as f64);
+                        // lattice vector i a1 + j a2 + k a3 with a3 = (s L3, 0, L3)
+                        let c = [
+                            d[0] + i * 10.0 + k * s * 12.0,
+                            d[1] + j * 8.0,
+                            d[2] + k * 12.0,
+                        ];
+                        best = best.min(dot(c, c));
+                    }
+                }
+            }
+            assert!(
+                (dot(r, r) - best).abs() < 1e-9 * best.max(1.0),
+                "{s} {a:?} {b:?}"
+            );
+        }
+    }
 
     #[test]
     fn wrap_lands_in_cell_and_separation_is_translation_invariant() {
