@@ -919,6 +919,14 @@ fn killed_runs_resume_to_the_same_outputs() {
             .wrapping_add(1442695040888963407);
         let wait_ms = 20 + (rng >> 33) % 120;
         std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        // enough kills landed (or a loaded machine keeps every attempt short of a
+        // checkpoint): let this attempt finish
+        if kills >= 12 || attempt >= 30 {
+            let status = child.wait().unwrap();
+            assert!(status.success(), "attempt {attempt} failed");
+            assert_eq!(summary(&d)["status"], "completed");
+            break;
+        }
         match child.try_wait().unwrap() {
             Some(status) => {
                 assert!(status.success(), "attempt {attempt} failed");
