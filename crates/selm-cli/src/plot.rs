@@ -197,6 +197,7 @@ where
             }
             chart
                 .configure_series_labels()
+                .position(legend_corner(series, (x0, x1), (y0, y1), fig))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 14))
@@ -220,6 +221,49 @@ where
     }
     root.present().map_err(|e| anyhow!("plot: {e}"))?;
     Ok(())
+}
+
+/// The corner of the plot whose region (40 % of the width, 30 % of the height) holds the
+/// fewest points of the curves, so the legend hides as little as possible.
+fn legend_corner(
+    series: &[Series],
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    fig: &Figure,
+) -> SeriesLabelPosition {
+    let frac = |v: f64, lo: f64, hi: f64, log: bool| {
+        if log {
+            (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
+        } else {
+            (v - lo) / (hi - lo)
+        }
+    };
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .filter(|p| (!fig.log_x || p.0 > 0.0) && (!fig.log_y || p.1 > 0.0))
+        .map(|p| (frac(p.0, x0, x1, fig.log_x), frac(p.1, y0, y1, fig.log_y)))
+        .collect();
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        pts.iter()
+            .filter(|(fx, fy)| {
+                (if right { *fx > 0.6 } else { *fx < 0.4 })
+                    && (if upper { *fy > 0.7 } else { *fy < 0.3 })
+            })
+            .count()
+    };
+    corners
+        .iter()
+        .min_by_key(|(_, r, u)| count(*r, *u))
+        .map(|c| c.0.clone())
+        .unwrap_or(SeriesLabelPosition::UpperRight)
 }
 
 /// A tick label with at most four significant digits.
