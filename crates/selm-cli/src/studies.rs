@@ -399,7 +399,8 @@ fn time_series(out: &Path, dir: &Path, steady: &[&PointRuns]) -> Result<()> {
     Ok(())
 }
 
-/// n k_B T and b = K r0^2/k_B T of a FENE-dimer case, if it is one.
+/// n k_B T and b = K r0^2/k_B T of a FENE-dimer case, if it is one (`count` of a
+/// random_dimers group is its number of dimers).
 fn fene_dimers(case: &Value) -> Option<(f64, f64)> {
     let bonds = case["bonds"].as_object()?;
     let (name, fene) = bonds.iter().find(|(_, b)| b["type"] == "fene")?;
@@ -407,7 +408,7 @@ fn fene_dimers(case: &Value) -> Option<(f64, f64)> {
     let dimers = parts
         .iter()
         .filter(|p| p["builder"] == "random_dimers" && p["bond"] == name.as_str())
-        .map(|p| p["count"].as_f64().unwrap_or(0.0) / 2.0)
+        .map(|p| p["count"].as_f64().unwrap_or(0.0))
         .sum::<f64>();
     let cells = case["mesh"]["cells"].as_array()?;
     let dx = case["mesh"]["spacing"].as_f64()?;
