@@ -1565,10 +1565,12 @@ fn bench_studies_write_scaling_cholesky_and_memory() {
             "6",
             "--particles",
             "10",
+            // meshes far enough apart that the peak memory difference (about 5 MB) stands
+            // clear of the allocator's granularity
             "--scaling-cells",
-            "12,16",
+            "12,40",
             "--scaling-particles",
-            "100,2000",
+            "100,20000",
             "--scaling-mesh",
             "12",
             "--cholesky-sizes",
