@@ -456,22 +456,8 @@ fn fene_p(out: &Path, dir: &Path, steady: &[&PointRuns]) -> Result<()> {
         "FENE-P, b = {b:.0}, lambda = {:.3e} ns (fit at lowest rate)",
         model.lambda
     );
-    for (name, pick, f) in [
-        (
-            "eta_p",
-            1usize,
-            &(|r| model.eta_p(r)) as &dyn Fn(f64) -> f64,
-        ),
-        ("psi_1", 2, &|r| model.psi_1(r)),
-    ] {
-        let data: Vec<(f64, f64, f64)> = pts
-            .iter()
-            .map(|(r, e, s)| {
-                let v = if pick == 1 { e } else { s };
-                (*r, v.0, v.1)
-            })
-            .filter(|q| q.1 > 0.0)
-            .collect();
+    let draw = |name: &str, data: Vec<(f64, f64, f64)>, f: &dyn Fn(f64) -> f64| {
+        let data = data.into_iter().filter(|q| q.1 > 0.0).collect();
         plot::write(
             &dir.join(name),
             &Figure {
@@ -485,7 +471,17 @@ fn fene_p(out: &Path, dir: &Path, steady: &[&PointRuns]) -> Result<()> {
                 Series::data("selm", data),
                 Series::model(label.clone(), &xs, f),
             ],
-        )?;
-    }
+        )
+    };
+    draw(
+        "eta_p",
+        pts.iter().map(|(r, e, _)| (*r, e.0, e.1)).collect(),
+        &|r| model.eta_p(r),
+    )?;
+    draw(
+        "psi_1",
+        pts.iter().map(|(r, _, p)| (*r, p.0, p.1)).collect(),
+        &|r| model.psi_1(r),
+    )?;
     Ok(())
 }

@@ -70,16 +70,11 @@ fn claim_dir(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result<(
             .unwrap_or_default();
         hashes.iter().filter(|h| old.contains(h)).count()
     });
-    let other = match &held {
-        Some(v) => v["fingerprint"] != fingerprint.as_str() && shared == 0,
-        None => has_points,
-    };
-    if other
-        || (force
-            && held
-                .as_ref()
-                .is_some_and(|v| v["fingerprint"] != fingerprint.as_str()))
-    {
+    // whether the directory holds something else than exactly this sweep
+    let differs = held
+        .as_ref()
+        .map_or(has_points, |v| v["fingerprint"] != fingerprint.as_str());
+    if differs && (shared == 0 || force) {
         let what = held
             .as_ref()
             .map_or("runs of an unknown sweep".to_string(), |v| {
@@ -101,13 +96,12 @@ fn claim_dir(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result<(
                 std::fs::remove_dir_all(e.path())?;
             }
         }
-    } else if let Some(v) = held
-        .as_ref()
-        .filter(|v| v["fingerprint"] != fingerprint.as_str())
-    {
+    } else if differs {
         eprintln!(
             "selm sweep: {} edited since its last run here: {shared} of {} runs carried over, the others run again",
-            v["case_source"].as_str().unwrap_or("the sweep"),
+            held.as_ref()
+                .and_then(|v| v["case_source"].as_str())
+                .unwrap_or("the sweep"),
             hashes.len()
         );
     }

@@ -186,20 +186,28 @@ pub fn oscillatory_moduli(
 /// Pointwise mean and standard error over replicas of equal-length series (replicas are
 /// independent, so the error is the spread over sqrt(R)).
 pub fn replica_mean(replicas: &[Vec<f64>]) -> Vec<Estimate> {
-    let r = replicas.len();
     let len = replicas.iter().map(|v| v.len()).min().unwrap_or(0);
+    let mut column = Vec::with_capacity(replicas.len());
     (0..len)
         .map(|i| {
-            let mean = replicas.iter().map(|v| v[i]).sum::<f64>() / r as f64;
-            let se = if r > 1 {
-                (replicas.iter().map(|v| (v[i] - mean).powi(2)).sum::<f64>() / ((r - 1) * r) as f64)
-                    .sqrt()
-            } else {
-                f64::NAN
-            };
-            Estimate { mean, se }
+            column.clear();
+            column.extend(replicas.iter().map(|v| v[i]));
+            independent_mean(&column)
         })
         .collect()
+}
+
+/// Mean and standard error (spread / sqrt(n)) of independent samples; the error is NaN
+/// for fewer than two.
+pub fn independent_mean(samples: &[f64]) -> Estimate {
+    let n = samples.len();
+    let mean = samples.iter().sum::<f64>() / n as f64;
+    let se = if n > 1 {
+        (samples.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / ((n - 1) * n) as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    Estimate { mean, se }
 }
 
 /// Green-Kubo shear viscosity from equilibrium series of off-diagonal stresses sampled

@@ -364,16 +364,10 @@ pub fn pair_relative_tensor(
         par.push(along);
         perp.push(0.5 * (h[0][0] + h[1][1] + h[2][2] - along));
     }
-    let est = |v: &[f64]| {
-        let m = v.len() as f64;
-        let mean = v.iter().sum::<f64>() / m;
-        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0);
-        crate::rheology::Estimate {
-            mean,
-            se: (var / m).sqrt(),
-        }
-    };
-    (est(&par), est(&perp))
+    (
+        crate::rheology::independent_mean(&par),
+        crate::rheology::independent_mean(&perp),
+    )
 }
 
 /// Hasimoto's periodic correction: 6 pi mu dx mu_self as a function of a/dx and N.

@@ -2,22 +2,13 @@
 //! bond or particle named, a step past the stop threshold ends the run cleanly, and an
 //! energy jump is reported.
 
+mod common;
+
 use selm_core::forces::{Bonds, ConstantForce, Fene, Force};
-use selm_core::{FluidParams, Grid, Guards, ShearProtocol, SimError, Simulation, SimulationParams};
+use selm_core::{Guards, ShearProtocol, SimError, Simulation, SimulationParams};
 
 fn params(dt: f64) -> SimulationParams {
-    SimulationParams {
-        grid: Grid::new([8, 8, 8], 1.0),
-        fluid: FluidParams {
-            viscosity: 1.0,
-            density: 1.0,
-            temperature: 1.0 / selm_core::units::BOLTZMANN,
-            fluctuations: false,
-        },
-        dt,
-        seed: 1,
-        shear: ShearProtocol::None,
-    }
+    common::unit_params(8, dt, ShearProtocol::None, false, 1)
 }
 
 fn pulled(force: f64) -> Vec<Box<dyn Force>> {

@@ -4,25 +4,14 @@
 //! vectors and unwrapped positions stay consistent through many remaps; the strain
 //! bookkeeping of a long run is exact; an oscillation of amplitude 1/2 never remaps.
 
+mod common;
+
 use selm_core::forces::{Bonds, Fene, Force, Harmonic};
 use selm_core::geom::{add, norm2, sub};
-use selm_core::{
-    Cell, FluidParams, Grid, ShearProtocol, SimError, Simulation, SimulationParams, Vec3,
-};
+use selm_core::{Cell, Grid, ShearProtocol, SimError, Simulation, SimulationParams, Vec3};
 
 fn params(n: usize, dt: f64, shear: ShearProtocol, thermal: bool) -> SimulationParams {
-    SimulationParams {
-        grid: Grid::new([n, n, n], 1.0),
-        fluid: FluidParams {
-            viscosity: 1.0,
-            density: 1.0,
-            temperature: 1.0 / selm_core::units::BOLTZMANN,
-            fluctuations: thermal,
-        },
-        dt,
-        seed: 3,
-        shear,
-    }
+    common::unit_params(n, dt, shear, thermal, 3)
 }
 
 /// Heights that probe the sheared face: on it, within 2 dx of it on both sides, in the

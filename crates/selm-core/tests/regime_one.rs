@@ -5,6 +5,8 @@
 //! exp(-(mu/rho) lam t) and the noise's lag correlation; momentum; the long-time limit of
 //! Regime II.
 
+mod common;
+
 use rustfft::num_complex::Complex64;
 use selm_core::hydro::{QuasiSteady, TimeDependent};
 use selm_core::noise::Streams;
@@ -263,21 +265,10 @@ fn long_steps_give_the_quasi_steady_displacement() {
 }
 
 use selm_core::forces::{ConstantForce, Force};
-use selm_core::{FluidParams, Regime, ShearProtocol, Simulation, SimulationParams};
+use selm_core::{Regime, ShearProtocol, Simulation, SimulationParams};
 
 fn params(n: usize, dt: f64, shear: ShearProtocol, thermal: bool) -> SimulationParams {
-    SimulationParams {
-        grid: Grid::new([n, n, n], 1.0),
-        fluid: FluidParams {
-            viscosity: 1.0,
-            density: 1.0,
-            temperature: 1.0 / selm_core::units::BOLTZMANN,
-            fluctuations: thermal,
-        },
-        dt,
-        seed: 31,
-        shear,
-    }
+    common::unit_params(n, dt, shear, thermal, 31)
 }
 
 /// A steady pair of opposite forces: once the fluid has relaxed, the displacement per step

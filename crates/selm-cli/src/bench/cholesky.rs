@@ -86,7 +86,6 @@ pub fn run(a: &Args) -> Result<()> {
         let reps = ((1.0e9 / (n as f64).powi(3)) as usize).clamp(3, 200);
         let g = standard_normals(n, k as u64);
         let (mut t_chol, mut t_mv) = (Vec::new(), Vec::new());
-        let mut l = None;
         for _ in 0..reps {
             let work = c.clone();
             let t0 = Instant::now();
@@ -100,9 +99,7 @@ pub fn run(a: &Args) -> Result<()> {
             let t1 = Instant::now();
             std::hint::black_box(&factor * &g);
             t_mv.push(t1.elapsed().as_secs_f64());
-            l = Some(factor);
         }
-        drop(l);
         let mut out = vec![[0.0; 3]; m];
         let mut t_fft = Vec::new();
         for s in 0..reps.max(10) {

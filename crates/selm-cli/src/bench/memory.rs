@@ -3,7 +3,7 @@
 //! particles and over particle counts on a small mesh; least-squares slopes give the bytes
 //! per mesh node and per particle (`DIR/memory.csv`, `DIR/memory.json`).
 
-use super::{Args, System};
+use super::{scaling::slope, Args, System};
 use anyhow::{bail, Context, Result};
 use std::process::ExitCode;
 
@@ -52,17 +52,6 @@ fn measure(cells: usize, particles: usize) -> Result<(usize, f64)> {
         v["particles"].as_u64().unwrap_or(0) as usize,
         v["peak_rss_bytes"].as_f64().unwrap_or(f64::NAN),
     ))
-}
-
-/// Least-squares slope of y against x.
-fn slope(p: &[(f64, f64)]) -> f64 {
-    let n = p.len() as f64;
-    let (mx, my) = (
-        p.iter().map(|q| q.0).sum::<f64>() / n,
-        p.iter().map(|q| q.1).sum::<f64>() / n,
-    );
-    p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum::<f64>()
-        / p.iter().map(|q| (q.0 - mx).powi(2)).sum::<f64>()
 }
 
 pub fn run(a: &Args) -> Result<()> {

@@ -7,13 +7,8 @@ use super::{default_steps, fft_floor, step_time, Args, System};
 use crate::plot::{self, Figure, Series};
 use anyhow::Result;
 
-/// Least-squares slope of ln y against ln x.
-pub(crate) fn log_slope(pts: &[(f64, f64)]) -> f64 {
-    let p: Vec<(f64, f64)> = pts
-        .iter()
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
+/// Least-squares slope of y against x.
+pub(crate) fn slope(p: &[(f64, f64)]) -> f64 {
     let n = p.len() as f64;
     if n < 2.0 {
         return f64::NAN;
@@ -22,9 +17,18 @@ pub(crate) fn log_slope(pts: &[(f64, f64)]) -> f64 {
         p.iter().map(|q| q.0).sum::<f64>() / n,
         p.iter().map(|q| q.1).sum::<f64>() / n,
     );
-    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
-    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
-    sxy / sxx
+    p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum::<f64>()
+        / p.iter().map(|q| (q.0 - mx).powi(2)).sum::<f64>()
+}
+
+/// Least-squares slope of ln y against ln x, over the positive points.
+pub(crate) fn log_slope(pts: &[(f64, f64)]) -> f64 {
+    let p: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    slope(&p)
 }
 
 fn even(m: usize) -> usize {
