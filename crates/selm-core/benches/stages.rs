@@ -40,6 +40,14 @@ fn normals(c: &mut Criterion) {
             black_box(acc)
         })
     });
+    let pairs = selm_core::noise::NormalPairs::new(s, Purpose::FluidNoise, 3, n);
+    let mut out = vec![0.0; n as usize];
+    g.bench_function("box_muller_lanes", |b| {
+        b.iter(|| {
+            pairs.fill(0, &mut out);
+            black_box(out[7])
+        })
+    });
     // baseline: rand_distr's ziggurat through the generic Rng interface on SplitMix64
     g.bench_function("rand_distr_ziggurat", |b| {
         use rand_distr::{Distribution, StandardNormal};

@@ -18,6 +18,7 @@ pub mod noise;
 pub mod rheology;
 pub mod shear;
 pub mod sim;
+pub mod simd;
 pub mod stokes;
 pub mod stress;
 pub mod theory;
