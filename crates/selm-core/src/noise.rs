@@ -199,7 +199,7 @@ impl NormalPairs {
 crate::simd::multiversion! {
     /// Normals of pairs `first_pair..` of `key` into `out` (an even length), in lanes.
     fn fill_normals(key: u64, first_pair: u64, out: &mut [f64]) {
-        assert!(out.len() % 2 == 0, "normals come in pairs");
+        assert!(out.len().is_multiple_of(2), "normals come in pairs");
         let mut q = first_pair;
         let mut chunks = out.chunks_exact_mut(2 * BM_LANES);
         for chunk in &mut chunks {
