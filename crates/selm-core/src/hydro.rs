@@ -44,6 +44,38 @@ impl Mesh {
         }
     }
 
+    /// Stencils at the positions; with forces, spread them and transform along axes 1 and
+    /// 2 (into `spec`; the pass completes axis 3, see [`Fft3::columns`]).
+    fn forward_planes(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        timers: &mut StageTimers,
+    ) {
+        timers.time(Stage::Spread, || self.coupling.update(positions, cell));
+        if let Some(f) = forces {
+            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
+            timers.time(Stage::FftForward, || {
+                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+                    self.fft.forward_axes12(r, s);
+                }
+            });
+        }
+    }
+
+    /// Inverse transform along axes 2 and 1 of `spec` and interpolation at the stencils.
+    fn backward_planes(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
+        timers.time(Stage::FftInverse, || {
+            for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
+                self.fft.inverse_axes21(s, r);
+            }
+        });
+        timers.time(Stage::Interpolate, || {
+            self.coupling.interpolate(&self.real, out)
+        });
+    }
+
     /// Stencils at the positions; with forces, spread them and transform (into `spec`).
     fn forward(
         &mut self,
@@ -109,13 +141,17 @@ impl QuasiSteady {
         timers: &mut StageTimers,
     ) {
         let n = self.mesh.grid.len() as f64;
-        self.mesh.forward(positions, cell, forces, timers);
+        self.mesh.forward_planes(positions, cell, forces, timers);
         let m = &mut self.mesh;
+        let pass = m.stokes.pass(cell.strain, a / n, forces.is_some(), noise);
+        let stokes = &m.stokes;
         timers.time(Stage::SolveNoise, || {
-            m.stokes
-                .solve_fused(&mut m.spec, cell.strain, a / n, forces.is_some(), noise)
+            m.fft
+                .columns(&mut m.spec, pass.forced, &|first, count, bufs| {
+                    stokes.solve_columns(&pass, first, count, bufs)
+                })
         });
-        self.mesh.backward(out, timers);
+        self.mesh.backward_planes(out, timers);
     }
 
     /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column through

@@ -13,6 +13,10 @@ use rustfft::{Fft, FftPlanner};
 use std::cell::RefCell;
 use std::sync::Arc;
 
+/// What runs on a block of k3 columns between the axis-3 transforms: `(first column,
+/// columns, [x, y, z] buffers)`, see [`Fft3::columns`].
+pub type ColumnOp<'a> = dyn Fn(usize, usize, [&mut [Complex64]; 3]) + Sync + 'a;
+
 /// Columns gathered per block on the strided axes (8 complex = 128 bytes per row).
 const BLOCK: usize = 8;
 
@@ -90,6 +94,18 @@ impl Fft3 {
     /// Forward transform of `real` (N values, used as scratch and left undefined) into
     /// `spectrum` (N1/2+1 by N2 by N3 modes).
     pub fn forward(&self, real: &mut [f64], spectrum: &mut [Complex64]) {
+        self.forward_axes12(real, spectrum);
+        self.axis3(spectrum, &*self.forward_23[1]);
+    }
+
+    /// Unnormalised inverse transform of `spectrum` (used as scratch) into `real`.
+    pub fn inverse(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
+        self.axis3(spectrum, &*self.inverse_23[1]);
+        self.inverse_axes21(spectrum, real);
+    }
+
+    /// The forward transform along axes 1 and 2 only: what [`Fft3::columns`] completes.
+    pub fn forward_axes12(&self, real: &mut [f64], spectrum: &mut [Complex64]) {
         let [n1, _, _] = self.grid.n;
         let nh = self.grid.n1_half();
         assert_eq!(real.len(), self.grid.len());
@@ -106,16 +122,17 @@ impl Fft3 {
                         .expect("r2c buffer sizes are fixed at planning");
                 })
             });
-        self.strided_axes(spectrum, &self.forward_23, false);
+        self.axis2(spectrum, &*self.forward_23[0]);
     }
 
-    /// Unnormalised inverse transform of `spectrum` (used as scratch) into `real`.
-    pub fn inverse(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
+    /// The inverse transform along axes 2 and 1 only, of a spectrum already transformed back
+    /// along axis 3 (by [`Fft3::columns`]).
+    pub fn inverse_axes21(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
         let [n1, _, _] = self.grid.n;
         let nh = self.grid.n1_half();
         assert_eq!(real.len(), self.grid.len());
         assert_eq!(spectrum.len(), self.grid.spectrum_len());
-        self.strided_axes(spectrum, &self.inverse_23, true);
+        self.axis2(spectrum, &*self.inverse_23[0]);
         let len = self.scratch_len;
         real.par_chunks_mut(n1)
             .zip(spectrum.par_chunks_mut(nh))
@@ -135,41 +152,140 @@ impl Fft3 {
             });
     }
 
-    /// Transforms along axes 2 and 3 (order reversed for the inverse).
-    fn strided_axes(&self, spec: &mut [Complex64], plans: &[Arc<dyn Fft<f64>>; 2], inverse: bool) {
-        let [_, n2, n3] = self.grid.n;
+    /// Transforms along axis 2, plane by plane.
+    fn axis2(&self, spec: &mut [Complex64], plan: &dyn Fft<f64>) {
+        let [_, n2, _] = self.grid.n;
         let nh = self.grid.n1_half();
-        let plane = nh * n2;
         let len = self.scratch_len;
-        let axis2 = |spec: &mut [Complex64]| {
-            spec.par_chunks_mut(plane).for_each(|p| {
-                with_scratch(len, |s| {
-                    for c0 in (0..nh).step_by(BLOCK) {
-                        let b = BLOCK.min(nh - c0);
-                        // SAFETY: the plane slice is exclusively ours; indices stay inside it.
-                        unsafe { column_block(p.as_mut_ptr(), n2, nh, c0, b, &*plans[0], s) };
-                    }
-                })
-            });
-        };
-        let axis3 = |spec: &mut [Complex64]| {
-            let ptr = SendPtr(spec.as_mut_ptr());
-            let blocks = plane.div_ceil(BLOCK);
-            (0..blocks).into_par_iter().with_min_len(4).for_each(|bi| {
-                let c0 = bi * BLOCK;
-                let b = BLOCK.min(plane - c0);
-                with_scratch(len, |s| {
+        spec.par_chunks_mut(nh * n2).for_each(|p| {
+            with_scratch(len, |s| {
+                for c0 in (0..nh).step_by(BLOCK) {
+                    let b = BLOCK.min(nh - c0);
+                    // SAFETY: the plane slice is exclusively ours; indices stay inside it.
+                    unsafe { column_block(p.as_mut_ptr(), n2, nh, c0, b, plan, s) };
+                }
+            })
+        });
+    }
+
+    /// Transforms along axis 3, by blocks of columns.
+    fn axis3(&self, spec: &mut [Complex64], plan: &dyn Fft<f64>) {
+        let [_, n2, n3] = self.grid.n;
+        let plane = self.grid.n1_half() * n2;
+        let len = self.scratch_len;
+        let ptr = SendPtr(spec.as_mut_ptr());
+        let blocks = plane.div_ceil(BLOCK);
+        (0..blocks).into_par_iter().with_min_len(4).for_each(|bi| {
+            let c0 = bi * BLOCK;
+            let b = BLOCK.min(plane - c0);
+            with_scratch(len, |s| {
+                // SAFETY: blocks of columns are disjoint sets of elements.
+                unsafe { column_block(ptr.get(), n3, plane, c0, b, plan, s) };
+            })
+        });
+    }
+
+    /// The axis-3 transforms of three spectra (transformed along axes 1 and 2) with `f`
+    /// applied between forward and inverse, block of columns by block of columns while the
+    /// block is in cache: `f(first, count, bufs)` gets columns first..first + count
+    /// (c = k1 + (N1/2+1) k2), contiguous along k3, `bufs[component][j N3 + k3]`. With
+    /// `load == false` the spectra are not read (nor transformed forward): `f` writes them.
+    /// Saves two sweeps over the three spectra against forward, a pass, then inverse.
+    pub fn columns(&self, spec: &mut [Vec<Complex64>; 3], load: bool, f: &ColumnOp) {
+        let plans = (&*self.forward_23[1], &*self.inverse_23[1]);
+        column_blocks(self.grid, spec, load, Some(plans), f);
+    }
+}
+
+/// Gathers blocks of k3 columns of three spectra into contiguous scratch (if `load`), runs
+/// the forward axis-3 transform of `transform` on them, `f`, the inverse, and scatters
+/// them back; in parallel over blocks, each block alone (thread-count independent).
+pub(crate) fn column_blocks(
+    grid: Grid,
+    spec: &mut [Vec<Complex64>; 3],
+    load: bool,
+    transform: Option<(&dyn Fft<f64>, &dyn Fft<f64>)>,
+    f: &ColumnOp,
+) {
+    let [_, n2, n3] = grid.n;
+    let plane = grid.n1_half() * n2;
+    for s in spec.iter() {
+        assert_eq!(s.len(), grid.spectrum_len());
+    }
+    let fft_scratch = transform.map_or(0, |(a, b)| {
+        a.get_inplace_scratch_len().max(b.get_inplace_scratch_len())
+    });
+    let len = 3 * BLOCK * n3 + fft_scratch;
+    let ptrs = [0, 1, 2].map(|i| SendPtr(spec[i].as_mut_ptr()));
+    let blocks = plane.div_ceil(BLOCK);
+    (0..blocks).into_par_iter().with_min_len(2).for_each(|bi| {
+        let c0 = bi * BLOCK;
+        let b = BLOCK.min(plane - c0);
+        with_scratch(len, |s| {
+            let (bufs, fs) = s.split_at_mut(3 * BLOCK * n3);
+            let (bx, rest) = bufs.split_at_mut(BLOCK * n3);
+            let (by, bz) = rest.split_at_mut(BLOCK * n3);
+            let mut bufs = [&mut bx[..b * n3], &mut by[..b * n3], &mut bz[..b * n3]];
+            for (buf, p) in bufs.iter_mut().zip(ptrs) {
+                if load {
                     // SAFETY: blocks of columns are disjoint sets of elements.
-                    unsafe { column_block(ptr.get(), n3, plane, c0, b, &*plans[1], s) };
-                })
-            });
-        };
-        if inverse {
-            axis3(spec);
-            axis2(spec);
-        } else {
-            axis2(spec);
-            axis3(spec);
+                    unsafe { gather(p.get(), n3, plane, c0, b, buf) };
+                    if let Some((fwd, _)) = transform {
+                        fwd.process_with_scratch(buf, &mut fs[..fwd.get_inplace_scratch_len()]);
+                    }
+                }
+            }
+            let [bx, by, bz] = bufs;
+            f(c0, b, [&mut *bx, &mut *by, &mut *bz]);
+            for (buf, p) in [bx, by, bz].into_iter().zip(ptrs) {
+                if let Some((_, inv)) = transform {
+                    inv.process_with_scratch(buf, &mut fs[..inv.get_inplace_scratch_len()]);
+                }
+                // SAFETY: as above.
+                unsafe { scatter(p.get(), n3, plane, c0, b, buf) };
+            }
+        })
+    });
+}
+
+/// Copies `b` adjacent columns from column `c0` of a `rows` x `stride` row-major block at
+/// `base` into `buf` (column j at `buf[j rows..]`).
+///
+/// # Safety
+/// `base` must be valid for `rows * stride` elements, `c0 + b <= stride`, and no other thread
+/// may write these columns meanwhile.
+unsafe fn gather(
+    base: *const Complex64,
+    rows: usize,
+    stride: usize,
+    c0: usize,
+    b: usize,
+    buf: &mut [Complex64],
+) {
+    for r in 0..rows {
+        let row = base.add(r * stride + c0);
+        for j in 0..b {
+            buf[j * rows + r] = *row.add(j);
+        }
+    }
+}
+
+/// The inverse of [`gather`].
+///
+/// # Safety
+/// As for [`gather`], and no other thread may touch these columns meanwhile.
+unsafe fn scatter(
+    base: *mut Complex64,
+    rows: usize,
+    stride: usize,
+    c0: usize,
+    b: usize,
+    buf: &[Complex64],
+) {
+    for r in 0..rows {
+        let row = base.add(r * stride + c0);
+        for j in 0..b {
+            *row.add(j) = buf[j * rows + r];
         }
     }
 }
@@ -190,20 +306,11 @@ unsafe fn column_block(
     scratch: &mut [Complex64],
 ) {
     let (buf, fs) = scratch.split_at_mut(BLOCK * rows);
-    for r in 0..rows {
-        let row = base.add(r * stride + c0);
-        for j in 0..b {
-            buf[j * rows + r] = *row.add(j);
-        }
-    }
+    let buf = &mut buf[..b * rows];
+    gather(base, rows, stride, c0, b, buf);
     let need = fft.get_inplace_scratch_len();
-    fft.process_with_scratch(&mut buf[..b * rows], &mut fs[..need]);
-    for r in 0..rows {
-        let row = base.add(r * stride + c0);
-        for j in 0..b {
-            *row.add(j) = buf[j * rows + r];
-        }
-    }
+    fft.process_with_scratch(buf, &mut fs[..need]);
+    scatter(base, rows, stride, c0, b, buf);
 }
 
 #[cfg(test)]

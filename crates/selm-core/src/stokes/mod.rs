@@ -7,12 +7,17 @@
 //! with xi_hat drawn directly in Fourier space as the transform of unit white noise on the
 //! mesh (Hermitian symmetry imposed), two complex normals per mode in the plane orthogonal to
 //! d (which is all that P keeps), three real ones at the self-conjugate modes where d = 0.
-//! The mode n = 0 is removed: a periodic cell carries no net force.
+//! The mode n = 0 is removed: a periodic cell carries no net force. The pass itself, with
+//! the layout of the noise over the modes, is in [`pass`].
+
+mod pass;
+
+pub use pass::Pass;
 
 use crate::geom::Vec3;
 use crate::mesh::grid::signed_wavenumber;
 use crate::mesh::Grid;
-use crate::noise::{Draws, Purpose, Streams};
+use crate::noise::Streams;
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 use std::f64::consts::PI;
@@ -45,7 +50,9 @@ impl ModeSymbol {
     }
 }
 
-/// Per-axis tables of sin(theta) and 4 sin^2(theta/2) for theta = 2 pi n / N.
+/// Per-axis tables of sin(theta) and 4 sin^2(theta/2) for theta = 2 pi n / N; sin is exactly
+/// zero at n = 0 and N/2 (so d vanishes exactly at the self-conjugate modes, where the
+/// discrete divergence is zero, instead of being 1e-16/dx).
 #[derive(Clone, Debug)]
 struct AxisTable {
     sin: Vec<f64>,
@@ -53,12 +60,26 @@ struct AxisTable {
 }
 
 impl AxisTable {
+    /// `stored` entries and zeros after them up to a whole group of lanes past the end (the
+    /// pass reads a full group at a column's tail and does not store the extra lanes).
     fn new(n: usize, stored: usize) -> Self {
         let theta = |k: usize| 2.0 * PI * signed_wavenumber(k, n) as f64 / n as f64;
         AxisTable {
-            sin: (0..stored).map(|k| theta(k).sin()).collect(),
-            four_sin2_half: (0..stored)
-                .map(|k| 4.0 * (0.5 * theta(k)).sin().powi(2))
+            sin: (0..stored + pass::LANES)
+                .map(|k| match k {
+                    k if k >= stored => 0.0,
+                    k if (2 * k) % n == 0 => 0.0,
+                    k => theta(k).sin(),
+                })
+                .collect(),
+            four_sin2_half: (0..stored + pass::LANES)
+                .map(|k| {
+                    if k < stored {
+                        4.0 * (0.5 * theta(k)).sin().powi(2)
+                    } else {
+                        0.0
+                    }
+                })
                 .collect(),
         }
     }
@@ -79,14 +100,10 @@ pub struct NoiseDraw {
 pub struct Stokes {
     grid: Grid,
     viscosity: f64,
+    /// The per-mode factors are computed in the pass from these tables, at any strain: a
+    /// cached table of them would cost a read of 64 bytes per mode, more than the lanes
+    /// take to compute them.
     axes: [AxisTable; 3],
-    /// Strain-dependent per-mode factors for a frozen strain. A strain that changes every
-    /// step (shear) computes them inline instead: rebuilding a table every step would cost a
-    /// write and a read of 64 bytes per mode, more than computing them in the pass.
-    cache: Vec<ModeFactors>,
-    cache_strain: Option<f64>,
-    /// Strain of the previous call: a strain seen twice in a row is taken as frozen.
-    last_strain: Option<f64>,
 }
 
 /// What the fused pass needs of one mode at the current strain (no sqrt or division left).
@@ -160,20 +177,11 @@ impl ModeFactors {
     }
 
     /// amp (e1 g1 + e2 g2) / sqrt(mu lam) with g1, g2 complex normals (E|g|^2 = 1) from four
-    /// unit normals: in distribution amp P xi / sqrt(mu lam) for xi three such normals.
-    /// With `conjugate`, the conjugate of the draw of the partner mode -n (whose d is -d,
-    /// so whose c is -c and e the same): -conj(g1) e1 + conj(g2) e2. The axis left out of c
-    /// is selected arithmetically: a branch on it mispredicts about every other mode.
-    #[inline]
-    fn noise(&self, amp: f64, conjugate: bool, mut normal: impl FnMut() -> f64) -> [Complex64; 3] {
-        let g = [normal(), normal(), normal(), normal()];
-        self.noise_from(amp, conjugate, g)
-    }
-
-    /// [`ModeFactors::noise`] from four given unit normals (in the order g1.re, g1.im,
-    /// g2.re, g2.im).
+    /// unit normals (in the order g1.re, g1.im, g2.re, g2.im): in distribution
+    /// amp P xi / sqrt(mu lam) for xi three such normals. The axis left out of c is selected
+    /// arithmetically (the lanes of the pass do the same).
     #[inline(always)]
-    fn noise_from(&self, amp: f64, conjugate: bool, g: [f64; 4]) -> [Complex64; 3] {
+    fn noise_from(&self, amp: f64, g: [f64; 4]) -> [Complex64; 3] {
         let d = self.d;
         let m = [
             (self.axis == 0) as u8 as f64,
@@ -191,75 +199,13 @@ impl ModeFactors {
             d[0] * c[1] - d[1] * c[0],
         ];
         let (s1, s2) = (amp * self.s1, amp * self.s2);
-        let mut g1 = Complex64::new(s1 * g[0], s1 * g[1]);
-        let mut g2 = Complex64::new(s2 * g[2], s2 * g[3]);
-        if conjugate {
-            g1 = -g1.conj();
-            g2 = g2.conj();
-        }
+        let g1 = Complex64::new(s1 * g[0], s1 * g[1]);
+        let g2 = Complex64::new(s2 * g[2], s2 * g[3]);
         [
             g1 * c[0] + g2 * e[0],
             g1 * c[1] + g2 * e[1],
             g1 * c[2] + g2 * e[2],
         ]
-    }
-}
-
-/// How a mode of the planes k1 = 0 and k1 = N1/2 takes its noise: the mode and its partner
-/// (k1, -k2, -k3) are both stored and share one draw, from the stream of the lower row
-/// (k2 + N2 k3) of the two (sub-stream 1 in the plane k1 = 0, 2 at N1/2; sub-stream 0 of a
-/// row is its modes 0 < k1 < N1/2); the member in the higher row takes the conjugate.
-/// Self-conjugate modes (every theta in {0, pi}; d = 0, so P = I) are real.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Pairing {
-    Own,
-    Conjugate,
-    SelfConjugate,
-}
-
-/// The keyed row streams of one noise draw.
-#[derive(Clone, Copy, Debug)]
-struct RowKeys {
-    step_key: u64,
-    base: u64,
-}
-
-impl RowKeys {
-    fn new(streams: Streams, step: u64, grid: &Grid) -> Self {
-        RowKeys {
-            step_key: streams.step_key(Purpose::FluidNoise, step),
-            // row items start after the mode indices of the earlier per-mode keying
-            base: grid.spectrum_len() as u64,
-        }
-    }
-    #[inline]
-    fn row(&self, row: usize) -> u64 {
-        Streams::item_key(self.step_key, self.base + row as u64)
-    }
-    /// The stream and pairing of mode (k1, k2, k3) with k1 = 0 or N1/2.
-    #[inline]
-    fn paired(&self, k: [usize; 3], n: [usize; 3]) -> (Draws, Pairing) {
-        let own = k[1] + n[1] * k[2];
-        let partner = (n[1] - k[1]) % n[1] + n[1] * ((n[2] - k[2]) % n[2]);
-        let sub = if k[0] == 0 { 1 } else { 2 };
-        let pairing = match own.cmp(&partner) {
-            std::cmp::Ordering::Less => Pairing::Own,
-            std::cmp::Ordering::Greater => Pairing::Conjugate,
-            std::cmp::Ordering::Equal => Pairing::SelfConjugate,
-        };
-        (Draws::sub(self.row(own.min(partner)), sub), pairing)
-    }
-}
-
-/// The noise of a paired mode (see [`Pairing`]) with factors `mf` of the mode itself.
-#[inline]
-fn paired_noise(mf: &ModeFactors, amp: f64, mut draws: Draws, pairing: Pairing) -> [Complex64; 3] {
-    match pairing {
-        Pairing::SelfConjugate => {
-            let a = amp * mf.inv_mu_lam.sqrt();
-            std::array::from_fn(|_| Complex64::new(a * draws.normal(), 0.0))
-        }
-        p => mf.noise(amp, p == Pairing::Conjugate, || draws.normal()),
     }
 }
 
@@ -274,42 +220,7 @@ impl Stokes {
                 AxisTable::new(grid.n[1], grid.n[1]),
                 AxisTable::new(grid.n[2], grid.n[2]),
             ],
-            cache: Vec::new(),
-            cache_strain: None,
-            last_strain: None,
         }
-    }
-
-    /// Makes the per-mode table current if the strain looks frozen (the same as in the
-    /// previous call); returns whether the table is valid for `strain`. Allocates only the
-    /// first time it builds.
-    fn refresh_cache(&mut self, strain: f64) -> bool {
-        let repeated = self.last_strain == Some(strain);
-        self.last_strain = Some(strain);
-        if self.cache_strain == Some(strain) {
-            return true;
-        }
-        if !repeated {
-            return false;
-        }
-        let [_, n2, _] = self.grid.n;
-        let nh = self.grid.n1_half();
-        let mu = self.viscosity;
-        let mut cache = std::mem::take(&mut self.cache);
-        cache.resize(self.grid.spectrum_len(), ModeFactors::default());
-        let this = &*self;
-        cache
-            .par_chunks_mut(nh * n2)
-            .enumerate()
-            .for_each(|(k3, plane)| {
-                for (i, m) in plane.iter_mut().enumerate() {
-                    let (k1, k2) = (i % nh, i / nh);
-                    *m = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
-                }
-            });
-        self.cache = cache;
-        self.cache_strain = Some(strain);
-        true
     }
 
     pub fn grid(&self) -> Grid {
@@ -337,15 +248,13 @@ impl Stokes {
         }
     }
 
-    /// In place over the three component spectra:
+    /// In place over the three component spectra (not transformed along axis 3 here: this
+    /// is the pass alone, for tools and tests; a time step runs it inside the FFT, see
+    /// [`crate::mesh::Fft3::columns`]):
     /// spec <- a P spec / (mu lam) + b P xi / sqrt(mu lam) with b = `noise.amplitude`,
-    /// mode n = 0 set to zero. With `forced == false`
-    /// the input spectra are taken as zero (no forces this step) and only noise is written.
-    ///
-    /// Random numbers: one keyed stream per (k2, k3) row for the modes 0 < k1 < N1/2, drawn in
-    /// order along the row; the modes of the planes k1 = 0 and k1 = N1/2, which are paired with
-    /// a stored partner (k1, -k2, -k3), get a stream keyed by the lower flat index of the pair,
-    /// and the other member takes the complex conjugate. Thread-count independent either way.
+    /// mode n = 0 set to zero. With `forced == false` the input spectra are taken as zero
+    /// (no forces this step) and only noise is written. The noise of every mode is a pure
+    /// function of (seed, step, mode): see [`pass`].
     pub fn solve_fused(
         &mut self,
         spec: &mut [Vec<Complex64>; 3],
@@ -354,115 +263,27 @@ impl Stokes {
         forced: bool,
         noise: Option<NoiseDraw>,
     ) {
-        let cached = self.refresh_cache(strain);
+        let pass = self.pass(strain, a, forced, noise);
         let this = &*self;
-        let mu = self.viscosity;
-        let [n1, n2, _] = self.grid.n;
-        let nh = self.grid.n1_half();
-        let plane = nh * n2;
-        let [sx, sy, sz] = spec;
-        let zero = Complex64::new(0.0, 0.0);
-        let n = self.grid.n;
-        let keys = noise.map(|nd| RowKeys::new(nd.streams, nd.step, &self.grid));
-        let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
-        // The interior modes 0 < k1 < N1/2 of a row take their normals in order from the
-        // row's stream; they are drawn for a chunk of the row first, in a tight loop, and
-        // used by a branch-free arithmetic loop after (the same numbers as drawing them
-        // mode by mode, faster).
-        const CHUNK: usize = 32;
-        let interior_end = nyquist1.unwrap_or(nh);
-        sx.par_chunks_mut(plane)
-            .zip(sy.par_chunks_mut(plane))
-            .zip(sz.par_chunks_mut(plane))
-            .enumerate()
-            .for_each(|(k3, ((px, py), pz))| {
-                let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
-                let factors = |k1: usize, k2: usize| match cache {
-                    Some(c) => c[k1 + nh * k2],
-                    None => ModeFactors::new(this.symbol([k1, k2, k3], strain), mu),
-                };
-                // the forced part of the displacement of stored mode i
-                let forced_part = |px: &[Complex64],
-                                   py: &[Complex64],
-                                   pz: &[Complex64],
-                                   i: usize,
-                                   mf: &ModeFactors| {
-                    if !forced {
-                        return [zero; 3];
-                    }
-                    let d = mf.d;
-                    let f = [px[i], py[i], pz[i]];
-                    let c = a * mf.inv_mu_lam;
-                    let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
-                    [
-                        (f[0] - proj * d[0]) * c,
-                        (f[1] - proj * d[1]) * c,
-                        (f[2] - proj * d[2]) * c,
-                    ]
-                };
-                let mut normals = [0.0f64; 4 * CHUNK];
-                for k2 in 0..n2 {
-                    // the paired modes (planes k1 = 0 and N1/2), from their sub-streams
-                    for k1 in std::iter::once(0).chain(nyquist1) {
-                        let i = k1 + nh * k2;
-                        if k1 == 0 && k2 == 0 && k3 == 0 {
-                            px[i] = zero;
-                            py[i] = zero;
-                            pz[i] = zero;
-                            continue;
-                        }
-                        let mf = factors(k1, k2);
-                        let mut u = forced_part(px, py, pz, i, &mf);
-                        if let (Some(nd), Some(keys)) = (noise, keys) {
-                            let (draws, pairing) = keys.paired([k1, k2, k3], n);
-                            let xi = paired_noise(&mf, nd.amplitude, draws, pairing);
-                            for j in 0..3 {
-                                u[j] += xi[j];
-                            }
-                        }
-                        px[i] = u[0];
-                        py[i] = u[1];
-                        pz[i] = u[2];
-                    }
-                    let mut row_rng = keys.map(|k| Draws::from_key(k.row(k2 + n2 * k3)));
-                    let mut k1 = 1;
-                    while k1 < interior_end {
-                        let count = CHUNK.min(interior_end - k1);
-                        if let Some(r) = row_rng.as_mut() {
-                            for v in &mut normals[..4 * count] {
-                                *v = r.normal();
-                            }
-                        }
-                        for j in 0..count {
-                            let i = k1 + j + nh * k2;
-                            let computed;
-                            let mf: &ModeFactors = match cache {
-                                Some(c) => &c[i],
-                                None => {
-                                    computed = ModeFactors::new_nonzero(
-                                        this.symbol([k1 + j, k2, k3], strain),
-                                        mu,
-                                    );
-                                    &computed
-                                }
-                            };
-                            let mut u = forced_part(px, py, pz, i, mf);
-                            if let Some(nd) = noise {
-                                let g = &normals[4 * j..4 * j + 4];
-                                let xi =
-                                    mf.noise_from(nd.amplitude, false, [g[0], g[1], g[2], g[3]]);
-                                for c in 0..3 {
-                                    u[c] += xi[c];
-                                }
-                            }
-                            px[i] = u[0];
-                            py[i] = u[1];
-                            pz[i] = u[2];
-                        }
-                        k1 += count;
-                    }
-                }
-            });
+        crate::mesh::fft::column_blocks(this.grid, spec, forced, None, &|first, count, bufs| {
+            this.solve_columns(&pass, first, count, bufs)
+        });
+    }
+
+    /// The noise of Regime II with amplitude 1 at mode k (factors `mf`) from `pairs`:
+    /// P xi / sqrt(mu lam), one mode at a time (the lanes of the pass give the same numbers).
+    fn mode_noise(
+        &self,
+        mf: &ModeFactors,
+        pairs: &crate::noise::NormalPairs,
+        k: [usize; 3],
+    ) -> [Complex64; 3] {
+        let g = pass::mode_normals(&self.grid, pairs, k);
+        if pass::self_conjugate(&self.grid, k) {
+            let b = mf.inv_mu_lam.sqrt();
+            return [0, 1, 2].map(|j| Complex64::new(b * g[j], 0.0));
+        }
+        mf.noise_from(1.0, g)
     }
 
     /// Regime I (paper secs. 5-6; PHYSICS-NOTES sec. 5), one step of every fluid mode with
@@ -483,8 +304,8 @@ impl Stokes {
     /// The mode n = 0 has no viscous term and no noise: with `keep_mean` it takes the net
     /// force, w0' = w0 + dt f0/rho (total momentum changes only by the applied force);
     /// without, it is zero (the back-flow of the periodic solution, as in Regime II).
-    /// Random numbers: g1 and g2 come from the streams of Regime II's noise at the keys
-    /// (2 step) and (2 step + 1), with the same Hermitian pairing.
+    /// Random numbers: g1 and g2 are Regime II's noise of the steps 2 step and 2 step + 1
+    /// (the same layout over the modes and the same Hermitian pairing, see [`pass`]).
     #[allow(clippy::too_many_arguments)]
     pub fn advance_unsteady(
         &mut self,
@@ -497,20 +318,17 @@ impl Stokes {
         keep_mean: bool,
         noise: Option<(Streams, u64, f64)>,
     ) {
-        let cached = self.refresh_cache(strain);
         let this = &*self;
         let mu = self.viscosity;
-        let [n1, n2, _] = self.grid.n;
+        let [_, n2, _] = self.grid.n;
         let nh = self.grid.n1_half();
         let plane = nh * n2;
         let n_total = self.grid.len() as f64;
         let inv_n = 1.0 / n_total;
-        let n = self.grid.n;
-        let nyquist1 = if n1 % 2 == 0 { Some(n1 / 2) } else { None };
         let draws = noise.map(|(streams, step, s2)| {
             (
-                RowKeys::new(streams, 2 * step, &self.grid),
-                RowKeys::new(streams, 2 * step + 1, &self.grid),
+                self.normal_pairs(streams, 2 * step),
+                self.normal_pairs(streams, 2 * step + 1),
                 s2.sqrt(),
             )
         });
@@ -524,12 +342,7 @@ impl Stokes {
             .zip(sz.par_chunks_mut(plane))
             .enumerate()
             .for_each(|(k3, (((((wx, wy), wz), px), py), pz))| {
-                let cache = cached.then(|| &this.cache[k3 * plane..(k3 + 1) * plane]);
                 for k2 in 0..n2 {
-                    let row = k2 + n2 * k3;
-                    let mut rows = draws.map(|(d1, d2, _)| {
-                        (Draws::from_key(d1.row(row)), Draws::from_key(d2.row(row)))
-                    });
                     for k1 in 0..nh {
                         let i = k1 + nh * k2;
                         let w = [wx[i], wy[i], wz[i]];
@@ -555,16 +368,8 @@ impl Stokes {
                             [wx[i], wy[i], wz[i]] = [w[0] + acc[0], w[1] + acc[1], w[2] + acc[2]];
                             continue;
                         }
-                        // by reference: a by-value copy of the cached factors compiles to
-                        // mixed-width stack moves whose reloads stall store forwarding
-                        let computed;
-                        let mf: &ModeFactors = match cache {
-                            Some(c) => &c[i],
-                            None => {
-                                computed = ModeFactors::new(this.symbol([k1, k2, k3], strain), mu);
-                                &computed
-                            }
-                        };
+                        let k = [k1, k2, k3];
+                        let mf = &ModeFactors::new(this.symbol(k, strain), mu);
                         let d = mf.d;
                         // P f / rho
                         let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
@@ -601,17 +406,8 @@ impl Stokes {
                             let l22 = (2.0 * s * s * dt * dt * psi - l21 * l21).max(0.0).sqrt();
                             // unit-covariance (P) plane draws: Regime II's draws times sqrt(mu lam)
                             let root = (1.0 / mf.inv_mu_lam).sqrt();
-                            let (g1, g2) = if k1 == 0 || Some(k1) == nyquist1 {
-                                let k = [k1, k2, k3];
-                                let ((a1, p1), (a2, p2)) = (d1.paired(k, n), d2.paired(k, n));
-                                (paired_noise(mf, 1.0, a1, p1), paired_noise(mf, 1.0, a2, p2))
-                            } else {
-                                let (r1, r2) = rows.as_mut().expect("row streams exist with noise");
-                                (
-                                    mf.noise(1.0, false, || r1.normal()),
-                                    mf.noise(1.0, false, || r2.normal()),
-                                )
-                            };
+                            let (g1, g2) =
+                                (this.mode_noise(mf, &d1, k), this.mode_noise(mf, &d2, k));
                             for j in 0..3 {
                                 wn[j] += g1[j] * (root * l11);
                                 dn[j] += g1[j] * (root * l21) + g2[j] * (root * l22);
@@ -632,6 +428,7 @@ impl Stokes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::noise::Purpose;
 
     /// lam >= 0 with a single zero at n = 0; P idempotent, symmetric, d.P = 0, at |s| <= 1/2.
     #[test]
@@ -675,7 +472,7 @@ mod tests {
             let mut c = [[0.0; 3]; 3];
             for k in 0..n {
                 let mut r = s.rng(Purpose::Validation, 0, k);
-                let v = mf.noise(1.0, false, || r.normal());
+                let v = mf.noise_from(1.0, [r.normal(), r.normal(), r.normal(), r.normal()]);
                 let dv: Complex64 = (0..3).map(|j| v[j] * d[j]).sum();
                 assert!(dv.norm() < 1e-12);
                 for i in 0..3 {

@@ -1,0 +1,529 @@
+//! The fused Fourier-space pass of Regime II (paper sec. 7, eqs. 7.1-7.14; PHYSICS-NOTES
+//! sec. 3) on k3 columns: for every mode of a column,
+//!
+//!   disp_hat = a P f_hat / (mu lam) + b P xi_hat / sqrt(mu lam),
+//!
+//! with the symbols at the current strain computed from per-axis tables and the noise drawn
+//! in place, eight modes at a time in vector lanes along k3 (see [`crate::simd`]).
+//!
+//! Noise layout: xi_hat is the transform of unit white noise on the mesh, with Hermitian
+//! symmetry. P keeps two complex normals per mode, g1 and g2, in the plane orthogonal to d.
+//! Mode (k1, k2, k3) of column c = k1 + (N1/2 + 1) k2 takes g1 from pair 2 c N3 + k3 and g2
+//! from pair 2 c N3 + N3 + k3 of the step's [`NormalPairs`] (cos and sin of a pair are the
+//! real and imaginary parts). In the planes k1 = 0 and N1/2 the modes n and -n = (k1, -k2,
+//! -k3) are both stored and must be conjugate: the one in the lower column (or, within a
+//! column paired with itself, at the lower k3) owns the draw, the other takes its conjugate.
+//! Self-conjugate modes (every index 0 or N_i/2: d = 0, P = I) are real, from the first
+//! three normals of their own pairs. Every mode's noise is thus a pure function of the step
+//! and the mode: independent of the thread count, of the order of visits, and of blocking.
+
+use super::Stokes;
+use crate::mesh::Grid;
+use crate::noise::{box_muller, NormalPairs};
+use rustfft::num_complex::Complex64;
+
+/// Modes per vector group.
+pub(super) const LANES: usize = 8;
+const L: usize = LANES;
+
+/// What one pass does.
+#[derive(Clone, Copy, Debug)]
+pub struct Pass {
+    pub strain: f64,
+    /// Scale a of the forced part (with the FFT normalisation folded in).
+    pub a: f64,
+    /// Whether the spectra hold forces; otherwise they are taken as zero.
+    pub forced: bool,
+    /// The step's normals and the noise amplitude b.
+    pub noise: Option<(NormalPairs, f64)>,
+}
+
+/// How a column takes its normals (see the module comment).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Source {
+    /// Its own pairs at every k3 (0 < k1 < N1/2, and the lower column of a pair).
+    Own,
+    /// The conjugate of column `partner`'s pairs at -k3.
+    Partner(usize),
+    /// Paired with itself (k2 = -k2): k3 against -k3.
+    SelfPaired,
+}
+
+fn column_source(grid: &Grid, c: usize) -> Source {
+    let nh = grid.n1_half();
+    let [n1, n2, _] = grid.n;
+    let (k1, k2) = (c % nh, c / nh);
+    if k1 != 0 && 2 * k1 != n1 {
+        return Source::Own;
+    }
+    let partner = k1 + nh * ((n2 - k2) % n2);
+    match c.cmp(&partner) {
+        std::cmp::Ordering::Less => Source::Own,
+        std::cmp::Ordering::Greater => Source::Partner(partner),
+        std::cmp::Ordering::Equal => Source::SelfPaired,
+    }
+}
+
+/// The column whose pairs mode k3 reads, the k3 it reads them at, and whether it takes the
+/// conjugate. Branch-free, so that a lane loop over k3 vectorises.
+#[inline(always)]
+fn mode_source(c: usize, src: Source, n3: usize, k3: usize) -> (usize, usize, bool) {
+    let minus = if k3 == 0 { 0 } else { n3 - k3 };
+    match src {
+        Source::Own => (c, k3, false),
+        Source::Partner(p) => (p, minus, true),
+        Source::SelfPaired => (c, k3.min(minus), k3 > minus),
+    }
+}
+
+/// The four unit normals of mode (k1, k2, k3), in the order g1.re, g1.im, g2.re, g2.im,
+/// conjugated (g1 -> -conj g1, g2 -> conj g2) where the mode's partner owns the draw: then
+/// `ModeFactors::noise_from` of the mode's own factors gives its noise. A self-conjugate
+/// mode's three real normals are the first three. The scalar twin of the lanes of
+/// [`Stokes::solve_columns`] (the same numbers), for Regime I and for tests.
+pub(super) fn mode_normals(grid: &Grid, pairs: &NormalPairs, k: [usize; 3]) -> [f64; 4] {
+    let n3 = grid.n[2];
+    let c = k[0] + grid.n1_half() * k[1];
+    let (col, at, conj) = mode_source(c, column_source(grid, c), n3, k[2]);
+    let q = (2 * col * n3 + at) as u64;
+    let (g0, g1) = pairs.pair(q);
+    let (g2, g3) = pairs.pair(q + n3 as u64);
+    if conj {
+        [-g0, g1, g2, -g3]
+    } else {
+        [g0, g1, g2, g3]
+    }
+}
+
+/// Whether mode k is its own conjugate (every index 0 or N_i/2).
+#[inline]
+pub(super) fn self_conjugate(grid: &Grid, k: [usize; 3]) -> bool {
+    (0..3).all(|i| (2 * k[i]).is_multiple_of(grid.n[i]))
+}
+
+impl Stokes {
+    /// The pass of this step: the normals of `step` (when `noise` is given) keyed by the
+    /// streams, `a` the forced part's scale.
+    pub fn pass(&self, strain: f64, a: f64, forced: bool, noise: Option<super::NoiseDraw>) -> Pass {
+        Pass {
+            strain,
+            a,
+            forced,
+            noise: noise.map(|nd| (self.normal_pairs(nd.streams, nd.step), nd.amplitude)),
+        }
+    }
+
+    /// The normals of `step` of the fluid noise (2 pairs per stored mode and step).
+    pub(super) fn normal_pairs(&self, streams: crate::noise::Streams, step: u64) -> NormalPairs {
+        NormalPairs::new(
+            streams,
+            crate::noise::Purpose::FluidNoise,
+            step,
+            2 * self.grid.spectrum_len() as u64,
+        )
+    }
+
+    /// The pass, in place, on `count` columns from column `first` (c = k1 + (N1/2+1) k2),
+    /// each held contiguous along k3: `bufs[component][j N3 + k3]` for column first + j.
+    pub fn solve_columns(
+        &self,
+        pass: &Pass,
+        first: usize,
+        count: usize,
+        bufs: [&mut [Complex64]; 3],
+    ) {
+        solve_columns_lanes(self, pass, first, count, bufs)
+    }
+}
+
+crate::simd::multiversion! {
+    fn solve_columns_lanes(
+        st: &Stokes,
+        pass: &Pass,
+        first: usize,
+        count: usize,
+        bufs: [&mut [Complex64]; 3],
+    ) {
+        let n3 = st.grid.n[2];
+        let [bx, by, bz] = bufs;
+        for j in 0..count {
+            let r = j * n3..(j + 1) * n3;
+            let col = [&mut bx[r.clone()], &mut by[r.clone()], &mut bz[r]];
+            column(st, pass, first + j, col);
+        }
+    }
+}
+
+/// What is fixed along one column.
+struct Column {
+    src: Source,
+    /// The column whose pairs this one reads (itself, or its partner).
+    src_column: usize,
+    /// d0, d1 (the k1 and k2 components of d) and the parts of lam and d3 from k1 and k2.
+    d0: f64,
+    d1: f64,
+    s_s1: f64,
+    two_s_s1: f64,
+    lam12: f64,
+}
+
+#[inline(always)]
+fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
+    let grid = st.grid;
+    let n3 = grid.n[2];
+    let nh = grid.n1_half();
+    let (k1, k2) = (c % nh, c / nh);
+    let [a1, a2, _] = &st.axes;
+    let s = pass.strain;
+    let inv_dx = 1.0 / grid.dx;
+    let s1 = a1.sin[k1];
+    let src = column_source(&grid, c);
+    let cc = Column {
+        src,
+        src_column: match src {
+            Source::Partner(p) => p,
+            _ => c,
+        },
+        d0: s1 * inv_dx,
+        d1: a2.sin[k2] * inv_dx,
+        s_s1: s * s1,
+        two_s_s1: 2.0 * s * s1,
+        lam12: (1.0 + s * s) * a1.four_sin2_half[k1] + a2.four_sin2_half[k2],
+    };
+    let [x, y, z] = col;
+    // the forces at the self-conjugate modes, read before the lanes overwrite them
+    let held = [0, n3 / 2].map(|k3| [x[k3], y[k3], z[k3]]);
+    let zero = [Complex64::new(0.0, 0.0); L];
+    let mut k3 = 0;
+    while k3 < n3 {
+        let len = L.min(n3 - k3);
+        let mut f = [zero; 3];
+        if pass.forced {
+            for (fi, v) in f.iter_mut().zip([&*x, &*y, &*z]) {
+                fi[..len].copy_from_slice(&v[k3..k3 + len]);
+            }
+        }
+        let u = lanes(st, pass, &cc, k3, &f);
+        for (ui, v) in u.iter().zip([&mut *x, &mut *y, &mut *z]) {
+            v[k3..k3 + len].copy_from_slice(&ui[..len]);
+        }
+        k3 += len;
+    }
+    if cc.src == Source::SelfPaired {
+        // the self-conjugate modes (d = 0, P = I; real noise) and the mean (removed)
+        for (k3, f) in [0, n3 / 2].into_iter().zip(held) {
+            let k = [k1, k2, k3];
+            if !self_conjugate(&grid, k) {
+                continue;
+            }
+            if c == 0 && k3 == 0 {
+                for v in [&mut *x, &mut *y, &mut *z] {
+                    v[0] = Complex64::new(0.0, 0.0);
+                }
+                continue;
+            }
+            let inv_mu_lam = 1.0 / (st.viscosity * st.symbol(k, s).lam);
+            let f = if pass.forced {
+                f
+            } else {
+                [Complex64::new(0.0, 0.0); 3]
+            };
+            let mut u = f.map(|f| f * (pass.a * inv_mu_lam));
+            if let Some((pairs, amp)) = pass.noise {
+                let g = mode_normals(&grid, &pairs, k);
+                let b = amp * inv_mu_lam.sqrt();
+                for j in 0..3 {
+                    u[j] += Complex64::new(b * g[j], 0.0);
+                }
+            }
+            [x[k3], y[k3], z[k3]] = u;
+        }
+    }
+}
+
+/// Modes k3 = k0..k0 + L of a column in lanes: the displacement of each from its forces
+/// `f` (if the pass is forced) and its noise. Lanes past the column's end (a tail group)
+/// see padded tables and zero forces; they are computed and not stored.
+#[inline(always)]
+fn lanes(
+    st: &Stokes,
+    pass: &Pass,
+    cc: &Column,
+    k0: usize,
+    f: &[[Complex64; L]; 3],
+) -> [[Complex64; L]; 3] {
+    let n3 = st.grid.n[2];
+    let a3 = &st.axes[2];
+    let inv_dx = 1.0 / st.grid.dx;
+    let mu = st.viscosity;
+    let sin3: &[f64; L] = a3.sin[k0..k0 + L].try_into().expect("padded table");
+    let fsh3: &[f64; L] = a3.four_sin2_half[k0..k0 + L]
+        .try_into()
+        .expect("padded table");
+    let mut dz = [0.0; L];
+    let mut lam = [0.0; L];
+    for l in 0..L {
+        dz[l] = (sin3[l] - cc.s_s1) * inv_dx;
+        lam[l] = (cc.lam12 + fsh3[l] - cc.two_s_s1 * sin3[l]) * inv_dx * inv_dx;
+    }
+    let (d0, d1) = (cc.d0, cc.d1);
+    // ModeFactors::new_nonzero, lane by lane (the self-conjugate modes are redone after)
+    let mut m = [[0.0; L]; 3];
+    let mut inv_d2 = [0.0; L];
+    let mut inv_mu_lam = [0.0; L];
+    let mut sc1 = [0.0; L];
+    let mut sc2 = [0.0; L];
+    for l in 0..L {
+        let d = [d0, d1, dz[l]];
+        let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
+        let not0 = !((ad[0] <= ad[1]) & (ad[0] <= ad[2]));
+        let axis = (not0 as u8) * (1 + (ad[1] > ad[2]) as u8);
+        for i in 0..3 {
+            m[i][l] = (axis == i as u8) as u8 as f64;
+        }
+        let da = m[0][l] * d[0] + m[1][l] * d[1] + m[2][l] * d[2];
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let c2 = d2 - da * da;
+        let mu_lam = mu * lam[l];
+        let r = 1.0 / (mu_lam * c2 * d2);
+        let s2 = (0.5 * r).sqrt();
+        inv_d2[l] = r * mu_lam * c2;
+        inv_mu_lam[l] = r * c2 * d2;
+        sc1[l] = s2 * d2.sqrt();
+        sc2[l] = s2;
+    }
+    let mut ure = [[0.0; L]; 3];
+    let mut uim = [[0.0; L]; 3];
+    if pass.forced {
+        let fre: [[f64; L]; 3] = f.map(|v| v.map(|c| c.re));
+        let fim: [[f64; L]; 3] = f.map(|v| v.map(|c| c.im));
+        for l in 0..L {
+            let d = [d0, d1, dz[l]];
+            let ca = pass.a * inv_mu_lam[l];
+            let pre = (fre[0][l] * d[0] + fre[1][l] * d[1] + fre[2][l] * d[2]) * inv_d2[l];
+            let pim = (fim[0][l] * d[0] + fim[1][l] * d[1] + fim[2][l] * d[2]) * inv_d2[l];
+            for i in 0..3 {
+                ure[i][l] = (fre[i][l] - pre * d[i]) * ca;
+                uim[i][l] = (fim[i][l] - pim * d[i]) * ca;
+            }
+        }
+    }
+    if let Some((pairs, amp)) = pass.noise {
+        let (key, base) = pairs.key_base();
+        let mut q = [0u64; L];
+        let mut sign = [1.0; L];
+        let col = base.wrapping_add((2 * cc.src_column * n3) as u64);
+        for l in 0..L {
+            let k = k0 + l;
+            let minus = if k == 0 { 0 } else { n3.wrapping_sub(k) };
+            let (at, conj) = match cc.src {
+                Source::Own => (k, false),
+                Source::Partner(_) => (minus, true),
+                Source::SelfPaired => (k.min(minus), k > minus),
+            };
+            q[l] = col.wrapping_add(at as u64);
+            sign[l] = if conj { -1.0 } else { 1.0 };
+        }
+        let (g1re, g1im) = box_muller::<L>(key, q);
+        let (g2re, g2im) = box_muller::<L>(key, q.map(|q| q.wrapping_add(n3 as u64)));
+        for l in 0..L {
+            let d = [d0, d1, dz[l]];
+            let mm = [m[0][l], m[1][l], m[2][l]];
+            let c = [
+                mm[2] * d[1] - mm[1] * d[2],
+                mm[0] * d[2] - mm[2] * d[0],
+                mm[1] * d[0] - mm[0] * d[1],
+            ];
+            let e = [
+                d[1] * c[2] - d[2] * c[1],
+                d[2] * c[0] - d[0] * c[2],
+                d[0] * c[1] - d[1] * c[0],
+            ];
+            let (s1, s2) = (amp * sc1[l], amp * sc2[l]);
+            let (h1re, h1im) = (s1 * (sign[l] * g1re[l]), s1 * g1im[l]);
+            let (h2re, h2im) = (s2 * g2re[l], s2 * (sign[l] * g2im[l]));
+            for i in 0..3 {
+                ure[i][l] += h1re * c[i] + h2re * e[i];
+                uim[i][l] += h1im * c[i] + h2im * e[i];
+            }
+        }
+    }
+    std::array::from_fn(|i| std::array::from_fn(|l| Complex64::new(ure[i][l], uim[i][l])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{ModeFactors, NoiseDraw};
+    use super::*;
+    use crate::mesh::Fft3;
+    use crate::noise::Streams;
+
+    fn spectra(grid: &Grid, seed: usize) -> [Vec<Complex64>; 3] {
+        std::array::from_fn(|j| {
+            (0..grid.spectrum_len())
+                .map(|i| {
+                    let h = (i * 7919 + j * 104_729 + seed * 13) % 1009;
+                    Complex64::new(
+                        h as f64 / 1009.0 - 0.5,
+                        ((h * 31) % 1009) as f64 / 1009.0 - 0.5,
+                    )
+                })
+                .collect()
+        })
+    }
+
+    /// The scalar statement of the pass at mode k: zero at the mean; a P f/(mu lam) plus
+    /// P xi/sqrt(mu lam) from `mode_normals` (real normals where the mode is self-conjugate).
+    fn reference(st: &Stokes, pass: &Pass, k: [usize; 3], f: [Complex64; 3]) -> [Complex64; 3] {
+        let z = Complex64::new(0.0, 0.0);
+        if k == [0, 0, 0] {
+            return [z; 3];
+        }
+        let grid = st.grid();
+        let mf = ModeFactors::new(st.symbol(k, pass.strain), st.viscosity());
+        let mut u = [z; 3];
+        if pass.forced {
+            let d = mf.d;
+            let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
+            for i in 0..3 {
+                u[i] = (f[i] - proj * d[i]) * (pass.a * mf.inv_mu_lam);
+            }
+        }
+        if let Some((pairs, amp)) = pass.noise {
+            let g = mode_normals(&grid, &pairs, k);
+            let xi = if self_conjugate(&grid, k) {
+                let b = amp * mf.inv_mu_lam.sqrt();
+                [0, 1, 2].map(|j| Complex64::new(b * g[j], 0.0))
+            } else {
+                mf.noise_from(amp, g)
+            };
+            for i in 0..3 {
+                u[i] += xi[i];
+            }
+        }
+        u
+    }
+
+    /// Every lane of the pass (full groups and tails, every pairing, strains 0 and 0.37,
+    /// forces and noise, each instruction set) equals the scalar statement bit for bit; the
+    /// noise is Hermitian (xi(-n) = conj xi(n) exactly for every pair of stored modes) and
+    /// real at the self-conjugate modes.
+    #[test]
+    fn lanes_equal_the_scalar_pass_and_the_noise_is_hermitian() {
+        for n in [[8, 6, 12], [5, 7, 9], [6, 4, 19]] {
+            let grid = Grid::new(n, 1.7);
+            let mut st = Stokes::new(grid, 0.8);
+            let nh = grid.n1_half();
+            for (strain, forced, noisy) in [
+                (0.0, true, true),
+                (0.37, true, true),
+                (-0.2, false, true),
+                (0.1, true, false),
+            ] {
+                let draw = noisy.then_some(NoiseDraw {
+                    streams: Streams::new(4),
+                    step: 11,
+                    amplitude: 1.3,
+                });
+                let pass = st.pass(strain, 0.6, forced, draw);
+                let input = spectra(&grid, 1);
+                for isa in [
+                    crate::simd::Isa::Avx512,
+                    crate::simd::Isa::Avx2,
+                    crate::simd::Isa::Baseline,
+                ] {
+                    crate::simd::force_isa(Some(isa));
+                    let mut out = input.clone();
+                    st.solve_fused(&mut out, strain, 0.6, forced, draw);
+                    crate::simd::force_isa(None);
+                    for k3 in 0..n[2] {
+                        for k2 in 0..n[1] {
+                            for k1 in 0..nh {
+                                let i = k1 + nh * (k2 + n[1] * k3);
+                                let f = [input[0][i], input[1][i], input[2][i]];
+                                let want = reference(&st, &pass, [k1, k2, k3], f);
+                                for c in 0..3 {
+                                    assert_eq!(
+                                        (out[c][i].re.to_bits(), out[c][i].im.to_bits()),
+                                        (want[c].re.to_bits(), want[c].im.to_bits()),
+                                        "{n:?} {isa:?} s={strain} k=({k1},{k2},{k3}) c={c}: {} vs {}",
+                                        out[c][i],
+                                        want[c]
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+                if !forced && noisy {
+                    let mut xi = input.clone();
+                    st.solve_fused(&mut xi, strain, 0.6, false, draw);
+                    for k1 in [0, n[0] / 2]
+                        .into_iter()
+                        .filter(|&k| k == 0 || 2 * k == n[0])
+                    {
+                        for k3 in 0..n[2] {
+                            for k2 in 0..n[1] {
+                                let i = k1 + nh * (k2 + n[1] * k3);
+                                let j =
+                                    k1 + nh * ((n[1] - k2) % n[1] + n[1] * ((n[2] - k3) % n[2]));
+                                for c in 0..3 {
+                                    assert_eq!(xi[c][i], xi[c][j].conj(), "{n:?} ({k1},{k2},{k3})");
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// The pass inside the axis-3 transform (`Fft3::columns`) gives the transform of the
+    /// pass: forward, solve, inverse in three separate sweeps, to round-off.
+    #[test]
+    fn the_pass_inside_the_fft_equals_the_pass_between_ffts() {
+        for n in [[8, 6, 10], [7, 5, 9]] {
+            let grid = Grid::new(n, 2.0);
+            let fft = Fft3::new(grid);
+            let mut st = Stokes::new(grid, 1.1);
+            let real: [Vec<f64>; 3] = std::array::from_fn(|j| {
+                (0..grid.len())
+                    .map(|i| (((i * 37 + j * 11) % 23) as f64) / 23.0 - 0.5)
+                    .collect()
+            });
+            let draw = Some(NoiseDraw {
+                streams: Streams::new(9),
+                step: 3,
+                amplitude: 0.7,
+            });
+            let z = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+            // separate sweeps
+            let mut spec = [z.clone(), z.clone(), z.clone()];
+            let mut r1 = real.clone();
+            for c in 0..3 {
+                fft.forward(&mut r1[c], &mut spec[c]);
+            }
+            st.solve_fused(&mut spec, 0.21, 0.9, true, draw);
+            for c in 0..3 {
+                fft.inverse(&mut spec[c], &mut r1[c]);
+            }
+            // fused
+            let mut spec2 = [z.clone(), z.clone(), z];
+            let mut r2 = real.clone();
+            for c in 0..3 {
+                fft.forward_axes12(&mut r2[c], &mut spec2[c]);
+            }
+            let pass = st.pass(0.21, 0.9, true, draw);
+            fft.columns(&mut spec2, true, &|first, count, bufs| {
+                st.solve_columns(&pass, first, count, bufs)
+            });
+            for c in 0..3 {
+                fft.inverse_axes21(&mut spec2[c], &mut r2[c]);
+            }
+            let scale = r1.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (a, b) in r1.iter().flatten().zip(r2.iter().flatten()) {
+                assert!((a - b).abs() < 1e-12 * scale, "{n:?}: {a} vs {b}");
+            }
+        }
+    }
+}
