@@ -18,6 +18,7 @@ use crate::geom::Vec3;
 use crate::mesh::grid::signed_wavenumber;
 use crate::mesh::Grid;
 use crate::noise::Streams;
+use crate::simd::{rsqrt, sqrt};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 use std::f64::consts::PI;
@@ -121,9 +122,9 @@ struct ModeFactors {
 }
 
 impl ModeFactors {
-    /// One division and two square roots per mode (it runs once per mode and step under
-    /// shear): with r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2, 1/d2 = r mu lam c2,
-    /// s2 = sqrt(r/2) and s1 = s2 |d|.
+    /// Two Newton square roots per mode and no division (it runs once per mode and step):
+    /// s2 = 1/sqrt(2 mu lam c2 d2), r = 2 s2^2 = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2,
+    /// 1/d2 = r mu lam c2 and s1 = s2 |d|, all within a few units in the last place.
     #[inline]
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
@@ -164,13 +165,13 @@ impl ModeFactors {
         // wherever d != 0
         let c2 = d2 - da * da;
         let mu_lam = mu * sym.lam;
-        let r = 1.0 / (mu_lam * c2 * d2);
-        let s2 = (0.5 * r).sqrt();
+        let s2 = rsqrt(2.0 * (mu_lam * c2 * d2));
+        let r = 2.0 * (s2 * s2);
         ModeFactors {
             d,
             inv_d2: r * mu_lam * c2,
             inv_mu_lam: r * c2 * d2,
-            s1: s2 * d2.sqrt(),
+            s1: s2 * sqrt(d2),
             s2,
             axis,
         }

@@ -20,6 +20,7 @@
 use super::Stokes;
 use crate::mesh::Grid;
 use crate::noise::{box_muller, NormalPairs};
+use crate::simd::{rsqrt, sqrt};
 use rustfft::num_complex::Complex64;
 
 /// Modes per vector group.
@@ -285,11 +286,11 @@ fn lanes(
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let c2 = d2 - da * da;
         let mu_lam = mu * lam[l];
-        let r = 1.0 / (mu_lam * c2 * d2);
-        let s2 = (0.5 * r).sqrt();
+        let s2 = rsqrt(2.0 * (mu_lam * c2 * d2));
+        let r = 2.0 * (s2 * s2);
         inv_d2[l] = r * mu_lam * c2;
         inv_mu_lam[l] = r * c2 * d2;
-        sc1[l] = s2 * d2.sqrt();
+        sc1[l] = s2 * sqrt(d2);
         sc2[l] = s2;
     }
     let mut ure = [[0.0; L]; 3];
