@@ -96,27 +96,43 @@ pub struct Args {
 /// Median step time and the mean time per step of each stage.
 type Timing = (f64, Vec<(&'static str, f64)>);
 
-/// Median step time and mean per-stage times of `steps` timed steps, in `blocks` blocks
-/// alternating between the simulations.
-fn time_steps(sims: &mut [Simulation], steps: usize, blocks: usize) -> Result<Vec<Timing>> {
+/// Median step time and mean per-stage times of `steps` timed steps of each simulation,
+/// and the median of as many FFT floors (`floor`), in `blocks` blocks alternating between
+/// them all: a drift of the shared machine hits the step and its floor alike.
+fn time_steps(
+    sims: &mut [Simulation],
+    mut floor: Option<&mut Floor>,
+    steps: usize,
+    blocks: usize,
+) -> Result<(Vec<Timing>, Option<f64>)> {
     let mut times: Vec<Vec<f64>> = sims.iter().map(|_| Vec::with_capacity(steps)).collect();
+    let mut floors = Vec::with_capacity(steps);
     for sim in sims.iter_mut() {
         for _ in 0..5 {
             sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
         }
         sim.reset_timers();
     }
+    if let Some(f) = floor.as_deref_mut() {
+        for _ in 0..3 {
+            f.once();
+        }
+    }
     let per_block = steps.div_ceil(blocks);
     for b in 0..blocks {
+        let n = per_block.min(steps - b * per_block);
         for (sim, t) in sims.iter_mut().zip(times.iter_mut()) {
-            for _ in 0..per_block.min(steps - b * per_block) {
+            for _ in 0..n {
                 let t0 = Instant::now();
                 sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
                 t.push(t0.elapsed().as_secs_f64());
             }
         }
+        if let Some(f) = floor.as_deref_mut() {
+            floors.extend((0..n).map(|_| f.once()));
+        }
     }
-    Ok(sims
+    let timings = sims
         .iter()
         .zip(times.iter_mut())
         .map(|(sim, t)| {
@@ -126,7 +142,8 @@ fn time_steps(sims: &mut [Simulation], steps: usize, blocks: usize) -> Result<Ve
                 .collect();
             (median(t), bd)
         })
-        .collect())
+        .collect();
+    Ok((timings, floor.map(|_| median(&mut floors))))
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -196,38 +213,49 @@ pub(crate) fn default_steps(nodes: usize) -> usize {
     ((2.0e8 / (n * n.ln())) as usize).clamp(10, 2000)
 }
 
-/// The FFT floor: the median over `reps` of 3 r2c + 3 c2r transforms of the mesh.
-pub(crate) fn fft_floor(grid: Grid, reps: usize) -> f64 {
-    let fft = Fft3::new(grid);
-    let mut real: Vec<Vec<f64>> = (0..3).map(|_| vec![0.5; grid.len()]).collect();
-    let mut spec: Vec<Vec<Complex64>> = (0..3)
-        .map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()])
-        .collect();
-    let mut times = Vec::with_capacity(reps);
-    for i in 0..reps + 3 {
+/// The FFT floor of a mesh: 3 r2c + 3 c2r transforms back to back on warm buffers.
+pub(crate) struct Floor {
+    fft: Fft3,
+    real: Vec<Vec<f64>>,
+    spec: Vec<Vec<Complex64>>,
+}
+
+impl Floor {
+    pub(crate) fn new(grid: Grid) -> Self {
+        Floor {
+            fft: Fft3::new(grid),
+            real: (0..3).map(|_| vec![0.5; grid.len()]).collect(),
+            spec: (0..3)
+                .map(|_| vec![Complex64::new(0.0, 0.0); grid.spectrum_len()])
+                .collect(),
+        }
+    }
+
+    /// The time of one floor [s].
+    pub(crate) fn once(&mut self) -> f64 {
         let t = Instant::now();
         for c in 0..3 {
-            fft.forward(&mut real[c], &mut spec[c]);
+            self.fft.forward(&mut self.real[c], &mut self.spec[c]);
         }
         for c in 0..3 {
-            fft.inverse(&mut spec[c], &mut real[c]);
+            self.fft.inverse(&mut self.spec[c], &mut self.real[c]);
         }
         let el = t.elapsed().as_secs_f64();
         // untimed: reset the data so repeated round trips do not overflow
-        for r in real.iter_mut() {
+        for r in self.real.iter_mut() {
             r.iter_mut().for_each(|v| *v = 0.5);
         }
-        if i >= 3 {
-            times.push(el);
-        }
+        el
     }
-    median(&mut times)
 }
 
-/// Median step time of `steps` steps of a system (after 5 warm-up steps).
-pub(crate) fn step_time(sys: &System, steps: usize) -> Result<f64> {
+/// Median step time and median FFT floor of `steps` steps of a system (after 5 warm-up
+/// steps), in alternating blocks.
+pub(crate) fn step_time(sys: &System, steps: usize) -> Result<(f64, f64)> {
     let mut sim = sys.simulation(sys.params)?;
-    Ok(time_steps(std::slice::from_mut(&mut sim), steps, 1)?[0].0)
+    let mut floor = Floor::new(sys.params.grid);
+    let (t, f) = time_steps(std::slice::from_mut(&mut sim), Some(&mut floor), steps, 8)?;
+    Ok((t[0].0, f.expect("floor timed")))
 }
 
 pub fn run(a: &Args) -> Result<ExitCode> {
@@ -309,8 +337,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         .map_err(|e| anyhow::anyhow!("{e}"))?;
         sims.push(off);
     }
-    let blocks = if sims.len() > 1 { 8 } else { 1 };
-    let timed = time_steps(&mut sims, steps, blocks)?;
+    let mut floor = Floor::new(grid);
+    let (timed, floor) = time_steps(&mut sims, Some(&mut floor), steps, 16)?;
+    let floor = floor.expect("floor timed");
     let overheads = if a.overheads {
         let guards_off = timed.last().expect("timed").0;
         let dir = std::env::temp_dir().join(format!("selm-bench-ckpt-{}", std::process::id()));
@@ -341,7 +370,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     } else {
         None
     };
-    let floor = fft_floor(grid, steps);
     let ratio = step_median / floor;
     if a.json {
         let bd: serde_json::Map<String, serde_json::Value> = breakdown

@@ -3,7 +3,7 @@
 //! exponents, so the O(N log N + M) cost of paper secs. 6-7 shows in measurements:
 //! `DIR/scaling.csv`, `DIR/scaling.json`, `DIR/plots/scaling_n` and `DIR/plots/scaling_m`.
 
-use super::{default_steps, fft_floor, step_time, Args, System};
+use super::{default_steps, step_time, Args, System};
 use crate::plot::{self, Figure, Series};
 use anyhow::Result;
 
@@ -54,8 +54,7 @@ pub fn run(a: &Args) -> Result<()> {
         let sys = System::new(c, m_fixed, a.dx, a.dt);
         let nodes = sys.params.grid.len();
         let steps = steps_for(nodes);
-        let t = step_time(&sys, steps)?;
-        let f = fft_floor(sys.params.grid, steps.min(40));
+        let (t, f) = step_time(&sys, steps)?;
         eprintln!(
             "  {c:>4}^3  step {:>9.3} ms  floor {:>9.3} ms  ratio {:.3}",
             1e3 * t,
@@ -74,8 +73,7 @@ pub fn run(a: &Args) -> Result<()> {
     let base = System::new(c, 2, a.dx, a.dt);
     let nodes = base.params.grid.len();
     let steps = steps_for(nodes);
-    let t0 = step_time(&base, steps)?;
-    let f = fft_floor(base.params.grid, steps.min(40));
+    let (t0, f) = step_time(&base, steps)?;
     csv.push_str(&format!(
         "particles,{c},{nodes},2,{steps},{t0:.6e},{f:.6e},{:.4}\n",
         t0 / f
@@ -84,7 +82,7 @@ pub fn run(a: &Args) -> Result<()> {
     for &m in &a.scaling_particles {
         let m = even(m);
         let sys = System::new(c, m, a.dx, a.dt);
-        let t = step_time(&sys, steps)?;
+        let (t, _) = step_time(&sys, steps)?;
         let per = (t - t0) / m as f64;
         eprintln!(
             "  M = {m:>7}  step {:>9.3} ms  above the M = 2 step {:>9.3} ms  = {:.3} us per particle",

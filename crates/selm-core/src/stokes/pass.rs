@@ -194,21 +194,25 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     let [x, y, z] = col;
     // the forces at the self-conjugate modes, read before the lanes overwrite them
     let held = [0, n3 / 2].map(|k3| [x[k3], y[k3], z[k3]]);
-    let zero = [Complex64::new(0.0, 0.0); L];
-    let mut k3 = 0;
-    while k3 < n3 {
-        let len = L.min(n3 - k3);
-        let mut f = [zero; 3];
-        if pass.forced {
-            for (fi, v) in f.iter_mut().zip([&*x, &*y, &*z]) {
-                fi[..len].copy_from_slice(&v[k3..k3 + len]);
+    {
+        // the columns as interleaved (re, im) reals: lanes load and store them with
+        // shuffles instead of element by element
+        let mut xyz = [as_reals(x), as_reals(y), as_reals(z)];
+        let mut k3 = 0;
+        while k3 < n3 {
+            let len = 2 * L.min(n3 - k3);
+            let mut f = [[0.0; 2 * L]; 3];
+            if pass.forced {
+                for (fi, v) in f.iter_mut().zip(xyz.iter()) {
+                    fi[..len].copy_from_slice(&v[2 * k3..2 * k3 + len]);
+                }
             }
+            let u = lanes(st, pass, &cc, k3, &f);
+            for (ui, v) in u.iter().zip(xyz.iter_mut()) {
+                v[2 * k3..2 * k3 + len].copy_from_slice(&ui[..len]);
+            }
+            k3 += L;
         }
-        let u = lanes(st, pass, &cc, k3, &f);
-        for (ui, v) in u.iter().zip([&mut *x, &mut *y, &mut *z]) {
-            v[k3..k3 + len].copy_from_slice(&ui[..len]);
-        }
-        k3 += len;
     }
     if cc.src == Source::SelfPaired {
         // the self-conjugate modes (d = 0, P = I; real noise) and the mean (removed)
@@ -242,6 +246,14 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     }
 }
 
+/// A slice of complex numbers as its interleaved real and imaginary parts.
+#[inline(always)]
+fn as_reals(v: &mut [Complex64]) -> &mut [f64] {
+    // SAFETY: num_complex::Complex<f64> is #[repr(C)] { re, im }: 2 f64, no padding, f64
+    // alignment; the new slice covers exactly the same memory and borrows it mutably.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f64>(), 2 * v.len()) }
+}
+
 /// Modes k3 = k0..k0 + L of a column in lanes: the displacement of each from its forces
 /// `f` (if the pass is forced) and its noise. Lanes past the column's end (a tail group)
 /// see padded tables and zero forces; they are computed and not stored.
@@ -251,8 +263,8 @@ fn lanes(
     pass: &Pass,
     cc: &Column,
     k0: usize,
-    f: &[[Complex64; L]; 3],
-) -> [[Complex64; L]; 3] {
+    f: &[[f64; 2 * L]; 3],
+) -> [[f64; 2 * L]; 3] {
     let n3 = st.grid.n[2];
     let a3 = &st.axes[2];
     let inv_dx = 1.0 / st.grid.dx;
@@ -296,8 +308,8 @@ fn lanes(
     let mut ure = [[0.0; L]; 3];
     let mut uim = [[0.0; L]; 3];
     if pass.forced {
-        let fre: [[f64; L]; 3] = f.map(|v| v.map(|c| c.re));
-        let fim: [[f64; L]; 3] = f.map(|v| v.map(|c| c.im));
+        let fre: [[f64; L]; 3] = f.map(|v| std::array::from_fn(|l| v[2 * l]));
+        let fim: [[f64; L]; 3] = f.map(|v| std::array::from_fn(|l| v[2 * l + 1]));
         for l in 0..L {
             let d = [d0, d1, dz[l]];
             let ca = pass.a * inv_mu_lam[l];
@@ -349,7 +361,15 @@ fn lanes(
             }
         }
     }
-    std::array::from_fn(|i| std::array::from_fn(|l| Complex64::new(ure[i][l], uim[i][l])))
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
+            if j % 2 == 0 {
+                ure[i][j / 2]
+            } else {
+                uim[i][j / 2]
+            }
+        })
+    })
 }
 
 #[cfg(test)]
