@@ -110,6 +110,22 @@ fn solve(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("forces_noise", n), &n, |b, _| {
             b.iter(|| stokes.solve_fused(&mut spec, 0.0, 1.0, true, noise(1)))
         });
+        // the lanes alone, on columns already contiguous along k3 (no gather or scatter)
+        let plane = grid.n1_half() * n;
+        let mut cols: [Vec<Complex64>; 3] = init.clone();
+        for (name, forced, noisy) in [
+            ("lanes_forces", true, false),
+            ("lanes_noise", false, true),
+            ("lanes_both", true, true),
+        ] {
+            let pass = stokes.pass(0.1, 1.0, forced, if noisy { noise(1) } else { None });
+            g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
+                b.iter(|| {
+                    let [x, y, z] = &mut cols;
+                    stokes.solve_columns(&pass, 0, plane, [x, y, z]);
+                })
+            });
+        }
         // a strain that changes every call: the per-mode factors are computed inline
         let mut s = 0.0;
         g.bench_with_input(BenchmarkId::new("forces_noise_sheared", n), &n, |b, _| {

@@ -194,11 +194,10 @@ impl ModeFactors {
             m[0] * d[2] - m[2] * d[0],
             m[1] * d[0] - m[0] * d[1],
         ];
-        let e = [
-            d[1] * c[2] - d[2] * c[1],
-            d[2] * c[0] - d[0] * c[2],
-            d[0] * c[1] - d[1] * c[0],
-        ];
+        // e = d x c = d x (d x e_axis) = (d . e_axis) d - |d|^2 e_axis
+        let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
+        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let e = [0, 1, 2].map(|i| da * d[i] - d2 * m[i]);
         let (s1, s2) = (amp * self.s1, amp * self.s2);
         let g1 = Complex64::new(s1 * g[0], s1 * g[1]);
         let g2 = Complex64::new(s2 * g[2], s2 * g[3]);

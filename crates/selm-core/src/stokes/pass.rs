@@ -198,20 +198,35 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
         // the columns as interleaved (re, im) reals: lanes load and store them with
         // shuffles instead of element by element
         let mut xyz = [as_reals(x), as_reals(y), as_reals(z)];
+        let zero = [0.0; 2 * L];
         let mut k3 = 0;
-        while k3 < n3 {
-            let len = 2 * L.min(n3 - k3);
-            let mut f = [[0.0; 2 * L]; 3];
+        // whole groups in place (fixed-size loads and stores)
+        while k3 + L <= n3 {
+            let r = 2 * k3..2 * (k3 + L);
+            let f: [&[f64; 2 * L]; 3] = if pass.forced {
+                std::array::from_fn(|i| xyz[i][r.clone()].try_into().expect("whole group"))
+            } else {
+                [&zero; 3]
+            };
+            let u = lanes(st, pass, &cc, k3, f);
+            for (ui, v) in u.iter().zip(xyz.iter_mut()) {
+                v[r.clone()].copy_from_slice(ui);
+            }
+            k3 += L;
+        }
+        // the tail through padded copies
+        if k3 < n3 {
+            let len = 2 * (n3 - k3);
+            let mut f = [zero; 3];
             if pass.forced {
                 for (fi, v) in f.iter_mut().zip(xyz.iter()) {
                     fi[..len].copy_from_slice(&v[2 * k3..2 * k3 + len]);
                 }
             }
-            let u = lanes(st, pass, &cc, k3, &f);
+            let u = lanes(st, pass, &cc, k3, [&f[0], &f[1], &f[2]]);
             for (ui, v) in u.iter().zip(xyz.iter_mut()) {
                 v[2 * k3..2 * k3 + len].copy_from_slice(&ui[..len]);
             }
-            k3 += L;
         }
     }
     if cc.src == Source::SelfPaired {
@@ -263,7 +278,7 @@ fn lanes(
     pass: &Pass,
     cc: &Column,
     k0: usize,
-    f: &[[f64; 2 * L]; 3],
+    f: [&[f64; 2 * L]; 3],
 ) -> [[f64; 2 * L]; 3] {
     let n3 = st.grid.n[2];
     let a3 = &st.axes[2];
@@ -286,6 +301,9 @@ fn lanes(
     let mut inv_mu_lam = [0.0; L];
     let mut sc1 = [0.0; L];
     let mut sc2 = [0.0; L];
+    // d . e_axis and |d|^2, for the second basis vector of the noise
+    let mut das = [0.0; L];
+    let mut dd = [0.0; L];
     for l in 0..L {
         let d = [d0, d1, dz[l]];
         let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
@@ -296,6 +314,7 @@ fn lanes(
         }
         let da = m[0][l] * d[0] + m[1][l] * d[1] + m[2][l] * d[2];
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        (das[l], dd[l]) = (da, d2);
         let c2 = d2 - da * da;
         let mu_lam = mu * lam[l];
         let s2 = rsqrt(2.0 * (mu_lam * c2 * d2));
@@ -347,11 +366,8 @@ fn lanes(
                 mm[0] * d[2] - mm[2] * d[0],
                 mm[1] * d[0] - mm[0] * d[1],
             ];
-            let e = [
-                d[1] * c[2] - d[2] * c[1],
-                d[2] * c[0] - d[0] * c[2],
-                d[0] * c[1] - d[1] * c[0],
-            ];
+            // e = d x c = d x (d x e_axis) = (d . e_axis) d - |d|^2 e_axis
+            let e = [0, 1, 2].map(|i| das[l] * d[i] - dd[l] * mm[i]);
             let (s1, s2) = (amp * sc1[l], amp * sc2[l]);
             let (h1re, h1im) = (s1 * (sign[l] * g1re[l]), s1 * g1im[l]);
             let (h2re, h2im) = (s2 * g2re[l], s2 * (sign[l] * g2im[l]));
