@@ -402,17 +402,29 @@ mod tests {
             let mut r = s.rng(Purpose::Validation, 3, item);
             v.extend((0..100).map(|_| r.normal()));
         }
-        let nf = n as f64;
+        assert_standard_normal(&mut v, &[ZIG_R]);
+    }
+
+    /// n unit normals: mean, variance and kurtosis within 5 standard errors (1/sqrt(n),
+    /// sqrt(2/n), sqrt(96/n)); the mass beyond each |x| > t within 5 binomial standard
+    /// errors of erfc(t/sqrt 2); the Kolmogorov-Smirnov distance to the normal CDF below its
+    /// 0.1 % critical value 1.95/sqrt(n). Sorts `v`.
+    fn assert_standard_normal(v: &mut [f64], tails: &[f64]) {
+        let nf = v.len() as f64;
         let m = v.iter().sum::<f64>() / nf;
         let m2 = v.iter().map(|x| x * x).sum::<f64>() / nf;
         let m4 = v.iter().map(|x| x.powi(4)).sum::<f64>() / nf;
         assert!(m.abs() < 5.0 / nf.sqrt(), "{m}");
         assert!((m2 - 1.0).abs() < 5.0 * (2.0 / nf).sqrt(), "{m2}");
         assert!((m4 - 3.0).abs() < 5.0 * (96.0 / nf).sqrt(), "{m4}");
-        let q_r = 0.5 * erfc(ZIG_R / std::f64::consts::SQRT_2);
-        let tail = v.iter().filter(|x| x.abs() > ZIG_R).count() as f64 / nf;
-        let p = 2.0 * q_r;
-        assert!((tail - p).abs() < 5.0 * (p / nf).sqrt(), "{tail} vs {p}");
+        for &t in tails {
+            let p = erfc(t / std::f64::consts::SQRT_2);
+            let tail = v.iter().filter(|x| x.abs() > t).count() as f64 / nf;
+            assert!(
+                (tail - p).abs() < 5.0 * (p / nf).sqrt(),
+                "{t}: {tail} vs {p}"
+            );
+        }
         v.sort_by(|a, b| a.total_cmp(b));
         let d = v
             .iter()
@@ -500,12 +512,6 @@ mod tests {
         let mut v = vec![0.0; n];
         pairs.fill(0, &mut v);
         let nf = n as f64;
-        let m = v.iter().sum::<f64>() / nf;
-        let m2 = v.iter().map(|x| x * x).sum::<f64>() / nf;
-        let m4 = v.iter().map(|x| x.powi(4)).sum::<f64>() / nf;
-        assert!(m.abs() < 5.0 / nf.sqrt(), "{m}");
-        assert!((m2 - 1.0).abs() < 5.0 * (2.0 / nf).sqrt(), "{m2}");
-        assert!((m4 - 3.0).abs() < 5.0 * (96.0 / nf).sqrt(), "{m4}");
         // within a pair (cos, sin of one angle) and across neighbouring pairs
         let c01 = v.chunks_exact(2).map(|p| p[0] * p[1]).sum::<f64>() / (nf / 2.0);
         let c12 = v
@@ -517,26 +523,7 @@ mod tests {
             / (nf / 2.0);
         assert!(c01.abs() < 5.0 / (nf / 2.0).sqrt(), "{c01}");
         assert!(c12.abs() < 5.0 / (nf / 2.0).sqrt(), "{c12}");
-        for t in [4.0, 5.0] {
-            let p = erfc(t / std::f64::consts::SQRT_2);
-            let tail = v.iter().filter(|x| x.abs() > t).count() as f64 / nf;
-            assert!(
-                (tail - p).abs() < 5.0 * (p / nf).sqrt(),
-                "{t}: {tail} vs {p}"
-            );
-        }
-        v.sort_by(|a, b| a.total_cmp(b));
-        let d = v
-            .iter()
-            .enumerate()
-            .map(|(i, &x)| {
-                let c = 0.5 * erfc(-x / std::f64::consts::SQRT_2);
-                (c - i as f64 / nf)
-                    .abs()
-                    .max((c - (i + 1) as f64 / nf).abs())
-            })
-            .fold(0.0, f64::max);
-        assert!(d < 1.95 / nf.sqrt(), "KS distance {d}");
+        assert_standard_normal(&mut v, &[4.0, 5.0]);
     }
 
     /// erfc by its continued fraction / series (|error| < 1e-12 on the range used here).
