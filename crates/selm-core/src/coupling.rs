@@ -77,15 +77,6 @@ impl<K: Kernel> Coupling<K> {
 
     /// f = Lambda F: overwrites the three component fields with the force density.
     pub fn spread(&self, forces: &[Vec3], field: &mut [Vec<f64>; 3]) {
-        for f in field.iter_mut() {
-            f.fill(0.0);
-        }
-        self.accumulate(forces, field);
-    }
-
-    /// f += Lambda F: adds the force density to the three component fields (on zero fields,
-    /// the same bits as [`Coupling::spread`]).
-    pub fn accumulate(&self, forces: &[Vec3], field: &mut [Vec<f64>; 3]) {
         assert_eq!(forces.len(), self.stencils.len());
         let [n1, n2, n3] = self.grid.n;
         let plane = n1 * n2;
@@ -97,6 +88,9 @@ impl<K: Kernel> Coupling<K> {
             .zip(fz.par_chunks_mut(slab * plane))
             .enumerate()
             .for_each(|(si, ((gx, gy), gz))| {
+                gx.fill(0.0);
+                gy.fill(0.0);
+                gz.fill(0.0);
                 let z0 = si * slab;
                 let z1 = z0 + gx.len() / plane;
                 for (st, f) in self.stencils.iter().zip(forces) {

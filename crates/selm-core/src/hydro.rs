@@ -27,10 +27,7 @@ pub struct Mesh {
     fft: Fft3,
     stokes: Stokes,
     coupling: Coupling<Peskin4>,
-    /// The velocity (or displacement) field of the last solve.
     real: [Vec<f64>; 3],
-    /// The spread force density; zero between steps.
-    force: [Vec<f64>; 3],
     spec: [Vec<Complex64>; 3],
 }
 
@@ -43,48 +40,34 @@ impl Mesh {
             stokes: Stokes::new(grid, viscosity),
             coupling: Coupling::new(grid),
             real: std::array::from_fn(|_| vec![0.0; grid.len()]),
-            force: std::array::from_fn(|_| vec![0.0; grid.len()]),
             spec: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
         }
     }
 
-    /// Stencils at the positions; with forces, spread them into `force` and transform into
-    /// `spec`: along axes 1 and 2 only with `Axes::Planes` (the pass completes axis 3, see
-    /// [`Fft3::columns`]), along all three with `Axes::All`. `force` is zero before (it is
-    /// kept zero between steps: the transform clears each row as it consumes it, which
-    /// spares a sweep over the mesh to clear it before spreading).
-    fn forward(
+    /// Stencils at the positions; with forces, spread them and transform along axes 1 and
+    /// 2 (into `spec`; the pass completes axis 3, see [`Fft3::columns`]).
+    fn forward_planes(
         &mut self,
         positions: &[Vec3],
         cell: &Cell,
         forces: Option<&[Vec3]>,
-        axes: Axes,
         timers: &mut StageTimers,
     ) {
         timers.time(Stage::Spread, || self.coupling.update(positions, cell));
         if let Some(f) = forces {
-            timers.time(Stage::Spread, || {
-                self.coupling.accumulate(f, &mut self.force)
-            });
+            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
             timers.time(Stage::FftForward, || {
-                for (r, s) in self.force.iter_mut().zip(self.spec.iter_mut()) {
-                    self.fft.forward_axes12(r, s, true);
-                    if let Axes::All = axes {
-                        self.fft.forward_axis3(s);
-                    }
+                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+                    self.fft.forward_axes12(r, s);
                 }
             });
         }
     }
 
-    /// Inverse transform of `spec` into the velocity field `real` (along axes 2 and 1 only
-    /// with `Axes::Planes`) and interpolation at the stencils.
-    fn backward(&mut self, out: &mut [Vec3], axes: Axes, timers: &mut StageTimers) {
+    /// Inverse transform along axes 2 and 1 of `spec` and interpolation at the stencils.
+    fn backward_planes(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
         timers.time(Stage::FftInverse, || {
             for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
-                if let Axes::All = axes {
-                    self.fft.inverse_axis3(s);
-                }
                 self.fft.inverse_axes21(s, r);
             }
         });
@@ -92,13 +75,37 @@ impl Mesh {
             self.coupling.interpolate(&self.real, out)
         });
     }
-}
 
-/// Which axes the mesh pipeline transforms around the Fourier-space step.
-#[derive(Clone, Copy)]
-enum Axes {
-    All,
-    Planes,
+    /// Stencils at the positions; with forces, spread them and transform (into `spec`).
+    fn forward(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        timers: &mut StageTimers,
+    ) {
+        timers.time(Stage::Spread, || self.coupling.update(positions, cell));
+        if let Some(f) = forces {
+            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
+            timers.time(Stage::FftForward, || {
+                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+                    self.fft.forward(r, s);
+                }
+            });
+        }
+    }
+
+    /// Inverse transform of `spec` and interpolation at the stencils.
+    fn backward(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
+        timers.time(Stage::FftInverse, || {
+            for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
+                self.fft.inverse(s, r);
+            }
+        });
+        timers.time(Stage::Interpolate, || {
+            self.coupling.interpolate(&self.real, out)
+        });
+    }
 }
 
 /// Regime II.
@@ -134,8 +141,7 @@ impl QuasiSteady {
         timers: &mut StageTimers,
     ) {
         let n = self.mesh.grid.len() as f64;
-        self.mesh
-            .forward(positions, cell, forces, Axes::Planes, timers);
+        self.mesh.forward_planes(positions, cell, forces, timers);
         let m = &mut self.mesh;
         let pass = m.stokes.pass(cell.strain, a / n, forces.is_some(), noise);
         let stokes = &m.stokes;
@@ -145,7 +151,7 @@ impl QuasiSteady {
                     stokes.solve_columns(&pass, first, count, bufs)
                 })
         });
-        self.mesh.backward(out, Axes::Planes, timers);
+        self.mesh.backward_planes(out, timers);
     }
 
     /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column through
@@ -228,8 +234,7 @@ impl TimeDependent {
         timers: &mut StageTimers,
     ) {
         let g = self.mesh.grid;
-        self.mesh
-            .forward(positions, cell, forces, Axes::All, timers);
+        self.mesh.forward(positions, cell, forces, timers);
         let s2_scale = g.len() as f64 / (self.density * g.cell_volume());
         let noise = noise.map(|(st, step, kt)| (st, step, kt * s2_scale));
         let (m, state, rho, keep) = (
@@ -250,7 +255,7 @@ impl TimeDependent {
                 noise,
             )
         });
-        self.mesh.backward(out, Axes::All, timers);
+        self.mesh.backward(out, timers);
     }
 
     /// The displacement field of the last step (m1 fastest) [nm].

@@ -94,21 +94,18 @@ impl Fft3 {
     /// Forward transform of `real` (N values, used as scratch and left undefined) into
     /// `spectrum` (N1/2+1 by N2 by N3 modes).
     pub fn forward(&self, real: &mut [f64], spectrum: &mut [Complex64]) {
-        self.forward_axes12(real, spectrum, false);
-        self.forward_axis3(spectrum);
+        self.forward_axes12(real, spectrum);
+        self.axis3(spectrum, &*self.forward_23[1]);
     }
 
     /// Unnormalised inverse transform of `spectrum` (used as scratch) into `real`.
     pub fn inverse(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
-        self.inverse_axis3(spectrum);
+        self.axis3(spectrum, &*self.inverse_23[1]);
         self.inverse_axes21(spectrum, real);
     }
 
-    /// The forward transform along axes 1 and 2 only: what [`Fft3::columns`] or
-    /// [`Fft3::forward_axis3`] completes. With `clear`, `real` is left zero, each row
-    /// cleared while it is in cache (so a field spread into every step needs no sweep of
-    /// its own to clear it); otherwise it is left undefined.
-    pub fn forward_axes12(&self, real: &mut [f64], spectrum: &mut [Complex64], clear: bool) {
+    /// The forward transform along axes 1 and 2 only: what [`Fft3::columns`] completes.
+    pub fn forward_axes12(&self, real: &mut [f64], spectrum: &mut [Complex64]) {
         let [n1, _, _] = self.grid.n;
         let nh = self.grid.n1_half();
         assert_eq!(real.len(), self.grid.len());
@@ -123,10 +120,7 @@ impl Fft3 {
                     self.r2c
                         .process_with_scratch(r, c, &mut s[..need])
                         .expect("r2c buffer sizes are fixed at planning");
-                });
-                if clear {
-                    r.fill(0.0);
-                }
+                })
             });
         self.axis2(spectrum, &*self.forward_23[0]);
     }
@@ -156,16 +150,6 @@ impl Fft3 {
                         .expect("c2r buffer sizes are fixed at planning");
                 })
             });
-    }
-
-    /// The forward transform along axis 3 of a spectrum transformed along axes 1 and 2.
-    pub fn forward_axis3(&self, spectrum: &mut [Complex64]) {
-        self.axis3(spectrum, &*self.forward_23[1]);
-    }
-
-    /// The inverse transform along axis 3, before [`Fft3::inverse_axes21`].
-    pub fn inverse_axis3(&self, spectrum: &mut [Complex64]) {
-        self.axis3(spectrum, &*self.inverse_23[1]);
     }
 
     /// Transforms along axis 2, plane by plane.
@@ -345,13 +329,7 @@ mod tests {
                 .collect();
             let mut work = x.clone();
             let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
-            let mut cleared = x.clone();
-            let mut spec2 = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
-            fft.forward_axes12(&mut cleared, &mut spec2, true);
-            fft.forward_axis3(&mut spec2);
-            assert!(cleared.iter().all(|&v| v == 0.0));
             fft.forward(&mut work, &mut spec);
-            assert_eq!(spec, spec2);
             let nh = grid.n1_half();
             for k3 in 0..n[2] {
                 for k2 in 0..n[1] {

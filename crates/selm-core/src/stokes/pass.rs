@@ -548,7 +548,7 @@ mod tests {
             let mut spec2 = [z.clone(), z.clone(), z];
             let mut r2 = real.clone();
             for c in 0..3 {
-                fft.forward_axes12(&mut r2[c], &mut spec2[c], false);
+                fft.forward_axes12(&mut r2[c], &mut spec2[c]);
             }
             let pass = st.pass(0.21, 0.9, true, draw);
             fft.columns(&mut spec2, true, &|first, count, bufs| {
