@@ -199,6 +199,8 @@ pub struct TimeDependent {
     keep_mean: bool,
     state: [Vec<Complex64>; 3],
     scratch: Vec<Complex64>,
+    /// The two noise draws of a step (filled by the vectorised pass; empty without noise).
+    noise_scratch: Box<[[Vec<Complex64>; 3]; 2]>,
 }
 
 impl TimeDependent {
@@ -212,6 +214,7 @@ impl TimeDependent {
             keep_mean,
             state: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
             scratch: Vec::new(),
+            noise_scratch: Default::default(),
         }
     }
 
@@ -237,11 +240,12 @@ impl TimeDependent {
         self.mesh.forward(positions, cell, forces, timers);
         let s2_scale = g.len() as f64 / (self.density * g.cell_volume());
         let noise = noise.map(|(st, step, kt)| (st, step, kt * s2_scale));
-        let (m, state, rho, keep) = (
+        let (m, state, rho, keep, xi) = (
             &mut self.mesh,
             &mut self.state,
             self.density,
             self.keep_mean,
+            &mut *self.noise_scratch,
         );
         timers.time(Stage::SolveNoise, || {
             m.stokes.advance_unsteady(
@@ -253,6 +257,7 @@ impl TimeDependent {
                 forces.is_some(),
                 keep,
                 noise,
+                xi,
             )
         });
         self.mesh.backward(out, timers);

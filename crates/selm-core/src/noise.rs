@@ -298,7 +298,7 @@ pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L])
         }
         let ln_m = s.mul_add(p * z, 2.0 * s);
         let ln_u = e * std::f64::consts::LN_2 + ln_m;
-        r[l] = crate::simd::sqrt(-2.0 * ln_u);
+        r[l] = (-2.0 * ln_u).sqrt();
     }
     // angle: t = 2 pi u2 = (j + x) pi/2 with j = round(4 u2), |x| <= 1/2; sin and cos of
     // phi = x pi/2 (|phi| <= pi/4), then the quadrant j mod 4 by a swap and sign bits

@@ -62,31 +62,6 @@ fn widest() -> Isa {
     Isa::Baseline
 }
 
-/// 1/sqrt(x) for x > 0 (and a finite value at x = +-0) on the multiply-add units: the
-/// classic bit-level first guess (relative error below 3.5 %) and four Newton steps, each
-/// squaring the error (3.5e-2, 1.8e-3, 5e-6, 4e-11, below 1e-16 plus rounding). Within
-/// 2.5e-16 relative of the correctly rounded value (tested). In the hot loops it replaces the
-/// divider, which square roots and divisions share and which bounds their throughput.
-#[inline(always)]
-pub fn rsqrt(x: f64) -> f64 {
-    let h = 0.5 * x;
-    let mut y = f64::from_bits(0x5fe6_eb50_c7b5_37a9_u64.wrapping_sub(x.to_bits() >> 1));
-    for _ in 0..4 {
-        y *= (-h * y).mul_add(y, 1.5);
-    }
-    y
-}
-
-/// sqrt(x) for x >= 0 from [`rsqrt`]: r0 = x / sqrt(x), then one correction
-/// r = r0 + (x - r0^2)/(2 sqrt x) with the residual x - r0^2 from a fused multiply-add.
-/// Within 1.5e-16 relative of the correctly rounded value (tested); 0 at x = 0.
-#[inline(always)]
-pub fn sqrt(x: f64) -> f64 {
-    let rs = rsqrt(x);
-    let r0 = x * rs;
-    (0.5 * rs).mul_add((-r0).mul_add(r0, x), r0)
-}
-
 /// `multiversion!(fn name(args) -> R { body })` defines `name` as a dispatcher over
 /// [`isa`] and the body compiled once per instruction set (`#[inline(always)]` helpers
 /// called from the body are compiled into each version).
@@ -114,29 +89,3 @@ macro_rules! multiversion {
     };
 }
 pub(crate) use multiversion;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// rsqrt and sqrt against std over 40 decades and at the ends: relative error below
-    /// 2.5e-16 and 1.5e-16 (about one unit in the last place).
-    #[test]
-    fn newton_roots_match_std() {
-        let mut worst = (0.0f64, 0.0f64);
-        let mut x = 1e-20;
-        while x < 1e20 {
-            for f in [1.0, 1.000_000_1, 1.3, 1.999_999, 2.0, 3.7] {
-                let v = x * f;
-                let r = rsqrt(v) * v.sqrt();
-                worst.0 = worst.0.max((r - 1.0).abs());
-                worst.1 = worst.1.max((sqrt(v) / v.sqrt() - 1.0).abs());
-            }
-            x *= 1.071;
-        }
-        assert!(worst.0 < 2.5e-16 && worst.1 < 1.5e-16, "{worst:?}");
-        assert_eq!(sqrt(0.0), 0.0);
-        assert!(sqrt(-0.0) == 0.0 && rsqrt(0.0).is_finite());
-        assert_eq!(sqrt(4.0), 2.0);
-    }
-}

@@ -249,6 +249,14 @@ impl Floor {
     }
 }
 
+/// Median step times of two systems timed in alternating blocks (so that the difference,
+/// the cost of what one has more, is not a drift of the shared machine).
+pub(crate) fn step_time_pair(a: &System, b: &System, steps: usize) -> Result<(f64, f64)> {
+    let mut sims = [a.simulation(a.params)?, b.simulation(b.params)?];
+    let (t, _) = time_steps(&mut sims, None, steps, 8)?;
+    Ok((t[0].0, t[1].0))
+}
+
 /// Median step time and median FFT floor of `steps` steps of a system (after 5 warm-up
 /// steps), in alternating blocks.
 pub(crate) fn step_time(sys: &System, steps: usize) -> Result<(f64, f64)> {

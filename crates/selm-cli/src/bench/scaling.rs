@@ -3,7 +3,7 @@
 //! exponents, so the O(N log N + M) cost of paper secs. 6-7 shows in measurements:
 //! `DIR/scaling.csv`, `DIR/scaling.json`, `DIR/plots/scaling_n` and `DIR/plots/scaling_m`.
 
-use super::{default_steps, step_time, Args, System};
+use super::{default_steps, step_time, step_time_pair, Args, System};
 use crate::plot::{self, Figure, Series};
 use anyhow::Result;
 
@@ -67,7 +67,8 @@ pub fn run(a: &Args) -> Result<()> {
         ));
         by_n.push((nodes as f64, t, f));
     }
-    // against M, on one mesh; the excess over a two-particle step is the particles' cost
+    // against M, on one mesh; the excess over a two-particle step, timed in alternating
+    // blocks with it, is the particles' cost
     let c = a.scaling_mesh;
     eprintln!("scaling against M ({c}^3 mesh):");
     let base = System::new(c, 2, a.dx, a.dt);
@@ -82,7 +83,7 @@ pub fn run(a: &Args) -> Result<()> {
     for &m in &a.scaling_particles {
         let m = even(m);
         let sys = System::new(c, m, a.dx, a.dt);
-        let (t, _) = step_time(&sys, steps)?;
+        let (t0, t) = step_time_pair(&base, &sys, steps)?;
         let per = (t - t0) / m as f64;
         eprintln!(
             "  M = {m:>7}  step {:>9.3} ms  above the M = 2 step {:>9.3} ms  = {:.3} us per particle",

@@ -18,7 +18,6 @@ use crate::geom::Vec3;
 use crate::mesh::grid::signed_wavenumber;
 use crate::mesh::Grid;
 use crate::noise::Streams;
-use crate::simd::{rsqrt, sqrt};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 use std::f64::consts::PI;
@@ -115,16 +114,22 @@ struct ModeFactors {
     inv_d2: f64,
     inv_mu_lam: f64,
     /// Basis of the plane orthogonal to d: e1 = c s1, e2 = (d x c) s2, with c = d x e_axis and
-    /// the 1/sqrt(2) of a complex normal and 1/sqrt(mu lam) folded in.
+    /// the 1/sqrt(2) of a complex normal and 1/sqrt(mu lam) folded in. Read by the scalar
+    /// twin of the pass's noise (`noise_from`, the tests' reference); the lanes compute
+    /// the same numbers themselves.
+    #[cfg_attr(not(test), allow(dead_code))]
     s1: f64,
+    #[cfg_attr(not(test), allow(dead_code))]
     s2: f64,
+    #[cfg_attr(not(test), allow(dead_code))]
     axis: u8,
 }
 
 impl ModeFactors {
-    /// Two Newton square roots per mode and no division (it runs once per mode and step):
-    /// s2 = 1/sqrt(2 mu lam c2 d2), r = 2 s2^2 = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2,
-    /// 1/d2 = r mu lam c2 and s1 = s2 |d|, all within a few units in the last place.
+    /// One division and two square roots per mode (it runs once per mode and step): with
+    /// r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2, 1/d2 = r mu lam c2, s2 = sqrt(r/2) and
+    /// s1 = s2 |d|. (Newton square roots on the multiply-add units instead measured 4-6 %
+    /// slower per step: the divider is not the pass's bottleneck.)
     #[inline]
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
@@ -165,13 +170,13 @@ impl ModeFactors {
         // wherever d != 0
         let c2 = d2 - da * da;
         let mu_lam = mu * sym.lam;
-        let s2 = rsqrt(2.0 * (mu_lam * c2 * d2));
-        let r = 2.0 * (s2 * s2);
+        let r = 1.0 / (mu_lam * c2 * d2);
+        let s2 = (0.5 * r).sqrt();
         ModeFactors {
             d,
             inv_d2: r * mu_lam * c2,
             inv_mu_lam: r * c2 * d2,
-            s1: s2 * sqrt(d2),
+            s1: s2 * d2.sqrt(),
             s2,
             axis,
         }
@@ -181,7 +186,7 @@ impl ModeFactors {
     /// unit normals (in the order g1.re, g1.im, g2.re, g2.im): in distribution
     /// amp P xi / sqrt(mu lam) for xi three such normals. The axis left out of c is selected
     /// arithmetically (the lanes of the pass do the same).
-    #[inline(always)]
+    #[cfg(test)]
     fn noise_from(&self, amp: f64, g: [f64; 4]) -> [Complex64; 3] {
         let d = self.d;
         let m = [
@@ -270,22 +275,6 @@ impl Stokes {
         });
     }
 
-    /// The noise of Regime II with amplitude 1 at mode k (factors `mf`) from `pairs`:
-    /// P xi / sqrt(mu lam), one mode at a time (the lanes of the pass give the same numbers).
-    fn mode_noise(
-        &self,
-        mf: &ModeFactors,
-        pairs: &crate::noise::NormalPairs,
-        k: [usize; 3],
-    ) -> [Complex64; 3] {
-        let g = pass::mode_normals(&self.grid, pairs, k);
-        if pass::self_conjugate(&self.grid, k) {
-            let b = mf.inv_mu_lam.sqrt();
-            return [0, 1, 2].map(|j| Complex64::new(b * g[j], 0.0));
-        }
-        mf.noise_from(1.0, g)
-    }
-
     /// Regime I (paper secs. 5-6; PHYSICS-NOTES sec. 5), one step of every fluid mode with
     /// the symbols frozen at `strain`: rho dw/dt = P(-mu lam w + f) + noise, an
     /// Ornstein-Uhlenbeck process per mode, advanced exactly. With a = mu lam / rho and
@@ -305,7 +294,9 @@ impl Stokes {
     /// force, w0' = w0 + dt f0/rho (total momentum changes only by the applied force);
     /// without, it is zero (the back-flow of the periodic solution, as in Regime II).
     /// Random numbers: g1 and g2 are Regime II's noise of the steps 2 step and 2 step + 1
-    /// (the same layout over the modes and the same Hermitian pairing, see [`pass`]).
+    /// (the same layout over the modes and the same Hermitian pairing, see [`pass`]), made
+    /// by the vectorised pass into `noise_scratch` (two sets of three half spectra, sized
+    /// on first use) and read back mode by mode.
     #[allow(clippy::too_many_arguments)]
     pub fn advance_unsteady(
         &mut self,
@@ -317,7 +308,22 @@ impl Stokes {
         forced: bool,
         keep_mean: bool,
         noise: Option<(Streams, u64, f64)>,
+        noise_scratch: &mut [[Vec<Complex64>; 3]; 2],
     ) {
+        if let Some((streams, step, _)) = noise {
+            for (j, xi) in noise_scratch.iter_mut().enumerate() {
+                for v in xi.iter_mut() {
+                    v.resize(self.grid.spectrum_len(), Complex64::new(0.0, 0.0));
+                }
+                let draw = NoiseDraw {
+                    streams,
+                    step: 2 * step + j as u64,
+                    amplitude: 1.0,
+                };
+                self.solve_fused(xi, strain, 0.0, false, Some(draw));
+            }
+        }
+        let [xi1, xi2] = &*noise_scratch;
         let this = &*self;
         let mu = self.viscosity;
         let [_, n2, _] = self.grid.n;
@@ -325,13 +331,7 @@ impl Stokes {
         let plane = nh * n2;
         let n_total = self.grid.len() as f64;
         let inv_n = 1.0 / n_total;
-        let draws = noise.map(|(streams, step, s2)| {
-            (
-                self.normal_pairs(streams, 2 * step),
-                self.normal_pairs(streams, 2 * step + 1),
-                s2.sqrt(),
-            )
-        });
+        let draws = noise.map(|(_, _, s2)| s2.sqrt());
         let [wx, wy, wz] = state;
         let [sx, sy, sz] = spec;
         wx.par_chunks_mut(plane)
@@ -393,7 +393,7 @@ impl Stokes {
                             std::array::from_fn(|j| w[j] * e + pf[j] * (dt * phi1));
                         let mut dn: [Complex64; 3] =
                             std::array::from_fn(|j| w[j] * (dt * phi1) + pf[j] * (dt * dt * phi2));
-                        if let Some((d1, d2, s)) = draws {
+                        if let Some(s) = draws {
                             let one_minus_e2 = -(-2.0 * x).exp_m1();
                             let psi = if x > 1e-3 {
                                 (x - 2.0 * one_minus_e + 0.5 * one_minus_e2) / (x * x)
@@ -406,8 +406,9 @@ impl Stokes {
                             let l22 = (2.0 * s * s * dt * dt * psi - l21 * l21).max(0.0).sqrt();
                             // unit-covariance (P) plane draws: Regime II's draws times sqrt(mu lam)
                             let root = (1.0 / mf.inv_mu_lam).sqrt();
-                            let (g1, g2) =
-                                (this.mode_noise(mf, &d1, k), this.mode_noise(mf, &d2, k));
+                            let at = i + plane * k3;
+                            let g1 = [xi1[0][at], xi1[1][at], xi1[2][at]];
+                            let g2 = [xi2[0][at], xi2[1][at], xi2[2][at]];
                             for j in 0..3 {
                                 wn[j] += g1[j] * (root * l11);
                                 dn[j] += g1[j] * (root * l21) + g2[j] * (root * l22);

@@ -20,7 +20,6 @@
 use super::Stokes;
 use crate::mesh::Grid;
 use crate::noise::{box_muller, NormalPairs};
-use crate::simd::{rsqrt, sqrt};
 use rustfft::num_complex::Complex64;
 
 /// Modes per vector group.
@@ -317,11 +316,11 @@ fn lanes(
         (das[l], dd[l]) = (da, d2);
         let c2 = d2 - da * da;
         let mu_lam = mu * lam[l];
-        let s2 = rsqrt(2.0 * (mu_lam * c2 * d2));
-        let r = 2.0 * (s2 * s2);
+        let r = 1.0 / (mu_lam * c2 * d2);
+        let s2 = (0.5 * r).sqrt();
         inv_d2[l] = r * mu_lam * c2;
         inv_mu_lam[l] = r * c2 * d2;
-        sc1[l] = s2 * sqrt(d2);
+        sc1[l] = s2 * d2.sqrt();
         sc2[l] = s2;
     }
     let mut ure = [[0.0; L]; 3];
