@@ -3,7 +3,7 @@
 //! Meshes are 36^3 and 72^3 (the sizes of the targets), single-threaded unless the
 //! pool says otherwise (`RAYON_NUM_THREADS=1` for per-core figures).
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use rustfft::num_complex::Complex64;
 use selm_core::coupling::Coupling;
 use selm_core::kernel::Peskin4;
@@ -72,11 +72,22 @@ fn fft(c: &mut Criterion) {
         let plan = Fft3::new(grid);
         let mut real: Vec<f64> = (0..grid.len()).map(|i| (i % 17) as f64).collect();
         let mut spec = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+        // the r2c uses its input as scratch: a fresh copy each time (outside the timing),
+        // or later iterations would transform garbage (denormals and NaNs run slower)
         g.bench_with_input(BenchmarkId::new("forward", n), &n, |b, _| {
-            b.iter(|| plan.forward(&mut real, &mut spec))
+            b.iter_batched_ref(
+                || real.clone(),
+                |r| plan.forward(r, &mut spec),
+                BatchSize::LargeInput,
+            )
         });
+        plan.forward(&mut real.clone(), &mut spec);
         g.bench_with_input(BenchmarkId::new("inverse", n), &n, |b, _| {
-            b.iter(|| plan.inverse(&mut spec, &mut real))
+            b.iter_batched_ref(
+                || spec.clone(),
+                |s| plan.inverse(s, &mut real),
+                BatchSize::LargeInput,
+            )
         });
     }
     g.finish();
