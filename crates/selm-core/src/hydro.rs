@@ -44,44 +44,15 @@ impl Mesh {
         }
     }
 
-    /// Stencils at the positions; with forces, spread them and transform along axes 1 and
-    /// 2 (into `spec`; the pass completes axis 3, see [`Fft3::columns`]).
-    fn forward_planes(
-        &mut self,
-        positions: &[Vec3],
-        cell: &Cell,
-        forces: Option<&[Vec3]>,
-        timers: &mut StageTimers,
-    ) {
-        timers.time(Stage::Spread, || self.coupling.update(positions, cell));
-        if let Some(f) = forces {
-            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
-            timers.time(Stage::FftForward, || {
-                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-                    self.fft.forward_axes12(r, s);
-                }
-            });
-        }
-    }
-
-    /// Inverse transform along axes 2 and 1 of `spec` and interpolation at the stencils.
-    fn backward_planes(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
-        timers.time(Stage::FftInverse, || {
-            for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
-                self.fft.inverse_axes21(s, r);
-            }
-        });
-        timers.time(Stage::Interpolate, || {
-            self.coupling.interpolate(&self.real, out)
-        });
-    }
-
-    /// Stencils at the positions; with forces, spread them and transform (into `spec`).
+    /// Stencils at the positions; with forces, spread them and transform into `spec`:
+    /// along axes 1 and 2 only with `Axes::Planes` (the pass completes axis 3, see
+    /// [`Fft3::columns`]), along all three with `Axes::All`.
     fn forward(
         &mut self,
         positions: &[Vec3],
         cell: &Cell,
         forces: Option<&[Vec3]>,
+        axes: Axes,
         timers: &mut StageTimers,
     ) {
         timers.time(Stage::Spread, || self.coupling.update(positions, cell));
@@ -89,23 +60,37 @@ impl Mesh {
             timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
             timers.time(Stage::FftForward, || {
                 for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-                    self.fft.forward(r, s);
+                    match axes {
+                        Axes::Planes => self.fft.forward_axes12(r, s),
+                        Axes::All => self.fft.forward(r, s),
+                    }
                 }
             });
         }
     }
 
-    /// Inverse transform of `spec` and interpolation at the stencils.
-    fn backward(&mut self, out: &mut [Vec3], timers: &mut StageTimers) {
+    /// Inverse transform of `spec` (along axes 2 and 1 only with `Axes::Planes`) and
+    /// interpolation at the stencils.
+    fn backward(&mut self, out: &mut [Vec3], axes: Axes, timers: &mut StageTimers) {
         timers.time(Stage::FftInverse, || {
             for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
-                self.fft.inverse(s, r);
+                match axes {
+                    Axes::Planes => self.fft.inverse_axes21(s, r),
+                    Axes::All => self.fft.inverse(s, r),
+                }
             }
         });
         timers.time(Stage::Interpolate, || {
             self.coupling.interpolate(&self.real, out)
         });
     }
+}
+
+/// Which axes the mesh pipeline transforms around the Fourier-space step.
+#[derive(Clone, Copy)]
+enum Axes {
+    All,
+    Planes,
 }
 
 /// Regime II.
@@ -141,7 +126,8 @@ impl QuasiSteady {
         timers: &mut StageTimers,
     ) {
         let n = self.mesh.grid.len() as f64;
-        self.mesh.forward_planes(positions, cell, forces, timers);
+        self.mesh
+            .forward(positions, cell, forces, Axes::Planes, timers);
         let m = &mut self.mesh;
         let pass = m.stokes.pass(cell.strain, a / n, forces.is_some(), noise);
         let stokes = &m.stokes;
@@ -151,7 +137,7 @@ impl QuasiSteady {
                     stokes.solve_columns(&pass, first, count, bufs)
                 })
         });
-        self.mesh.backward_planes(out, timers);
+        self.mesh.backward(out, Axes::Planes, timers);
     }
 
     /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column through
@@ -237,7 +223,8 @@ impl TimeDependent {
         timers: &mut StageTimers,
     ) {
         let g = self.mesh.grid;
-        self.mesh.forward(positions, cell, forces, timers);
+        self.mesh
+            .forward(positions, cell, forces, Axes::All, timers);
         let s2_scale = g.len() as f64 / (self.density * g.cell_volume());
         let noise = noise.map(|(st, step, kt)| (st, step, kt * s2_scale));
         let (m, state, rho, keep, xi) = (
@@ -260,7 +247,7 @@ impl TimeDependent {
                 xi,
             )
         });
-        self.mesh.backward(out, timers);
+        self.mesh.backward(out, Axes::All, timers);
     }
 
     /// The displacement field of the last step (m1 fastest) [nm].
