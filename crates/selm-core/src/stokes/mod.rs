@@ -113,23 +113,18 @@ struct ModeFactors {
     /// 1/|d|^2 (0 where d = 0).
     inv_d2: f64,
     inv_mu_lam: f64,
-    /// Basis of the plane orthogonal to d: e1 = c s1, e2 = (d x c) s2, with c = d x e_axis and
-    /// the 1/sqrt(2) of a complex normal and 1/sqrt(mu lam) folded in. Read by the scalar
-    /// twin of the pass's noise (`noise_from`, the tests' reference); the lanes compute
-    /// the same numbers themselves.
+    /// r = 1/(mu lam c2 d2) and the axis left out of c = d x e_axis: what the scalar twin of
+    /// the pass's noise (`noise_from`, the tests' reference) builds the plane basis from.
+    /// The lanes of the pass compute the basis themselves, so it is not computed here.
     #[cfg_attr(not(test), allow(dead_code))]
-    s1: f64,
-    #[cfg_attr(not(test), allow(dead_code))]
-    s2: f64,
+    r: f64,
     #[cfg_attr(not(test), allow(dead_code))]
     axis: u8,
 }
 
 impl ModeFactors {
-    /// One division and two square roots per mode (it runs once per mode and step): with
-    /// r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2, 1/d2 = r mu lam c2, s2 = sqrt(r/2) and
-    /// s1 = s2 |d|. (Newton square roots on the multiply-add units instead measured 4-6 %
-    /// slower per step: the divider is not the pass's bottleneck.)
+    /// One division per mode: with r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2 and
+    /// 1/d2 = r mu lam c2 (the same operations as the lanes of the pass, so the same bits).
     #[inline]
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
@@ -171,13 +166,11 @@ impl ModeFactors {
         let c2 = d2 - da * da;
         let mu_lam = mu * sym.lam;
         let r = 1.0 / (mu_lam * c2 * d2);
-        let s2 = (0.5 * r).sqrt();
         ModeFactors {
             d,
             inv_d2: r * mu_lam * c2,
             inv_mu_lam: r * c2 * d2,
-            s1: s2 * d2.sqrt(),
-            s2,
+            r,
             axis,
         }
     }
@@ -203,7 +196,9 @@ impl ModeFactors {
         let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let e = [0, 1, 2].map(|i| da * d[i] - d2 * m[i]);
-        let (s1, s2) = (amp * self.s1, amp * self.s2);
+        // the plane basis scales, as the lanes compute them: s2 = sqrt(r/2), s1 = s2 |d|
+        let s2 = (0.5 * self.r).sqrt();
+        let (s1, s2) = (amp * (s2 * d2.sqrt()), amp * s2);
         let g1 = Complex64::new(s1 * g[0], s1 * g[1]);
         let g2 = Complex64::new(s2 * g[2], s2 * g[3]);
         [

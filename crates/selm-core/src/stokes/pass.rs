@@ -191,8 +191,9 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
         lam12: (1.0 + s * s) * a1.four_sin2_half[k1] + a2.four_sin2_half[k2],
     };
     let [x, y, z] = col;
-    // the forces at the self-conjugate modes, read before the lanes overwrite them
-    let held = [0, n3 / 2].map(|k3| [x[k3], y[k3], z[k3]]);
+    // the forces at the self-conjugate modes (only in columns paired with themselves),
+    // read before the lanes overwrite them
+    let held = (cc.src == Source::SelfPaired).then(|| [0, n3 / 2].map(|k3| [x[k3], y[k3], z[k3]]));
     {
         // the columns as interleaved (re, im) reals: lanes load and store them with
         // shuffles instead of element by element
@@ -228,7 +229,7 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
             }
         }
     }
-    if cc.src == Source::SelfPaired {
+    if let Some(held) = held {
         // the self-conjugate modes (d = 0, P = I; real noise) and the mean (removed)
         for (k3, f) in [0, n3 / 2].into_iter().zip(held) {
             let k = [k1, k2, k3];
