@@ -263,87 +263,89 @@ const MANTISSA: u64 = 0x000f_ffff_ffff_ffff;
 /// u1 = 2 - [1, 2) in (0, 1] with 52 random bits bounds |z| by sqrt(104 ln 2) = 8.5.
 #[inline(always)]
 pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L]) {
-    let mut a = [0u64; L];
-    let mut b = [0u64; L];
-    for l in 0..L {
-        let n = q[l].wrapping_mul(2).wrapping_add(1);
-        a[l] = fmix(key.wrapping_add(n.wrapping_mul(GAMMA)));
-        b[l] = fmix(key.wrapping_add(n.wrapping_add(1).wrapping_mul(GAMMA)));
-    }
-    // radius: -2 ln u1 with u1 = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
-    // s = (m - 1)/(m + 1), |s| <= 0.1716
-    let mut r = [0f64; L];
-    for l in 0..L {
-        let u1 = 2.0 - f64::from_bits((a[l] >> 12) | ONE_BITS);
-        let bits = u1.to_bits();
-        // the biased exponent as a float, exactly (2^52 + E, minus 2^52)
-        let ef = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - 4_503_599_627_370_496.0;
-        let m = f64::from_bits((bits & MANTISSA) | ONE_BITS);
-        let big = m > std::f64::consts::SQRT_2;
-        let m = if big { 0.5 * m } else { m };
-        let e = ef - 1023.0 + if big { 1.0 } else { 0.0 };
-        let f = m - 1.0;
-        let s = f / (2.0 + f);
-        let z = s * s;
-        let mut p = LN_SERIES[6];
-        for c in [
-            LN_SERIES[5],
-            LN_SERIES[4],
-            LN_SERIES[3],
-            LN_SERIES[2],
-            LN_SERIES[1],
-            LN_SERIES[0],
-        ] {
-            p = p.mul_add(z, c);
-        }
-        let ln_m = s.mul_add(p * z, 2.0 * s);
-        let ln_u = e * std::f64::consts::LN_2 + ln_m;
-        r[l] = (-2.0 * ln_u).sqrt();
-    }
-    // angle: t = 2 pi u2 = (j + x) pi/2 with j = round(4 u2), |x| <= 1/2; sin and cos of
-    // phi = x pi/2 (|phi| <= pi/4), then the quadrant j mod 4 by a swap and sign bits
     let mut cos = [0f64; L];
     let mut sin = [0f64; L];
     for l in 0..L {
-        let w = 4.0 * (f64::from_bits((b[l] >> 12) | ONE_BITS) - 1.0);
-        const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 2^52: adding it rounds to an integer
-        let k = w + ROUND;
-        let j = k.to_bits() & 3;
-        let x = w - (k - ROUND);
-        let phi = x * std::f64::consts::FRAC_PI_2;
-        let p2 = phi * phi;
-        let mut sp = SIN_SERIES[5];
-        for c in [
-            SIN_SERIES[4],
-            SIN_SERIES[3],
-            SIN_SERIES[2],
-            SIN_SERIES[1],
-            SIN_SERIES[0],
-        ] {
-            sp = sp.mul_add(p2, c);
-        }
-        let sn = (phi * p2).mul_add(sp, phi);
-        let mut cp = COS_SERIES[5];
-        for c in [
-            COS_SERIES[4],
-            COS_SERIES[3],
-            COS_SERIES[2],
-            COS_SERIES[1],
-            COS_SERIES[0],
-        ] {
-            cp = cp.mul_add(p2, c);
-        }
-        let cs = (p2 * p2).mul_add(cp, p2.mul_add(-0.5, 1.0));
-        let swap = (j & 1).wrapping_neg();
-        let (cb, sb) = (cs.to_bits(), sn.to_bits());
-        let xc = (sb & swap) | (cb & !swap);
-        let xs = (cb & swap) | (sb & !swap);
-        let sign_c = ((j ^ (j >> 1)) & 1) << 63;
-        let sign_s = (j >> 1) << 63;
-        cos[l] = r[l] * f64::from_bits(xc ^ sign_c);
-        sin[l] = r[l] * f64::from_bits(xs ^ sign_s);
+        (cos[l], sin[l]) = box_muller_pair(key, q[l]);
     }
     (cos, sin)
+}
+
+/// One lane of [`box_muller`]: pair `q` of `key`. Branch-free, so that a loop over lanes
+/// that calls it (with whatever else the loop computes) vectorises as a whole.
+#[inline(always)]
+pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
+    let n = q.wrapping_mul(2).wrapping_add(1);
+    let a = fmix(key.wrapping_add(n.wrapping_mul(GAMMA)));
+    let b = fmix(key.wrapping_add(n.wrapping_add(1).wrapping_mul(GAMMA)));
+    // radius: -2 ln u1 with u1 = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
+    // s = (m - 1)/(m + 1), |s| <= 0.1716
+    let u1 = 2.0 - f64::from_bits((a >> 12) | ONE_BITS);
+    let bits = u1.to_bits();
+    // the biased exponent as a float, exactly (2^52 + E, minus 2^52)
+    let ef = f64::from_bits((bits >> 52) | 0x4330_0000_0000_0000) - 4_503_599_627_370_496.0;
+    let m = f64::from_bits((bits & MANTISSA) | ONE_BITS);
+    let big = m > std::f64::consts::SQRT_2;
+    let m = if big { 0.5 * m } else { m };
+    let e = ef - 1023.0 + if big { 1.0 } else { 0.0 };
+    let f = m - 1.0;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let mut p = LN_SERIES[6];
+    for c in [
+        LN_SERIES[5],
+        LN_SERIES[4],
+        LN_SERIES[3],
+        LN_SERIES[2],
+        LN_SERIES[1],
+        LN_SERIES[0],
+    ] {
+        p = p.mul_add(z, c);
+    }
+    let ln_m = s.mul_add(p * z, 2.0 * s);
+    let ln_u = e * std::f64::consts::LN_2 + ln_m;
+    let r = (-2.0 * ln_u).sqrt();
+    // angle: t = 2 pi u2 = (j + x) pi/2 with j = round(4 u2), |x| <= 1/2; sin and cos of
+    // phi = x pi/2 (|phi| <= pi/4), then the quadrant j mod 4 by a swap and sign bits
+    let w = 4.0 * (f64::from_bits((b >> 12) | ONE_BITS) - 1.0);
+    const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 2^52: adding it rounds to an integer
+    let k = w + ROUND;
+    let j = k.to_bits() & 3;
+    let x = w - (k - ROUND);
+    let phi = x * std::f64::consts::FRAC_PI_2;
+    let p2 = phi * phi;
+    let mut sp = SIN_SERIES[5];
+    for c in [
+        SIN_SERIES[4],
+        SIN_SERIES[3],
+        SIN_SERIES[2],
+        SIN_SERIES[1],
+        SIN_SERIES[0],
+    ] {
+        sp = sp.mul_add(p2, c);
+    }
+    let sn = (phi * p2).mul_add(sp, phi);
+    let mut cp = COS_SERIES[5];
+    for c in [
+        COS_SERIES[4],
+        COS_SERIES[3],
+        COS_SERIES[2],
+        COS_SERIES[1],
+        COS_SERIES[0],
+    ] {
+        cp = cp.mul_add(p2, c);
+    }
+    let cs = (p2 * p2).mul_add(cp, p2.mul_add(-0.5, 1.0));
+    let swap = (j & 1).wrapping_neg();
+    let (cb, sb) = (cs.to_bits(), sn.to_bits());
+    let xc = (sb & swap) | (cb & !swap);
+    let xs = (cb & swap) | (sb & !swap);
+    let sign_c = ((j ^ (j >> 1)) & 1) << 63;
+    let sign_s = (j >> 1) << 63;
+    (
+        r * f64::from_bits(xc ^ sign_c),
+        r * f64::from_bits(xs ^ sign_s),
+    )
 }
 
 /// Right edge of the base layer and the area of every layer of the 256-layer normal

@@ -19,7 +19,7 @@
 
 use super::Stokes;
 use crate::mesh::Grid;
-use crate::noise::{box_muller, NormalPairs};
+use crate::noise::{box_muller_pair, NormalPairs};
 use rustfft::num_complex::Complex64;
 
 /// Modes per vector group.
@@ -197,36 +197,12 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     {
         // the columns as interleaved (re, im) reals: lanes load and store them with
         // shuffles instead of element by element
-        let mut xyz = [as_reals(x), as_reals(y), as_reals(z)];
-        let zero = [0.0; 2 * L];
-        let mut k3 = 0;
-        // whole groups in place (fixed-size loads and stores)
-        while k3 + L <= n3 {
-            let r = 2 * k3..2 * (k3 + L);
-            let f: [&[f64; 2 * L]; 3] = if pass.forced {
-                std::array::from_fn(|i| xyz[i][r.clone()].try_into().expect("whole group"))
-            } else {
-                [&zero; 3]
-            };
-            let u = lanes(st, pass, &cc, k3, f);
-            for (ui, v) in u.iter().zip(xyz.iter_mut()) {
-                v[r.clone()].copy_from_slice(ui);
-            }
-            k3 += L;
-        }
-        // the tail through padded copies
-        if k3 < n3 {
-            let len = 2 * (n3 - k3);
-            let mut f = [zero; 3];
-            if pass.forced {
-                for (fi, v) in f.iter_mut().zip(xyz.iter()) {
-                    fi[..len].copy_from_slice(&v[2 * k3..2 * k3 + len]);
-                }
-            }
-            let u = lanes(st, pass, &cc, k3, [&f[0], &f[1], &f[2]]);
-            for (ui, v) in u.iter().zip(xyz.iter_mut()) {
-                v[2 * k3..2 * k3 + len].copy_from_slice(&ui[..len]);
-            }
+        let xyz = [as_reals(x), as_reals(y), as_reals(z)];
+        match (pass.forced, pass.noise.is_some()) {
+            (true, true) => groups::<true, true>(st, pass, &cc, xyz),
+            (true, false) => groups::<true, false>(st, pass, &cc, xyz),
+            (false, true) => groups::<false, true>(st, pass, &cc, xyz),
+            (false, false) => groups::<false, false>(st, pass, &cc, xyz),
         }
     }
     if let Some(held) = held {
@@ -269,11 +245,53 @@ fn as_reals(v: &mut [Complex64]) -> &mut [f64] {
     unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f64>(), 2 * v.len()) }
 }
 
-/// Modes k3 = k0..k0 + L of a column in lanes: the displacement of each from its forces
-/// `f` (if the pass is forced) and its noise. Lanes past the column's end (a tail group)
-/// see padded tables and zero forces; they are computed and not stored.
+/// A column's modes in groups of L lanes, FORCED and NOISY fixed at compile time (the
+/// lanes then hold no branch): whole groups in place, the tail through padded copies.
 #[inline(always)]
-fn lanes(
+fn groups<const FORCED: bool, const NOISY: bool>(
+    st: &Stokes,
+    pass: &Pass,
+    cc: &Column,
+    mut xyz: [&mut [f64]; 3],
+) {
+    let n3 = st.grid.n[2];
+    let zero = [0.0; 2 * L];
+    let mut k3 = 0;
+    while k3 + L <= n3 {
+        let r = 2 * k3..2 * (k3 + L);
+        let f: [&[f64; 2 * L]; 3] = if FORCED {
+            std::array::from_fn(|i| xyz[i][r.clone()].try_into().expect("whole group"))
+        } else {
+            [&zero; 3]
+        };
+        let u = lanes::<FORCED, NOISY>(st, pass, cc, k3, f);
+        for (ui, v) in u.iter().zip(xyz.iter_mut()) {
+            v[r.clone()].copy_from_slice(ui);
+        }
+        k3 += L;
+    }
+    if k3 < n3 {
+        let len = 2 * (n3 - k3);
+        let mut f = [zero; 3];
+        if FORCED {
+            for (fi, v) in f.iter_mut().zip(xyz.iter()) {
+                fi[..len].copy_from_slice(&v[2 * k3..2 * k3 + len]);
+            }
+        }
+        let u = lanes::<FORCED, NOISY>(st, pass, cc, k3, [&f[0], &f[1], &f[2]]);
+        for (ui, v) in u.iter().zip(xyz.iter_mut()) {
+            v[2 * k3..2 * k3 + len].copy_from_slice(&ui[..len]);
+        }
+    }
+}
+
+/// Modes k3 = k0..k0 + L of a column in lanes: the displacement of each from its forces
+/// `f` (if FORCED) and its noise (if NOISY). Lanes past the column's end (a tail group)
+/// see padded tables and zero forces; they are computed and not stored. One loop over the
+/// lanes holds all of a mode's arithmetic (factors, projection, Box-Muller, noise basis),
+/// so that it vectorises as a whole and the intermediates stay in registers.
+#[inline(always)]
+fn lanes<const FORCED: bool, const NOISY: bool>(
     st: &Stokes,
     pass: &Pass,
     cc: &Column,
@@ -288,104 +306,92 @@ fn lanes(
     let fsh3: &[f64; L] = a3.four_sin2_half[k0..k0 + L]
         .try_into()
         .expect("padded table");
-    let mut dz = [0.0; L];
-    let mut lam = [0.0; L];
-    for l in 0..L {
-        dz[l] = (sin3[l] - cc.s_s1) * inv_dx;
-        lam[l] = (cc.lam12 + fsh3[l] - cc.two_s_s1 * sin3[l]) * inv_dx * inv_dx;
-    }
     let (d0, d1) = (cc.d0, cc.d1);
-    // ModeFactors::new_nonzero, lane by lane (the self-conjugate modes are redone after)
-    let mut m = [[0.0; L]; 3];
-    let mut inv_d2 = [0.0; L];
-    let mut inv_mu_lam = [0.0; L];
-    let mut sc1 = [0.0; L];
-    let mut sc2 = [0.0; L];
-    // d . e_axis and |d|^2, for the second basis vector of the noise
-    let mut das = [0.0; L];
-    let mut dd = [0.0; L];
+    let (key, col, amp) = match pass.noise {
+        Some((pairs, amp)) => {
+            let (key, base) = pairs.key_base();
+            (key, base.wrapping_add((2 * cc.src_column * n3) as u64), amp)
+        }
+        None => (0, 0, 0.0),
+    };
+    let (own, partner) = (cc.src == Source::Own, matches!(cc.src, Source::Partner(_)));
+    let mut out = [[0.0; 2 * L]; 3];
     for l in 0..L {
-        let d = [d0, d1, dz[l]];
+        let dz = (sin3[l] - cc.s_s1) * inv_dx;
+        let lam = (cc.lam12 + fsh3[l] - cc.two_s_s1 * sin3[l]) * inv_dx * inv_dx;
+        let d = [d0, d1, dz];
+        // ModeFactors::new_nonzero (the self-conjugate modes are redone after)
         let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
         let not0 = !((ad[0] <= ad[1]) & (ad[0] <= ad[2]));
         let axis = (not0 as u8) * (1 + (ad[1] > ad[2]) as u8);
-        for i in 0..3 {
-            m[i][l] = (axis == i as u8) as u8 as f64;
-        }
-        let da = m[0][l] * d[0] + m[1][l] * d[1] + m[2][l] * d[2];
-        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        (das[l], dd[l]) = (da, d2);
-        let c2 = d2 - da * da;
-        let mu_lam = mu * lam[l];
-        let r = 1.0 / (mu_lam * c2 * d2);
-        let s2 = (0.5 * r).sqrt();
-        inv_d2[l] = r * mu_lam * c2;
-        inv_mu_lam[l] = r * c2 * d2;
-        sc1[l] = s2 * d2.sqrt();
-        sc2[l] = s2;
-    }
-    let mut ure = [[0.0; L]; 3];
-    let mut uim = [[0.0; L]; 3];
-    if pass.forced {
-        let fre: [[f64; L]; 3] = f.map(|v| std::array::from_fn(|l| v[2 * l]));
-        let fim: [[f64; L]; 3] = f.map(|v| std::array::from_fn(|l| v[2 * l + 1]));
-        for l in 0..L {
-            let d = [d0, d1, dz[l]];
-            let ca = pass.a * inv_mu_lam[l];
-            let pre = (fre[0][l] * d[0] + fre[1][l] * d[1] + fre[2][l] * d[2]) * inv_d2[l];
-            let pim = (fim[0][l] * d[0] + fim[1][l] * d[1] + fim[2][l] * d[2]) * inv_d2[l];
+        let m = [
+            (axis == 0) as u8 as f64,
+            (axis == 1) as u8 as f64,
+            (axis == 2) as u8 as f64,
+        ];
+        // d . e_axis and |d|^2, for the second basis vector of the noise
+        let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
+        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let c2 = dd - da * da;
+        let mu_lam = mu * lam;
+        let r = 1.0 / (mu_lam * c2 * dd);
+        let inv_d2 = r * mu_lam * c2;
+        let inv_mu_lam = r * c2 * dd;
+        let mut ure = [0.0; 3];
+        let mut uim = [0.0; 3];
+        if FORCED {
+            let fre = [f[0][2 * l], f[1][2 * l], f[2][2 * l]];
+            let fim = [f[0][2 * l + 1], f[1][2 * l + 1], f[2][2 * l + 1]];
+            let ca = pass.a * inv_mu_lam;
+            let pre = (fre[0] * d[0] + fre[1] * d[1] + fre[2] * d[2]) * inv_d2;
+            let pim = (fim[0] * d[0] + fim[1] * d[1] + fim[2] * d[2]) * inv_d2;
             for i in 0..3 {
-                ure[i][l] = (fre[i][l] - pre * d[i]) * ca;
-                uim[i][l] = (fim[i][l] - pim * d[i]) * ca;
+                ure[i] = (fre[i] - pre * d[i]) * ca;
+                uim[i] = (fim[i] - pim * d[i]) * ca;
             }
         }
-    }
-    if let Some((pairs, amp)) = pass.noise {
-        let (key, base) = pairs.key_base();
-        let mut q = [0u64; L];
-        let mut sign = [1.0; L];
-        let col = base.wrapping_add((2 * cc.src_column * n3) as u64);
-        for l in 0..L {
+        if NOISY {
+            let s2 = (0.5 * r).sqrt();
+            let (sc1, sc2) = (s2 * dd.sqrt(), s2);
             let k = k0 + l;
             let minus = if k == 0 { 0 } else { n3.wrapping_sub(k) };
-            let (at, conj) = match cc.src {
-                Source::Own => (k, false),
-                Source::Partner(_) => (minus, true),
-                Source::SelfPaired => (k.min(minus), k > minus),
+            let at = if own {
+                k
+            } else if partner {
+                minus
+            } else {
+                k.min(minus)
             };
-            q[l] = col.wrapping_add(at as u64);
-            sign[l] = if conj { -1.0 } else { 1.0 };
-        }
-        let (g1re, g1im) = box_muller::<L>(key, q);
-        let (g2re, g2im) = box_muller::<L>(key, q.map(|q| q.wrapping_add(n3 as u64)));
-        for l in 0..L {
-            let d = [d0, d1, dz[l]];
-            let mm = [m[0][l], m[1][l], m[2][l]];
+            let conj = !own && (partner || k > minus);
+            let sign = if conj { -1.0 } else { 1.0 };
+            let q = col.wrapping_add(at as u64);
+            let (g1re, g1im) = box_muller_pair(key, q);
+            let (g2re, g2im) = box_muller_pair(key, q.wrapping_add(n3 as u64));
             let c = [
-                mm[2] * d[1] - mm[1] * d[2],
-                mm[0] * d[2] - mm[2] * d[0],
-                mm[1] * d[0] - mm[0] * d[1],
+                m[2] * d[1] - m[1] * d[2],
+                m[0] * d[2] - m[2] * d[0],
+                m[1] * d[0] - m[0] * d[1],
             ];
             // e = d x c = d x (d x e_axis) = (d . e_axis) d - |d|^2 e_axis
-            let e = [0, 1, 2].map(|i| das[l] * d[i] - dd[l] * mm[i]);
-            let (s1, s2) = (amp * sc1[l], amp * sc2[l]);
-            let (h1re, h1im) = (s1 * (sign[l] * g1re[l]), s1 * g1im[l]);
-            let (h2re, h2im) = (s2 * g2re[l], s2 * (sign[l] * g2im[l]));
+            let e = [
+                da * d[0] - dd * m[0],
+                da * d[1] - dd * m[1],
+                da * d[2] - dd * m[2],
+            ];
+            let (s1, s2) = (amp * sc1, amp * sc2);
+            let (h1re, h1im) = (s1 * (sign * g1re), s1 * g1im);
+            let (h2re, h2im) = (s2 * g2re, s2 * (sign * g2im));
             for i in 0..3 {
-                ure[i][l] += h1re * c[i] + h2re * e[i];
-                uim[i][l] += h1im * c[i] + h2im * e[i];
+                ure[i] += h1re * c[i] + h2re * e[i];
+                uim[i] += h1im * c[i] + h2im * e[i];
             }
         }
+        for i in 0..3 {
+            out[i][2 * l] = ure[i];
+            out[i][2 * l + 1] = uim[i];
+        }
     }
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| {
-            if j % 2 == 0 {
-                ure[i][j / 2]
-            } else {
-                uim[i][j / 2]
-            }
-        })
-    })
+    out
 }
 
 #[cfg(test)]
