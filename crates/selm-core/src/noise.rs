@@ -272,14 +272,34 @@ pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L])
 }
 
 /// One lane of [`box_muller`]: pair `q` of `key`. Branch-free, so that a loop over lanes
-/// that calls it (with whatever else the loop computes) vectorises as a whole.
+/// that calls it (with whatever else the loop computes) vectorises as a whole. Built from
+/// the pieces below, which a caller may also combine itself (the fluid-noise pass shares one
+/// division among the ln of two pairs and its own factors, and folds the radius's square
+/// root into its amplitude's).
 #[inline(always)]
 pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
+    let (a, b) = pair_bits(key, q);
+    let (e, f) = ln_reduce(a);
+    let r = (-2.0 * ln_finish(e, f, 1.0 / (2.0 + f))).sqrt();
+    let (cos, sin) = unit_angle(b);
+    (r * cos, r * sin)
+}
+
+/// The two SplitMix64 outputs of pair `q` of `key`: counters 2q + 1 and 2q + 2.
+#[inline(always)]
+pub fn pair_bits(key: u64, q: u64) -> (u64, u64) {
     let n = q.wrapping_mul(2).wrapping_add(1);
-    let a = fmix(key.wrapping_add(n.wrapping_mul(GAMMA)));
-    let b = fmix(key.wrapping_add(n.wrapping_add(1).wrapping_mul(GAMMA)));
-    // radius: -2 ln u1 with u1 = 2^e m, m in [sqrt(1/2), sqrt(2)), ln m = 2 atanh(s),
-    // s = (m - 1)/(m + 1), |s| <= 0.1716
+    (
+        fmix(key.wrapping_add(n.wrapping_mul(GAMMA))),
+        fmix(key.wrapping_add(n.wrapping_add(1).wrapping_mul(GAMMA))),
+    )
+}
+
+/// u1 = 2 - [1, 2) in (0, 1] from the top 52 bits of `a`, split as u1 = 2^e (1 + f) with
+/// 1 + f in [sqrt(1/2), sqrt(2)): returns (e, f). (52 random bits bound the radius
+/// sqrt(-2 ln u1) by sqrt(104 ln 2) = 8.5.)
+#[inline(always)]
+pub fn ln_reduce(a: u64) -> (f64, f64) {
     let u1 = 2.0 - f64::from_bits((a >> 12) | ONE_BITS);
     let bits = u1.to_bits();
     // the biased exponent as a float, exactly (2^52 + E, minus 2^52)
@@ -288,8 +308,14 @@ pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
     let big = m > std::f64::consts::SQRT_2;
     let m = if big { 0.5 * m } else { m };
     let e = ef - 1023.0 + if big { 1.0 } else { 0.0 };
-    let f = m - 1.0;
-    let s = f / (2.0 + f);
+    (e, m - 1.0)
+}
+
+/// ln u1 from [`ln_reduce`]'s (e, f) and `inv` = 1/(2 + f): ln(1 + f) = 2 atanh(s) with
+/// s = f/(2 + f), |s| <= 0.1716, by fdlibm's minimax series.
+#[inline(always)]
+pub fn ln_finish(e: f64, f: f64, inv: f64) -> f64 {
+    let s = f * inv;
     let z = s * s;
     let mut p = LN_SERIES[6];
     for c in [
@@ -303,10 +329,14 @@ pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
         p = p.mul_add(z, c);
     }
     let ln_m = s.mul_add(p * z, 2.0 * s);
-    let ln_u = e * std::f64::consts::LN_2 + ln_m;
-    let r = (-2.0 * ln_u).sqrt();
-    // angle: t = 2 pi u2 = (j + x) pi/2 with j = round(4 u2), |x| <= 1/2; sin and cos of
-    // phi = x pi/2 (|phi| <= pi/4), then the quadrant j mod 4 by a swap and sign bits
+    e * std::f64::consts::LN_2 + ln_m
+}
+
+/// (cos t, sin t) for t = 2 pi u2, u2 in [0, 1) from the top 52 bits of `b`: t = (j + x) pi/2
+/// with j = round(4 u2), |x| <= 1/2; sin and cos of phi = x pi/2 (|phi| <= pi/4) by fdlibm's
+/// kernels, then the quadrant j mod 4 by a swap and sign bits.
+#[inline(always)]
+pub fn unit_angle(b: u64) -> (f64, f64) {
     let w = 4.0 * (f64::from_bits((b >> 12) | ONE_BITS) - 1.0);
     const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 2^52: adding it rounds to an integer
     let k = w + ROUND;
@@ -342,10 +372,7 @@ pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
     let xs = (cb & swap) | (sb & !swap);
     let sign_c = ((j ^ (j >> 1)) & 1) << 63;
     let sign_s = (j >> 1) << 63;
-    (
-        r * f64::from_bits(xc ^ sign_c),
-        r * f64::from_bits(xs ^ sign_s),
-    )
+    (f64::from_bits(xc ^ sign_c), f64::from_bits(xs ^ sign_s))
 }
 
 /// Right edge of the base layer and the area of every layer of the 256-layer normal

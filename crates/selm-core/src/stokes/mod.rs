@@ -104,6 +104,10 @@ pub struct Stokes {
     /// cached table of them would cost a read of 64 bytes per mode, more than the lanes
     /// take to compute them.
     axes: [AxisTable; 3],
+    /// Axis 3's tables as the pass's lanes read them: sin / dx and mu 4 sin^2(theta/2) / dx^2
+    /// (padded as the tables are).
+    sin3_dx: Vec<f64>,
+    mu_fsh3_dx2: Vec<f64>,
 }
 
 /// What the fused pass needs of one mode at the current strain (no sqrt or division left).
@@ -212,14 +216,19 @@ impl ModeFactors {
 impl Stokes {
     pub fn new(grid: Grid, viscosity: f64) -> Self {
         let nh = grid.n1_half();
+        let axes = [
+            AxisTable::new(grid.n[0], nh),
+            AxisTable::new(grid.n[1], grid.n[1]),
+            AxisTable::new(grid.n[2], grid.n[2]),
+        ];
+        let inv_dx = 1.0 / grid.dx;
+        let mu_dx2 = viscosity * inv_dx * inv_dx;
         Stokes {
             grid,
             viscosity,
-            axes: [
-                AxisTable::new(grid.n[0], nh),
-                AxisTable::new(grid.n[1], grid.n[1]),
-                AxisTable::new(grid.n[2], grid.n[2]),
-            ],
+            sin3_dx: axes[2].sin.iter().map(|s| s * inv_dx).collect(),
+            mu_fsh3_dx2: axes[2].four_sin2_half.iter().map(|v| mu_dx2 * v).collect(),
+            axes,
         }
     }
 

@@ -19,7 +19,7 @@
 
 use super::Stokes;
 use crate::mesh::Grid;
-use crate::noise::{box_muller_pair, NormalPairs};
+use crate::noise::{ln_finish, ln_reduce, pair_bits, unit_angle, NormalPairs};
 use rustfft::num_complex::Complex64;
 
 /// Modes per vector group.
@@ -154,17 +154,24 @@ crate::simd::multiversion! {
     }
 }
 
-/// What is fixed along one column.
+/// What is fixed along one column (d and mu lam scaled by the mesh spacing already).
 struct Column {
     src: Source,
     /// The column whose pairs this one reads (itself, or its partner).
     src_column: usize,
-    /// d0, d1 (the k1 and k2 components of d) and the parts of lam and d3 from k1 and k2.
+    /// d0, d1: the k1 and k2 components of d; d01 = d0^2 + d1^2.
     d0: f64,
     d1: f64,
+    d01: f64,
+    /// d3 = sin3 / dx - s_s1 and mu lam = mu_lam12 + mu fsh3 / dx^2 - mu_cross sin3 / dx.
     s_s1: f64,
-    two_s_s1: f64,
-    lam12: f64,
+    mu_lam12: f64,
+    mu_cross: f64,
+    /// The one of the axes 0, 1 with the smaller |d_i| (ties to 0) and that |d_i|: a mode
+    /// leaves this axis out of its noise basis unless |d3| is smaller still.
+    axis01: [f64; 3],
+    a01: f64,
+    d_axis01: f64,
 }
 
 #[inline(always)]
@@ -176,19 +183,30 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     let [a1, a2, _] = &st.axes;
     let s = pass.strain;
     let inv_dx = 1.0 / grid.dx;
+    let mu_dx2 = st.viscosity * inv_dx * inv_dx;
     let s1 = a1.sin[k1];
     let src = column_source(&grid, c);
+    let (d0, d1) = (s1 * inv_dx, a2.sin[k2] * inv_dx);
+    let first = d0.abs() <= d1.abs();
     let cc = Column {
         src,
         src_column: match src {
             Source::Partner(p) => p,
             _ => c,
         },
-        d0: s1 * inv_dx,
-        d1: a2.sin[k2] * inv_dx,
-        s_s1: s * s1,
-        two_s_s1: 2.0 * s * s1,
-        lam12: (1.0 + s * s) * a1.four_sin2_half[k1] + a2.four_sin2_half[k2],
+        d0,
+        d1,
+        d01: d0 * d0 + d1 * d1,
+        s_s1: s * s1 * inv_dx,
+        mu_lam12: mu_dx2 * ((1.0 + s * s) * a1.four_sin2_half[k1] + a2.four_sin2_half[k2]),
+        mu_cross: 2.0 * st.viscosity * s * s1 * inv_dx,
+        axis01: if first {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        },
+        a01: if first { d0.abs() } else { d1.abs() },
+        d_axis01: if first { d0 } else { d1 },
     };
     let [x, y, z] = col;
     // the forces at the self-conjugate modes (only in columns paired with themselves),
@@ -290,6 +308,11 @@ fn groups<const FORCED: bool, const NOISY: bool>(
 /// see padded tables and zero forces; they are computed and not stored. One loop over the
 /// lanes holds all of a mode's arithmetic (factors, projection, Box-Muller, noise basis),
 /// so that it vectorises as a whole and the intermediates stay in registers.
+///
+/// Per mode, with A = mu lam c2 |d|^2 (c2 = |c|^2, c = d x e_axis): one division gives
+/// 1/A and, where there is noise, the 1/(2 + f) of both pairs' ln (1/(A t1 t2) times the
+/// other two); the Box-Muller radius sqrt(-2 ln u) and the basis scale sqrt(1/(2 mu lam c2))
+/// (or with |d|^2) come from one square root, sqrt(-amp^2 ln u / (mu lam c2)).
 #[inline(always)]
 fn lanes<const FORCED: bool, const NOISY: bool>(
     st: &Stokes,
@@ -299,60 +322,38 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
     f: [&[f64; 2 * L]; 3],
 ) -> [[f64; 2 * L]; 3] {
     let n3 = st.grid.n[2];
-    let a3 = &st.axes[2];
-    let inv_dx = 1.0 / st.grid.dx;
-    let mu = st.viscosity;
-    let sin3: &[f64; L] = a3.sin[k0..k0 + L].try_into().expect("padded table");
-    let fsh3: &[f64; L] = a3.four_sin2_half[k0..k0 + L]
-        .try_into()
-        .expect("padded table");
+    let sin3: &[f64; L] = st.sin3_dx[k0..k0 + L].try_into().expect("padded table");
+    let mu_fsh3: &[f64; L] = st.mu_fsh3_dx2[k0..k0 + L].try_into().expect("padded table");
     let (d0, d1) = (cc.d0, cc.d1);
-    let (key, col, amp) = match pass.noise {
+    let (key, col, amp2) = match pass.noise {
         Some((pairs, amp)) => {
             let (key, base) = pairs.key_base();
-            (key, base.wrapping_add((2 * cc.src_column * n3) as u64), amp)
+            (
+                key,
+                base.wrapping_add((2 * cc.src_column * n3) as u64),
+                amp * amp,
+            )
         }
         None => (0, 0, 0.0),
     };
     let (own, partner) = (cc.src == Source::Own, matches!(cc.src, Source::Partner(_)));
     let mut out = [[0.0; 2 * L]; 3];
     for l in 0..L {
-        let dz = (sin3[l] - cc.s_s1) * inv_dx;
-        let lam = (cc.lam12 + fsh3[l] - cc.two_s_s1 * sin3[l]) * inv_dx * inv_dx;
+        let dz = sin3[l] - cc.s_s1;
+        let mu_lam = (-cc.mu_cross).mul_add(sin3[l], cc.mu_lam12 + mu_fsh3[l]);
         let d = [d0, d1, dz];
-        // ModeFactors::new_nonzero (the self-conjugate modes are redone after)
-        let ad = [d[0].abs(), d[1].abs(), d[2].abs()];
-        let not0 = !((ad[0] <= ad[1]) & (ad[0] <= ad[2]));
-        let axis = (not0 as u8) * (1 + (ad[1] > ad[2]) as u8);
-        let m = [
-            (axis == 0) as u8 as f64,
-            (axis == 1) as u8 as f64,
-            (axis == 2) as u8 as f64,
-        ];
-        // d . e_axis and |d|^2, for the second basis vector of the noise
-        let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
-        let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let c2 = dd - da * da;
-        let mu_lam = mu * lam;
-        let r = 1.0 / (mu_lam * c2 * dd);
-        let inv_d2 = r * mu_lam * c2;
-        let inv_mu_lam = r * c2 * dd;
+        let dd = dz.mul_add(dz, cc.d01);
+        // the axis of the smallest |d_i| (ties to the lower index) is left out of c
+        let z = cc.a01 > dz.abs();
+        let m = if z { [0.0, 0.0, 1.0] } else { cc.axis01 };
+        let da = if z { dz } else { cc.d_axis01 };
+        // c2 >= 2 |d|^2 / 3 > 0, and mu lam > 0 wherever d != 0 (the self-conjugate modes,
+        // d = 0, are redone after)
+        let c2 = (-da).mul_add(da, dd);
+        let big = mu_lam * c2 * dd;
         let mut ure = [0.0; 3];
         let mut uim = [0.0; 3];
-        if FORCED {
-            let fre = [f[0][2 * l], f[1][2 * l], f[2][2 * l]];
-            let fim = [f[0][2 * l + 1], f[1][2 * l + 1], f[2][2 * l + 1]];
-            let ca = pass.a * inv_mu_lam;
-            let pre = (fre[0] * d[0] + fre[1] * d[1] + fre[2] * d[2]) * inv_d2;
-            let pim = (fim[0] * d[0] + fim[1] * d[1] + fim[2] * d[2]) * inv_d2;
-            for i in 0..3 {
-                ure[i] = (fre[i] - pre * d[i]) * ca;
-                uim[i] = (fim[i] - pim * d[i]) * ca;
-            }
-        }
-        if NOISY {
-            let s2 = (0.5 * r).sqrt();
-            let (sc1, sc2) = (s2 * dd.sqrt(), s2);
+        let (inv_big, noise) = if NOISY {
             let k = k0 + l;
             let minus = if k == 0 { 0 } else { n3.wrapping_sub(k) };
             let at = if own {
@@ -363,10 +364,46 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
                 k.min(minus)
             };
             let conj = !own && (partner || k > minus);
-            let sign = if conj { -1.0 } else { 1.0 };
             let q = col.wrapping_add(at as u64);
-            let (g1re, g1im) = box_muller_pair(key, q);
-            let (g2re, g2im) = box_muller_pair(key, q.wrapping_add(n3 as u64));
+            let (a1, b1) = pair_bits(key, q);
+            let (a2, b2) = pair_bits(key, q.wrapping_add(n3 as u64));
+            let (e1, f1) = ln_reduce(a1);
+            let (e2, f2) = ln_reduce(a2);
+            let (t1, t2) = (2.0 + f1, 2.0 + f2);
+            let t12 = t1 * t2;
+            let w = 1.0 / (big * t12);
+            let wb = w * big;
+            let ln1 = ln_finish(e1, f1, wb * t2);
+            let ln2 = ln_finish(e2, f2, wb * t1);
+            (w * t12, Some((conj, ln1, ln2, b1, b2)))
+        } else {
+            (1.0 / big, None)
+        };
+        if FORCED {
+            let fre = [f[0][2 * l], f[1][2 * l], f[2][2 * l]];
+            let fim = [f[0][2 * l + 1], f[1][2 * l + 1], f[2][2 * l + 1]];
+            // a/(mu lam) and 1/|d|^2
+            let ca = pass.a * (inv_big * c2 * dd);
+            let inv_d2 = inv_big * mu_lam * c2;
+            let pre = (fre[0] * d[0] + fre[1] * d[1] + fre[2] * d[2]) * inv_d2;
+            let pim = (fim[0] * d[0] + fim[1] * d[1] + fim[2] * d[2]) * inv_d2;
+            for i in 0..3 {
+                ure[i] = (fre[i] - pre * d[i]) * ca;
+                uim[i] = (fim[i] - pim * d[i]) * ca;
+            }
+        }
+        if let Some((conj, ln1, ln2, b1, b2)) = noise {
+            // g1 c / |c| + g2 e / |e| with e = d x c, |e| = |d| |c|, scaled by
+            // amp / sqrt(2 mu lam): c's scale sqrt(-amp^2 ln u1 / (mu lam c2)), e's the same
+            // over |d|^2
+            let s = -amp2 * inv_big;
+            let h1 = (s * dd * ln1).sqrt();
+            let h2 = (s * ln2).sqrt();
+            let (cos1, sin1) = unit_angle(b1);
+            let (cos2, sin2) = unit_angle(b2);
+            let sign = if conj { -1.0 } else { 1.0 };
+            let (h1re, h1im) = (h1 * (sign * cos1), h1 * sin1);
+            let (h2re, h2im) = (h2 * cos2, h2 * (sign * sin2));
             let c = [
                 m[2] * d[1] - m[1] * d[2],
                 m[0] * d[2] - m[2] * d[0],
@@ -378,12 +415,9 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
                 da * d[1] - dd * m[1],
                 da * d[2] - dd * m[2],
             ];
-            let (s1, s2) = (amp * sc1, amp * sc2);
-            let (h1re, h1im) = (s1 * (sign * g1re), s1 * g1im);
-            let (h2re, h2im) = (s2 * g2re, s2 * (sign * g2im));
             for i in 0..3 {
-                ure[i] += h1re * c[i] + h2re * e[i];
-                uim[i] += h1im * c[i] + h2im * e[i];
+                ure[i] += h1re.mul_add(c[i], h2re * e[i]);
+                uim[i] += h1im.mul_add(c[i], h2im * e[i]);
             }
         }
         for i in 0..3 {
@@ -448,9 +482,12 @@ mod tests {
     }
 
     /// Every lane of the pass (full groups and tails, every pairing, strains 0 and 0.37,
-    /// forces and noise, each instruction set) equals the scalar statement bit for bit; the
-    /// noise is Hermitian (xi(-n) = conj xi(n) exactly for every pair of stored modes) and
-    /// real at the self-conjugate modes.
+    /// forces and noise) gives the same bits from each instruction set, and equals the
+    /// scalar statement to round-off: relative to the size of the mode's forced and noise
+    /// terms, 1e-13 (the lanes share one division among their factors and the ln of two
+    /// pairs, and take one square root for radius and scale, a few ulps from the scalar
+    /// statement's operations). The noise is Hermitian (xi(-n) = conj xi(n) exactly for
+    /// every pair of stored modes) and real at the self-conjugate modes.
     #[test]
     fn lanes_equal_the_scalar_pass_and_the_noise_is_hermitian() {
         for n in [[8, 6, 12], [5, 7, 9], [6, 4, 19]] {
@@ -470,30 +507,56 @@ mod tests {
                 });
                 let pass = st.pass(strain, 0.6, forced, draw);
                 let input = spectra(&grid, 1);
-                for isa in [
+                let outs = [
                     crate::simd::Isa::Avx512,
                     crate::simd::Isa::Avx2,
                     crate::simd::Isa::Baseline,
-                ] {
+                ]
+                .map(|isa| {
                     crate::simd::force_isa(Some(isa));
                     let mut out = input.clone();
                     st.solve_fused(&mut out, strain, 0.6, forced, draw);
                     crate::simd::force_isa(None);
-                    for k3 in 0..n[2] {
-                        for k2 in 0..n[1] {
-                            for k1 in 0..nh {
-                                let i = k1 + nh * (k2 + n[1] * k3);
-                                let f = [input[0][i], input[1][i], input[2][i]];
-                                let want = reference(&st, &pass, [k1, k2, k3], f);
-                                for c in 0..3 {
-                                    assert_eq!(
-                                        (out[c][i].re.to_bits(), out[c][i].im.to_bits()),
-                                        (want[c].re.to_bits(), want[c].im.to_bits()),
-                                        "{n:?} {isa:?} s={strain} k=({k1},{k2},{k3}) c={c}: {} vs {}",
-                                        out[c][i],
-                                        want[c]
-                                    );
+                    out
+                });
+                let bits = |v: &[Vec<Complex64>; 3]| {
+                    v.iter()
+                        .flatten()
+                        .flat_map(|z| [z.re.to_bits(), z.im.to_bits()])
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&outs[0]), bits(&outs[1]), "{n:?} AVX2");
+                assert_eq!(bits(&outs[0]), bits(&outs[2]), "{n:?} baseline");
+                let out = &outs[0];
+                for k3 in 0..n[2] {
+                    for k2 in 0..n[1] {
+                        for k1 in 0..nh {
+                            let k = [k1, k2, k3];
+                            let i = k1 + nh * (k2 + n[1] * k3);
+                            let f = [input[0][i], input[1][i], input[2][i]];
+                            let want = reference(&st, &pass, k, f);
+                            let mf = ModeFactors::new(st.symbol(k, strain), st.viscosity());
+                            let fnorm = f.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+                            let gnorm = match pass.noise {
+                                Some((pairs, amp)) => {
+                                    let g = mode_normals(&grid, &pairs, k);
+                                    amp * g.iter().map(|v| v * v).sum::<f64>().sqrt()
                                 }
+                                None => 0.0,
+                            };
+                            let size = if forced {
+                                0.6 * fnorm * mf.inv_mu_lam
+                            } else {
+                                0.0
+                            } + gnorm * mf.inv_mu_lam.sqrt();
+                            for c in 0..3 {
+                                let err = (out[c][i] - want[c]).norm();
+                                assert!(
+                                    err <= 1e-13 * size,
+                                    "{n:?} s={strain} k=({k1},{k2},{k3}) c={c}: {} vs {} ({err:e} of {size:e})",
+                                    out[c][i],
+                                    want[c]
+                                );
                             }
                         }
                     }
