@@ -6,7 +6,12 @@
 //!
 //! Spreading runs in parallel over slabs of m3 planes; every task visits the particles in
 //! order and adds only into its own slab, so each node sums its contributions in particle
-//! order whatever the thread count (no races, bit-identical results).
+//! order whatever the thread count (no races, bit-identical results). Where the particles
+//! are few against the mesh rows, [`Coupling::update`] also sorts their stencils' rows
+//! (m2, m3) into a row index, and [`Coupling::spread_row`] builds one mesh row of the force
+//! density at a time (in the same particle order, so with the same bits): the FFT then
+//! takes each row from cache as it transforms it, and the three force fields are neither
+//! zeroed nor written (see [`crate::mesh::Fft3::forward_axes12_rows`]).
 
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
@@ -21,10 +26,33 @@ struct Stencil {
     w: [[f64; 4]; 3],
 }
 
+/// One particle's part of one mesh row: the row's stencil indices k2, k3.
+#[derive(Clone, Copy, Debug, Default)]
+struct RowEntry {
+    particle: u32,
+    k2: u8,
+    k3: u8,
+}
+
+/// The stencil rows of all particles, by mesh row m2 + N2 m3: `entries[start[r]..start[r+1]]`
+/// in particle order (and k3, k2 order within a particle, as [`Coupling::spread`] visits
+/// them). Built only while the particles are few enough (see [`Coupling::rows_indexed`]).
+#[derive(Debug, Default)]
+struct RowIndex {
+    valid: bool,
+    start: Vec<u32>,
+    entries: Vec<RowEntry>,
+}
+
+/// Row-by-row spreading pays for its sort when a row holds few stencil rows: up to this
+/// many per mesh row on average (16 per particle).
+const ROW_INDEX_FILL: usize = 4;
+
 /// Spreading and interpolation for a set of particles with kernel `K`.
 pub struct Coupling<K: Kernel> {
     grid: Grid,
     stencils: Vec<Stencil>,
+    rows: RowIndex,
     _kernel: PhantomData<K>,
 }
 
@@ -39,6 +67,7 @@ impl<K: Kernel> Coupling<K> {
         Coupling {
             grid,
             stencils: Vec::new(),
+            rows: RowIndex::default(),
             _kernel: PhantomData,
         }
     }
@@ -66,6 +95,89 @@ impl<K: Kernel> Coupling<K> {
                     }
                 }
             });
+        self.index_rows();
+    }
+
+    /// Sorts the stencils' rows by mesh row (a stable counting sort, in particle order), if
+    /// the particles are few enough; allocates only when the counts grow.
+    fn index_rows(&mut self) {
+        let [_, n2, n3] = self.grid.n;
+        let rows = n2 * n3;
+        let ix = &mut self.rows;
+        ix.valid = 16 * self.stencils.len() <= ROW_INDEX_FILL * rows
+            && self.stencils.len() <= u32::MAX as usize;
+        if !ix.valid {
+            return;
+        }
+        ix.start.clear();
+        ix.start.resize(rows + 1, 0);
+        let row_of = |st: &Stencil, k2: usize, k3: usize| st.idx[1][k2] + n2 * st.idx[2][k3];
+        for st in &self.stencils {
+            for k3 in 0..4 {
+                for k2 in 0..4 {
+                    ix.start[row_of(st, k2, k3) + 1] += 1;
+                }
+            }
+        }
+        for r in 0..rows {
+            ix.start[r + 1] += ix.start[r];
+        }
+        ix.entries.clear();
+        ix.entries
+            .resize(16 * self.stencils.len(), RowEntry::default());
+        // fill from the row starts, bumping a cursor per row (start[r] itself, restored
+        // after by shifting the ends back)
+        for (p, st) in self.stencils.iter().enumerate() {
+            for k3 in 0..4 {
+                for k2 in 0..4 {
+                    let r = row_of(st, k2, k3);
+                    ix.entries[ix.start[r] as usize] = RowEntry {
+                        particle: p as u32,
+                        k2: k2 as u8,
+                        k3: k3 as u8,
+                    };
+                    ix.start[r] += 1;
+                }
+            }
+        }
+        for r in (1..=rows).rev() {
+            ix.start[r] = ix.start[r - 1];
+        }
+        ix.start[0] = 0;
+    }
+
+    /// Whether [`Coupling::spread_row`] may be used (the rows are indexed).
+    pub fn rows_indexed(&self) -> bool {
+        self.rows.valid
+    }
+
+    /// Mesh row r = m2 + N2 m3 of f = Lambda F into `out` (three rows of N1, overwritten);
+    /// false (and `out` zero) where no stencil reaches the row. The same sums in the same
+    /// order as [`Coupling::spread`], so the same bits. Needs [`Coupling::rows_indexed`].
+    pub fn spread_row(&self, forces: &[Vec3], r: usize, out: [&mut [f64]; 3]) -> bool {
+        assert!(self.rows.valid, "spread_row needs the row index");
+        assert_eq!(forces.len(), self.stencils.len());
+        let inv_vol = 1.0 / self.grid.cell_volume();
+        let [gx, gy, gz] = out;
+        gx.fill(0.0);
+        gy.fill(0.0);
+        gz.fill(0.0);
+        let range = self.rows.start[r] as usize..self.rows.start[r + 1] as usize;
+        let any = !range.is_empty();
+        for e in &self.rows.entries[range] {
+            let st = &self.stencils[e.particle as usize];
+            let f = forces[e.particle as usize];
+            let w3 = st.w[2][e.k3 as usize] * inv_vol;
+            let w23 = w3 * st.w[1][e.k2 as usize];
+            for k1 in 0..4 {
+                let w = w23 * st.w[0][k1];
+                let i = st.idx[0][k1];
+                gx[i] += w * f[0];
+                gy[i] += w * f[1];
+                gz[i] += w * f[2];
+            }
+        }
+        any
     }
 
     pub fn len(&self) -> usize {
@@ -143,5 +255,74 @@ impl<K: Kernel> Coupling<K> {
                 }
                 *o = acc;
             });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::Peskin4;
+    use crate::mesh::Fft3;
+    use rustfft::num_complex::Complex64;
+
+    fn particles(m: usize, l: [f64; 3]) -> (Vec<Vec3>, Vec<Vec3>) {
+        let h = |i: usize, a: usize| ((i * 7919 + a * 104_729) % 1009) as f64 / 1009.0;
+        let x = (0..m)
+            .map(|i| [h(i, 0) * l[0], h(i, 1) * l[1], h(i, 2) * l[2]])
+            .collect();
+        let f = (0..m)
+            .map(|i| [h(i, 3) - 0.5, h(i, 4) - 0.5, h(i, 5) - 0.5])
+            .collect();
+        (x, f)
+    }
+
+    /// Row-by-row spreading gives the field spreading's bits at every node (meshes down to
+    /// 4 nodes an axis, where a stencil covers a whole axis, and sheared cells), and the
+    /// FFT fed by rows gives the spectra of the FFT of the spread fields.
+    #[test]
+    fn rows_spread_as_the_fields_do() {
+        for (n, m, strain) in [
+            ([8, 6, 10], 5, 0.0),
+            ([4, 5, 4], 3, 0.3),
+            ([7, 9, 6], 12, -0.4),
+        ] {
+            let grid = Grid::new(n, 1.3);
+            let cell = Cell::new(grid.lengths(), strain);
+            let (x, f) = particles(m, grid.lengths());
+            let mut c = Coupling::<Peskin4>::new(grid);
+            c.update(&x, &cell);
+            assert!(c.rows_indexed(), "{n:?}");
+            let mut field: [Vec<f64>; 3] = std::array::from_fn(|_| vec![1.0; grid.len()]);
+            c.spread(&f, &mut field);
+            let mut touched = 0;
+            for r in 0..n[1] * n[2] {
+                let mut rows = [vec![7.0; n[0]], vec![7.0; n[0]], vec![7.0; n[0]]];
+                let [rx, ry, rz] = &mut rows;
+                let any = c.spread_row(&f, r, [rx, ry, rz]);
+                touched += any as usize;
+                for a in 0..3 {
+                    let want = &field[a][r * n[0]..(r + 1) * n[0]];
+                    assert!(any || want.iter().all(|&v| v == 0.0), "{n:?} row {r}");
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&rows[a]), bits(want), "{n:?} row {r} component {a}");
+                }
+            }
+            assert!(touched > 0 && touched <= 16 * m, "{n:?}: {touched}");
+            let fft = Fft3::new(grid);
+            let z = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+            let mut dense = [z.clone(), z.clone(), z.clone()];
+            for (r, s) in field.iter_mut().zip(dense.iter_mut()) {
+                fft.forward_axes12(r, s);
+            }
+            let mut by_rows = [z.clone(), z.clone(), z];
+            fft.forward_axes12_rows(&mut by_rows, &|r, rows| c.spread_row(&f, r, rows));
+            assert_eq!(by_rows, dense, "{n:?}");
+        }
+        // too many particles for the index: the field spreading alone
+        let grid = Grid::new([4, 4, 4], 1.0);
+        let (x, _) = particles(17, grid.lengths());
+        let mut c = Coupling::<Peskin4>::new(grid);
+        c.update(&x, &Cell::new(grid.lengths(), 0.0));
+        assert!(!c.rows_indexed());
     }
 }

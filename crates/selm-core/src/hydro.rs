@@ -56,17 +56,29 @@ impl Mesh {
         timers: &mut StageTimers,
     ) {
         timers.time(Stage::Spread, || self.coupling.update(positions, cell));
-        if let Some(f) = forces {
-            timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
+        let Some(f) = forces else { return };
+        if self.coupling.rows_indexed() {
+            // few particles: each row of the force density is spread just before its r2c
+            let (fft, coupling) = (&self.fft, &self.coupling);
             timers.time(Stage::FftForward, || {
-                for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
-                    match axes {
-                        Axes::Planes => self.fft.forward_axes12(r, s),
-                        Axes::All => self.fft.forward(r, s),
+                fft.forward_axes12_rows(&mut self.spec, &|r, rows| coupling.spread_row(f, r, rows));
+                if let Axes::All = axes {
+                    for s in self.spec.iter_mut() {
+                        fft.forward_axis3(s);
                     }
                 }
             });
+            return;
         }
+        timers.time(Stage::Spread, || self.coupling.spread(f, &mut self.real));
+        timers.time(Stage::FftForward, || {
+            for (r, s) in self.real.iter_mut().zip(self.spec.iter_mut()) {
+                match axes {
+                    Axes::Planes => self.fft.forward_axes12(r, s),
+                    Axes::All => self.fft.forward(r, s),
+                }
+            }
+        });
     }
 
     /// Inverse transform of `spec` (along axes 2 and 1 only with `Axes::Planes`) and

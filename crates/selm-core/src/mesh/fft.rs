@@ -20,8 +20,13 @@ pub type ColumnOp<'a> = dyn Fn(usize, usize, [&mut [Complex64]; 3]) + Sync + 'a;
 /// Columns gathered per block on the strided axes (8 complex = 128 bytes per row).
 const BLOCK: usize = 8;
 
+/// What builds mesh row r = m2 + N2 m3 of three real fields for
+/// [`Fft3::forward_axes12_rows`]: `(r, [x, y, z] rows of N1)`, false if the rows are zero.
+pub type RowSource<'a> = dyn Fn(usize, [&mut [f64]; 3]) -> bool + Sync + 'a;
+
 thread_local! {
     static SCRATCH: RefCell<Vec<Complex64>> = const { RefCell::new(Vec::new()) };
+    static ROWS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 /// Runs `f` with this thread's scratch of at least `len` values; the buffer grows once and is
@@ -123,6 +128,59 @@ impl Fft3 {
                 })
             });
         self.axis2(spectrum, &*self.forward_23[0]);
+    }
+
+    /// The forward transform along axes 1 and 2 of three real fields given row by row by
+    /// `rows` (built in cache just before each row's r2c, never stored as fields): the
+    /// spectra of [`Fft3::forward_axes12`] of those fields. Rows reported zero are not
+    /// transformed (their spectra are zero).
+    pub fn forward_axes12_rows(&self, spec: &mut [Vec<Complex64>; 3], rows: &RowSource) {
+        let [n1, _, _] = self.grid.n;
+        let nh = self.grid.n1_half();
+        for s in spec.iter() {
+            assert_eq!(s.len(), self.grid.spectrum_len());
+        }
+        let len = self.scratch_len;
+        let [sx, sy, sz] = spec;
+        sx.par_chunks_mut(nh)
+            .zip(sy.par_chunks_mut(nh))
+            .zip(sz.par_chunks_mut(nh))
+            .enumerate()
+            .with_min_len(16)
+            .for_each(|(r, ((cx, cy), cz))| {
+                ROWS.with(|b| {
+                    let mut b = b.borrow_mut();
+                    if b.len() < 3 * n1 {
+                        b.resize(3 * n1, 0.0);
+                    }
+                    let (rx, rest) = b[..3 * n1].split_at_mut(n1);
+                    let (ry, rz) = rest.split_at_mut(n1);
+                    if !rows(r, [&mut *rx, &mut *ry, &mut *rz]) {
+                        for c in [&mut *cx, &mut *cy, &mut *cz] {
+                            c.fill(Complex64::new(0.0, 0.0));
+                        }
+                        return;
+                    }
+                    with_scratch(len, |s| {
+                        let need = self.r2c.get_scratch_len();
+                        for (row, c) in [(rx, cx), (ry, cy), (rz, cz)] {
+                            self.r2c
+                                .process_with_scratch(row, c, &mut s[..need])
+                                .expect("r2c buffer sizes are fixed at planning");
+                        }
+                    })
+                })
+            });
+        for s in spec.iter_mut() {
+            self.axis2(s, &*self.forward_23[0]);
+        }
+    }
+
+    /// The forward transform along axis 3 alone (after [`Fft3::forward_axes12`] or
+    /// [`Fft3::forward_axes12_rows`]).
+    pub fn forward_axis3(&self, spectrum: &mut [Complex64]) {
+        assert_eq!(spectrum.len(), self.grid.spectrum_len());
+        self.axis3(spectrum, &*self.forward_23[1]);
     }
 
     /// The inverse transform along axes 2 and 1 only, of a spectrum already transformed back
