@@ -39,6 +39,8 @@ struct RowEntry {
 /// them). Built only while the particles are few enough (see [`Coupling::rows_indexed`]).
 #[derive(Debug, Default)]
 struct RowIndex {
+    /// Off: always spread and interpolate whole fields (tests compare the two ways).
+    disabled: bool,
     valid: bool,
     start: Vec<u32>,
     entries: Vec<RowEntry>,
@@ -104,7 +106,8 @@ impl<K: Kernel> Coupling<K> {
         let [_, n2, n3] = self.grid.n;
         let rows = n2 * n3;
         let ix = &mut self.rows;
-        ix.valid = 16 * self.stencils.len() <= ROW_INDEX_FILL * rows
+        ix.valid = !ix.disabled
+            && 16 * self.stencils.len() <= ROW_INDEX_FILL * rows
             && self.stencils.len() <= u32::MAX as usize;
         if !ix.valid {
             return;
@@ -146,9 +149,21 @@ impl<K: Kernel> Coupling<K> {
         ix.start[0] = 0;
     }
 
+    /// Never index the rows (from the next [`Coupling::update`]): the whole-field path.
+    #[cfg(test)]
+    pub(crate) fn disable_row_index(&mut self) {
+        self.rows.disabled = true;
+    }
+
     /// Whether [`Coupling::spread_row`] may be used (the rows are indexed).
     pub fn rows_indexed(&self) -> bool {
         self.rows.valid
+    }
+
+    /// Whether a stencil reaches mesh row r = m2 + N2 m3 (where the rows are indexed; every
+    /// row otherwise): the rows spreading writes and interpolation reads.
+    pub fn row_reached(&self, r: usize) -> bool {
+        !self.rows.valid || self.rows.start[r] < self.rows.start[r + 1]
     }
 
     /// Mesh row r = m2 + N2 m3 of f = Lambda F into `out` (three rows of N1, overwritten);

@@ -29,6 +29,10 @@ pub struct Mesh {
     coupling: Coupling<Peskin4>,
     real: [Vec<f64>; 3],
     spec: [Vec<Complex64>; 3],
+    /// Whether `real` holds only the rows the stencils reach (Regime II with few
+    /// particles): the others wait, half transformed, in `spec` until
+    /// [`Mesh::complete_field`] (what interpolation does not read is made only if asked for).
+    partial: bool,
 }
 
 impl Mesh {
@@ -41,7 +45,21 @@ impl Mesh {
             coupling: Coupling::new(grid),
             real: std::array::from_fn(|_| vec![0.0; grid.len()]),
             spec: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
+            partial: false,
         }
+    }
+
+    /// Finishes the rows of `real` that the last backward left in `spec`.
+    fn complete_field(&mut self) {
+        if !self.partial {
+            return;
+        }
+        let coupling = &self.coupling;
+        for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
+            self.fft
+                .inverse_axis1_rows(s, r, &|row| !coupling.row_reached(row));
+        }
+        self.partial = false;
     }
 
     /// Stencils at the positions; with forces, spread them and transform into `spec`:
@@ -84,14 +102,20 @@ impl Mesh {
     /// Inverse transform of `spec` (along axes 2 and 1 only with `Axes::Planes`) and
     /// interpolation at the stencils.
     fn backward(&mut self, out: &mut [Vec3], axes: Axes, timers: &mut StageTimers) {
+        // Regime II's field is a by-product: only the rows interpolation reads are made now
+        let partial = matches!(axes, Axes::Planes) && self.coupling.rows_indexed();
+        let coupling = &self.coupling;
         timers.time(Stage::FftInverse, || {
             for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
                 match axes {
-                    Axes::Planes => self.fft.inverse_axes21(s, r),
+                    Axes::Planes => self
+                        .fft
+                        .inverse_axes21_rows(s, r, &|row| coupling.row_reached(row)),
                     Axes::All => self.fft.inverse(s, r),
                 }
             }
         });
+        self.partial = partial;
         timers.time(Stage::Interpolate, || {
             self.coupling.interpolate(&self.real, out)
         });
@@ -178,13 +202,16 @@ impl QuasiSteady {
     /// Re-indexes the field of the last solve after a remap by `shift` images, so that
     /// [`QuasiSteady::field`] stays in the current frame (exact: a permutation).
     pub fn reindex_field(&mut self, frame: &ShearFrame, shift: i64) {
+        self.mesh.complete_field();
         for r in self.mesh.real.iter_mut() {
             frame.reindex_real(self.mesh.grid, r, shift);
         }
     }
 
-    /// The mesh velocity field of the last solve (three components, m1 fastest).
-    pub fn field(&self) -> &[Vec<f64>; 3] {
+    /// The mesh velocity field of the last solve (three components, m1 fastest); finishes
+    /// the rows the solve left for later.
+    pub fn field(&mut self) -> &[Vec<f64>; 3] {
+        self.mesh.complete_field();
         &self.mesh.real
     }
 }
@@ -374,5 +401,61 @@ impl TimeDependent {
             self.mesh.fft.inverse(&mut tmp, o);
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::noise::Streams;
+
+    /// Regime II with the rows indexed (each force row spread into the FFT, only the rows the
+    /// stencils reach transformed back until the field is asked for) gives the whole-field
+    /// path's bits: the interpolated displacements, and the field once completed, with and
+    /// without shear.
+    #[test]
+    fn row_by_row_solves_equal_whole_field_solves() {
+        let grid = Grid::new([10, 8, 12], 1.5);
+        for strain in [0.0, 0.35] {
+            let cell = Cell::new(grid.lengths(), strain);
+            let h = |i: usize, a: usize| ((i * 7919 + a * 104_729) % 1009) as f64 / 1009.0;
+            let l = grid.lengths();
+            let x: Vec<Vec3> = (0..6)
+                .map(|i| [h(i, 0) * l[0], h(i, 1) * l[1], h(i, 2) * l[2]])
+                .collect();
+            let f: Vec<Vec3> = (0..6).map(|i| [h(i, 3) - 0.5, h(i, 4), -h(i, 5)]).collect();
+            let noise = NoiseDraw {
+                streams: Streams::new(5),
+                step: 3,
+                amplitude: 0.2,
+            };
+            let run = |rows: bool| {
+                let mut qs = QuasiSteady::new(grid, 0.9);
+                if !rows {
+                    qs.mesh.coupling.disable_row_index();
+                }
+                let mut v = vec![[0.0; 3]; x.len()];
+                let mut t = StageTimers::default();
+                qs.solve(&x, &cell, Some(&f), 0.7, Some(noise), &mut v, &mut t);
+                assert_eq!(qs.mesh.coupling.rows_indexed(), rows);
+                assert_eq!(qs.mesh.partial, rows);
+                let field = qs.field().clone();
+                (v, field)
+            };
+            let (v_rows, field_rows) = run(true);
+            let (v_whole, field_whole) = run(false);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                v_rows
+                    .concat()
+                    .iter()
+                    .map(|x| x.to_bits())
+                    .collect::<Vec<_>>(),
+                bits(&v_whole.concat())
+            );
+            for a in 0..3 {
+                assert_eq!(bits(&field_rows[a]), bits(&field_whole[a]), "component {a}");
+            }
+        }
     }
 }

@@ -486,8 +486,8 @@ impl Simulation {
     }
     /// The mesh displacement field of the last step (m1 fastest) [nm]; over dt, the mesh
     /// velocity averaged over the step.
-    pub fn mesh_field(&self) -> &[Vec<f64>; 3] {
-        match &self.solver {
+    pub fn mesh_field(&mut self) -> &[Vec<f64>; 3] {
+        match &mut self.solver {
             Hydro::QuasiSteady(qs) => qs.field(),
             Hydro::TimeDependent(td) => td.field(),
         }

@@ -15,13 +15,17 @@ fn peak_rss() -> Option<u64> {
     Some(kb * 1024)
 }
 
-/// Child side: one system of --cells and --particles, 3 steps, then the peak RSS as JSON.
+/// Child side: one system of --cells and --particles, 3 steps and its mesh field, then the
+/// peak RSS as JSON.
 pub fn probe(a: &Args) -> Result<ExitCode> {
     let sys = System::new(a.cells, a.particles.max(2).div_ceil(2) * 2, a.dx, a.dt);
     let mut sim = sys.simulation(sys.params)?;
     for _ in 0..3 {
         sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;
     }
+    // the whole mesh field, as a run that writes it has it (with few particles a step makes
+    // only the rows the stencils reach, and the OS never maps the others' pages)
+    std::hint::black_box(sim.mesh_field());
     let Some(rss) = peak_rss() else {
         bail!("peak memory: /proc/self/status is not available on this system");
     };

@@ -186,16 +186,43 @@ impl Fft3 {
     /// The inverse transform along axes 2 and 1 only, of a spectrum already transformed back
     /// along axis 3 (by [`Fft3::columns`]).
     pub fn inverse_axes21(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
-        let [n1, _, _] = self.grid.n;
-        let nh = self.grid.n1_half();
+        self.inverse_axes21_rows(spectrum, real, &|_| true);
+    }
+
+    /// [`Fft3::inverse_axes21`] for the rows r = m2 + N2 m3 of `real` where `rows(r)`: the
+    /// others keep what they held, and their half-transformed spectra stay in `spectrum`
+    /// for [`Fft3::inverse_axis1_rows`] to finish later.
+    pub fn inverse_axes21_rows(
+        &self,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+        rows: &(dyn Fn(usize) -> bool + Sync),
+    ) {
         assert_eq!(real.len(), self.grid.len());
         assert_eq!(spectrum.len(), self.grid.spectrum_len());
         self.axis2(spectrum, &*self.inverse_23[0]);
+        self.inverse_axis1_rows(spectrum, real, rows);
+    }
+
+    /// The inverse r2c along axis 1 of the rows r where `rows(r)`, of a spectrum transformed
+    /// back along axes 3 and 2 (each row's spectrum is used as scratch).
+    pub fn inverse_axis1_rows(
+        &self,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+        rows: &(dyn Fn(usize) -> bool + Sync),
+    ) {
+        let [n1, _, _] = self.grid.n;
+        let nh = self.grid.n1_half();
         let len = self.scratch_len;
         real.par_chunks_mut(n1)
             .zip(spectrum.par_chunks_mut(nh))
+            .enumerate()
             .with_min_len(16)
-            .for_each(|(r, c)| {
+            .for_each(|(i, (r, c))| {
+                if !rows(i) {
+                    return;
+                }
                 // A Hermitian spectrum makes these real; drop the round-off.
                 c[0].im = 0.0;
                 if n1 % 2 == 0 {

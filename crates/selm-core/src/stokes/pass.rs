@@ -213,9 +213,7 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     // read before the lanes overwrite them
     let held = (cc.src == Source::SelfPaired).then(|| [0, n3 / 2].map(|k3| [x[k3], y[k3], z[k3]]));
     {
-        // the columns as interleaved (re, im) reals: lanes load and store them with
-        // shuffles instead of element by element
-        let xyz = [as_reals(x), as_reals(y), as_reals(z)];
+        let xyz = [&mut *x, &mut *y, &mut *z];
         match (pass.forced, pass.noise.is_some()) {
             (true, true) => groups::<true, true>(st, pass, &cc, xyz),
             (true, false) => groups::<true, false>(st, pass, &cc, xyz),
@@ -255,55 +253,65 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
     }
 }
 
-/// A slice of complex numbers as its interleaved real and imaginary parts.
-#[inline(always)]
-fn as_reals(v: &mut [Complex64]) -> &mut [f64] {
-    // SAFETY: num_complex::Complex<f64> is #[repr(C)] { re, im }: 2 f64, no padding, f64
-    // alignment; the new slice covers exactly the same memory and borrows it mutably.
-    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f64>(), 2 * v.len()) }
-}
-
-/// A column's modes in groups of L lanes, FORCED and NOISY fixed at compile time (the
-/// lanes then hold no branch): whole groups in place, the tail through padded copies.
+/// A column's modes in groups of lanes, FORCED and NOISY fixed at compile time (the lanes
+/// then hold no branch): whole groups of L in place, then at most one of L/2 in place and
+/// one of L/2 through padded copies (a tail of up to L/2 modes costs half a group).
 #[inline(always)]
 fn groups<const FORCED: bool, const NOISY: bool>(
     st: &Stokes,
     pass: &Pass,
     cc: &Column,
-    mut xyz: [&mut [f64]; 3],
+    mut xyz: [&mut [Complex64]; 3],
 ) {
+    const H: usize = L / 2;
     let n3 = st.grid.n[2];
-    let zero = [0.0; 2 * L];
     let mut k3 = 0;
     while k3 + L <= n3 {
-        let r = 2 * k3..2 * (k3 + L);
-        let f: [&[f64; 2 * L]; 3] = if FORCED {
-            std::array::from_fn(|i| xyz[i][r.clone()].try_into().expect("whole group"))
-        } else {
-            [&zero; 3]
-        };
-        let u = lanes::<FORCED, NOISY>(st, pass, cc, k3, f);
-        for (ui, v) in u.iter().zip(xyz.iter_mut()) {
-            v[r.clone()].copy_from_slice(ui);
-        }
+        in_place::<FORCED, NOISY, L>(st, pass, cc, k3, &mut xyz);
         k3 += L;
     }
+    if k3 + H <= n3 {
+        in_place::<FORCED, NOISY, H>(st, pass, cc, k3, &mut xyz);
+        k3 += H;
+    }
     if k3 < n3 {
-        let len = 2 * (n3 - k3);
-        let mut f = [zero; 3];
+        let len = n3 - k3;
+        let zero = Complex64::new(0.0, 0.0);
+        let mut f = [[zero; H]; 3];
         if FORCED {
             for (fi, v) in f.iter_mut().zip(xyz.iter()) {
-                fi[..len].copy_from_slice(&v[2 * k3..2 * k3 + len]);
+                fi[..len].copy_from_slice(&v[k3..]);
             }
         }
-        let u = lanes::<FORCED, NOISY>(st, pass, cc, k3, [&f[0], &f[1], &f[2]]);
+        let u = lanes::<FORCED, NOISY, H>(st, pass, cc, k3, [&f[0], &f[1], &f[2]]);
         for (ui, v) in u.iter().zip(xyz.iter_mut()) {
-            v[2 * k3..2 * k3 + len].copy_from_slice(&ui[..len]);
+            v[k3..].copy_from_slice(&ui[..len]);
         }
     }
 }
 
-/// Modes k3 = k0..k0 + L of a column in lanes: the displacement of each from its forces
+/// One whole group of W modes from k3 = k0, in place.
+#[inline(always)]
+fn in_place<const FORCED: bool, const NOISY: bool, const W: usize>(
+    st: &Stokes,
+    pass: &Pass,
+    cc: &Column,
+    k0: usize,
+    xyz: &mut [&mut [Complex64]; 3],
+) {
+    let zero = [Complex64::new(0.0, 0.0); W];
+    let f: [&[Complex64; W]; 3] = if FORCED {
+        std::array::from_fn(|i| xyz[i][k0..k0 + W].try_into().expect("whole group"))
+    } else {
+        [&zero; 3]
+    };
+    let u = lanes::<FORCED, NOISY, W>(st, pass, cc, k0, f);
+    for (ui, v) in u.iter().zip(xyz.iter_mut()) {
+        v[k0..k0 + W].copy_from_slice(ui);
+    }
+}
+
+/// Modes k3 = k0..k0 + W of a column in lanes: the displacement of each from its forces
 /// `f` (if FORCED) and its noise (if NOISY). Lanes past the column's end (a tail group)
 /// see padded tables and zero forces; they are computed and not stored. One loop over the
 /// lanes holds all of a mode's arithmetic (factors, projection, Box-Muller, noise basis),
@@ -314,16 +322,16 @@ fn groups<const FORCED: bool, const NOISY: bool>(
 /// other two); the Box-Muller radius sqrt(-2 ln u) and the basis scale sqrt(1/(2 mu lam c2))
 /// (or with |d|^2) come from one square root, sqrt(-amp^2 ln u / (mu lam c2)).
 #[inline(always)]
-fn lanes<const FORCED: bool, const NOISY: bool>(
+fn lanes<const FORCED: bool, const NOISY: bool, const W: usize>(
     st: &Stokes,
     pass: &Pass,
     cc: &Column,
     k0: usize,
-    f: [&[f64; 2 * L]; 3],
-) -> [[f64; 2 * L]; 3] {
+    f: [&[Complex64; W]; 3],
+) -> [[Complex64; W]; 3] {
     let n3 = st.grid.n[2];
-    let sin3: &[f64; L] = st.sin3_dx[k0..k0 + L].try_into().expect("padded table");
-    let mu_fsh3: &[f64; L] = st.mu_fsh3_dx2[k0..k0 + L].try_into().expect("padded table");
+    let sin3: &[f64; W] = st.sin3_dx[k0..k0 + W].try_into().expect("padded table");
+    let mu_fsh3: &[f64; W] = st.mu_fsh3_dx2[k0..k0 + W].try_into().expect("padded table");
     let (d0, d1) = (cc.d0, cc.d1);
     let (key, col, amp2) = match pass.noise {
         Some((pairs, amp)) => {
@@ -337,8 +345,8 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
         None => (0, 0, 0.0),
     };
     let (own, partner) = (cc.src == Source::Own, matches!(cc.src, Source::Partner(_)));
-    let mut out = [[0.0; 2 * L]; 3];
-    for l in 0..L {
+    let mut out = [[Complex64::new(0.0, 0.0); W]; 3];
+    for l in 0..W {
         let dz = sin3[l] - cc.s_s1;
         let mu_lam = (-cc.mu_cross).mul_add(sin3[l], cc.mu_lam12 + mu_fsh3[l]);
         let d = [d0, d1, dz];
@@ -380,8 +388,8 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
             (1.0 / big, None)
         };
         if FORCED {
-            let fre = [f[0][2 * l], f[1][2 * l], f[2][2 * l]];
-            let fim = [f[0][2 * l + 1], f[1][2 * l + 1], f[2][2 * l + 1]];
+            let fre = [f[0][l].re, f[1][l].re, f[2][l].re];
+            let fim = [f[0][l].im, f[1][l].im, f[2][l].im];
             // a/(mu lam) and 1/|d|^2
             let ca = pass.a * (inv_big * c2 * dd);
             let inv_d2 = inv_big * mu_lam * c2;
@@ -421,8 +429,7 @@ fn lanes<const FORCED: bool, const NOISY: bool>(
             }
         }
         for i in 0..3 {
-            out[i][2 * l] = ure[i];
-            out[i][2 * l + 1] = uim[i];
+            out[i][l] = Complex64::new(ure[i], uim[i]);
         }
     }
     out
