@@ -288,11 +288,23 @@ pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
 /// The two SplitMix64 outputs of pair `q` of `key`: counters 2q + 1 and 2q + 2.
 #[inline(always)]
 pub fn pair_bits(key: u64, q: u64) -> (u64, u64) {
-    let n = q.wrapping_mul(2).wrapping_add(1);
-    (
-        fmix(key.wrapping_add(n.wrapping_mul(GAMMA))),
-        fmix(key.wrapping_add(n.wrapping_add(1).wrapping_mul(GAMMA))),
-    )
+    pair_bits_at(pair_state(key, q))
+}
+
+/// The SplitMix64 state of pair `q`'s first output, key + (2q + 1) gamma; pair q + j's is
+/// this plus j [`PAIR_STRIDE`] (mod 2^64), which lets lanes step through pairs by additions.
+#[inline(always)]
+pub fn pair_state(key: u64, q: u64) -> u64 {
+    key.wrapping_add(q.wrapping_mul(2).wrapping_add(1).wrapping_mul(GAMMA))
+}
+
+/// The state step from one pair to the next, 2 gamma.
+pub const PAIR_STRIDE: u64 = GAMMA.wrapping_mul(2);
+
+/// The two outputs of the pair whose first state is `x` ([`pair_state`]).
+#[inline(always)]
+pub fn pair_bits_at(x: u64) -> (u64, u64) {
+    (fmix(x), fmix(x.wrapping_add(GAMMA)))
 }
 
 /// u1 = 2 - [1, 2) in (0, 1] from the top 52 bits of `a`, split as u1 = 2^e (1 + f) with

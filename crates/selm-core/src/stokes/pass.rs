@@ -19,7 +19,9 @@
 
 use super::Stokes;
 use crate::mesh::Grid;
-use crate::noise::{ln_finish, ln_reduce, pair_bits, unit_angle, NormalPairs};
+use crate::noise::{
+    ln_finish, ln_reduce, pair_bits_at, pair_state, unit_angle, NormalPairs, PAIR_STRIDE,
+};
 use rustfft::num_complex::Complex64;
 
 /// Modes per vector group.
@@ -333,17 +335,18 @@ fn lanes<const FORCED: bool, const NOISY: bool, const W: usize>(
     let sin3: &[f64; W] = st.sin3_dx[k0..k0 + W].try_into().expect("padded table");
     let mu_fsh3: &[f64; W] = st.mu_fsh3_dx2[k0..k0 + W].try_into().expect("padded table");
     let (d0, d1) = (cc.d0, cc.d1);
-    let (key, col, amp2) = match pass.noise {
+    // SplitMix64 states by additions of PAIR_STRIDE: the column's first pair, mode k0's
+    // offset, and the offset of g2's pairs (N3 pairs on)
+    let (state0, amp2) = match pass.noise {
         Some((pairs, amp)) => {
             let (key, base) = pairs.key_base();
-            (
-                key,
-                base.wrapping_add((2 * cc.src_column * n3) as u64),
-                amp * amp,
-            )
+            let col = base.wrapping_add((2 * cc.src_column * n3) as u64);
+            (pair_state(key, col), amp * amp)
         }
-        None => (0, 0, 0.0),
+        None => (0, 0.0),
     };
+    let k0_step = (k0 as u64).wrapping_mul(PAIR_STRIDE);
+    let n3_step = (n3 as u64).wrapping_mul(PAIR_STRIDE);
     let (own, partner) = (cc.src == Source::Own, matches!(cc.src, Source::Partner(_)));
     let mut out = [[Complex64::new(0.0, 0.0); W]; 3];
     for l in 0..W {
@@ -364,17 +367,18 @@ fn lanes<const FORCED: bool, const NOISY: bool, const W: usize>(
         let (inv_big, noise) = if NOISY {
             let k = k0 + l;
             let minus = if k == 0 { 0 } else { n3.wrapping_sub(k) };
-            let at = if own {
-                k
-            } else if partner {
-                minus
+            // the pair this mode reads, at k or at -k (see `mode_source`), as a state offset
+            let k_off = k0_step.wrapping_add((l as u64).wrapping_mul(PAIR_STRIDE));
+            let minus_off = if k == 0 {
+                0
             } else {
-                k.min(minus)
+                n3_step.wrapping_sub(k_off)
             };
-            let conj = !own && (partner || k > minus);
-            let q = col.wrapping_add(at as u64);
-            let (a1, b1) = pair_bits(key, q);
-            let (a2, b2) = pair_bits(key, q.wrapping_add(n3 as u64));
+            let at_minus = !own && (partner || k > minus);
+            let conj = at_minus;
+            let x1 = state0.wrapping_add(if at_minus { minus_off } else { k_off });
+            let (a1, b1) = pair_bits_at(x1);
+            let (a2, b2) = pair_bits_at(x1.wrapping_add(n3_step));
             let (e1, f1) = ln_reduce(a1);
             let (e2, f2) = ln_reduce(a2);
             let (t1, t2) = (2.0 + f1, 2.0 + f2);
