@@ -44,7 +44,21 @@ struct RowIndex {
     valid: bool,
     start: Vec<u32>,
     entries: Vec<RowEntry>,
+    /// The entry of particle p's stencil row (k2, k3): `slot[16 p + 4 k3 + k2]`.
+    slot: Vec<u32>,
+    /// Row-by-row interpolation's products w u, four (k1) per entry, in entry order: each
+    /// row writes only its own entries' (see [`Coupling::interpolate_row`]).
+    terms: TermBuffer,
 }
+
+/// The products of [`Coupling::interpolate_row`], written by rows in parallel into
+/// disjoint ranges (a row's entries), read after all rows by [`Coupling::gather_terms`].
+#[derive(Debug, Default)]
+struct TermBuffer(std::cell::UnsafeCell<Vec<Vec3>>);
+
+// SAFETY: rows write disjoint ranges (their own entries) through `interpolate_row`, and
+// nothing reads until every row is done (`gather_terms` takes the coupling by &mut).
+unsafe impl Sync for TermBuffer {}
 
 /// Row-by-row spreading pays for its sort when a row holds few stencil rows: up to this
 /// many per mesh row on average (16 per particle).
@@ -128,6 +142,11 @@ impl<K: Kernel> Coupling<K> {
         ix.entries.clear();
         ix.entries
             .resize(16 * self.stencils.len(), RowEntry::default());
+        ix.slot.clear();
+        ix.slot.resize(16 * self.stencils.len(), 0);
+        let terms = ix.terms.0.get_mut();
+        terms.clear();
+        terms.resize(64 * self.stencils.len(), [0.0; 3]);
         // fill from the row starts, bumping a cursor per row (start[r] itself, restored
         // after by shifting the ends back)
         for (p, st) in self.stencils.iter().enumerate() {
@@ -139,6 +158,7 @@ impl<K: Kernel> Coupling<K> {
                         k2: k2 as u8,
                         k3: k3 as u8,
                     };
+                    ix.slot[16 * p + 4 * k3 + k2] = ix.start[r];
                     ix.start[r] += 1;
                 }
             }
@@ -241,6 +261,58 @@ impl<K: Kernel> Coupling<K> {
                         }
                     }
                 }
+            });
+    }
+
+    /// The interpolation's products w u of mesh row r (three rows of N1 of u), for every
+    /// stencil row that reaches it, kept until [`Coupling::gather_terms`]; rows may be
+    /// given in any order and in parallel, each at most once. Needs
+    /// [`Coupling::rows_indexed`].
+    pub fn interpolate_row(&self, r: usize, u: [&[f64]; 3]) {
+        assert!(self.rows.valid, "interpolate_row needs the row index");
+        let (a, b) = (self.rows.start[r] as usize, self.rows.start[r + 1] as usize);
+        // SAFETY: entries a..b are this row's alone, so terms 4a..4b are written by this
+        // call only (each row is given once), and read only by gather_terms, which needs
+        // &mut self, after every row's call returned.
+        let terms = unsafe { &mut (&mut *self.rows.terms.0.get())[4 * a..4 * b] };
+        for (e, t) in self.rows.entries[a..b]
+            .iter()
+            .zip(terms.chunks_exact_mut(4))
+        {
+            let st = &self.stencils[e.particle as usize];
+            let w23 = st.w[2][e.k3 as usize] * st.w[1][e.k2 as usize];
+            for k1 in 0..4 {
+                let w = w23 * st.w[0][k1];
+                let i = st.idx[0][k1];
+                t[k1] = [w * u[0][i], w * u[1][i], w * u[2][i]];
+            }
+        }
+    }
+
+    /// out_j = (Gamma u)_j from the products [`Coupling::interpolate_row`] kept, summed in
+    /// the order of [`Coupling::interpolate`] (k3, k2, k1), so with its bits.
+    pub fn gather_terms(&mut self, out: &mut [Vec3]) {
+        assert!(self.rows.valid, "gather_terms needs the row index");
+        assert_eq!(out.len(), self.stencils.len());
+        let ix = &mut self.rows;
+        let terms = &*ix.terms.0.get_mut();
+        let slot = &ix.slot;
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(64)
+            .for_each(|(p, o)| {
+                let mut acc = [0.0; 3];
+                for k3 in 0..4 {
+                    for k2 in 0..4 {
+                        let e = slot[16 * p + 4 * k3 + k2] as usize;
+                        for t in &terms[4 * e..4 * e + 4] {
+                            acc[0] += t[0];
+                            acc[1] += t[1];
+                            acc[2] += t[2];
+                        }
+                    }
+                }
+                *o = acc;
             });
     }
 

@@ -29,9 +29,9 @@ pub struct Mesh {
     coupling: Coupling<Peskin4>,
     real: [Vec<f64>; 3],
     spec: [Vec<Complex64>; 3],
-    /// Whether `real` holds only the rows the stencils reach (Regime II with few
-    /// particles): the others wait, half transformed, in `spec` until
-    /// [`Mesh::complete_field`] (what interpolation does not read is made only if asked for).
+    /// Whether `real` is not made yet (Regime II with few particles: the rows the stencils
+    /// reach were made in cache for interpolation only), its rows waiting, half
+    /// transformed, in `spec` until [`Mesh::complete_field`].
     partial: bool,
 }
 
@@ -49,15 +49,13 @@ impl Mesh {
         }
     }
 
-    /// Finishes the rows of `real` that the last backward left in `spec`.
+    /// Makes `real` from the rows the last backward left in `spec`.
     fn complete_field(&mut self) {
         if !self.partial {
             return;
         }
-        let coupling = &self.coupling;
         for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
-            self.fft
-                .inverse_axis1_rows(s, r, &|row| !coupling.row_reached(row));
+            self.fft.inverse_axis1_rows(s, r, &|_| true);
         }
         self.partial = false;
     }
@@ -102,20 +100,31 @@ impl Mesh {
     /// Inverse transform of `spec` (along axes 2 and 1 only with `Axes::Planes`) and
     /// interpolation at the stencils.
     fn backward(&mut self, out: &mut [Vec3], axes: Axes, timers: &mut StageTimers) {
-        // Regime II's field is a by-product: only the rows interpolation reads are made now
-        let partial = matches!(axes, Axes::Planes) && self.coupling.rows_indexed();
-        let coupling = &self.coupling;
+        if matches!(axes, Axes::Planes) && self.coupling.rows_indexed() {
+            // Regime II's field is a by-product: each row the stencils reach is made in
+            // cache and interpolated from at once; the field itself waits in `spec`
+            let (fft, coupling) = (&self.fft, &self.coupling);
+            timers.time(Stage::FftInverse, || {
+                for s in self.spec.iter_mut() {
+                    fft.inverse_axis2(s);
+                }
+                fft.inverse_axis1_rows_with(&self.spec, &|r| coupling.row_reached(r), &|r, u| {
+                    coupling.interpolate_row(r, u)
+                });
+            });
+            self.partial = true;
+            timers.time(Stage::Interpolate, || self.coupling.gather_terms(out));
+            return;
+        }
         timers.time(Stage::FftInverse, || {
             for (s, r) in self.spec.iter_mut().zip(self.real.iter_mut()) {
                 match axes {
-                    Axes::Planes => self
-                        .fft
-                        .inverse_axes21_rows(s, r, &|row| coupling.row_reached(row)),
+                    Axes::Planes => self.fft.inverse_axes21(s, r),
                     Axes::All => self.fft.inverse(s, r),
                 }
             }
         });
-        self.partial = partial;
+        self.partial = false;
         timers.time(Stage::Interpolate, || {
             self.coupling.interpolate(&self.real, out)
         });

@@ -186,22 +186,9 @@ impl Fft3 {
     /// The inverse transform along axes 2 and 1 only, of a spectrum already transformed back
     /// along axis 3 (by [`Fft3::columns`]).
     pub fn inverse_axes21(&self, spectrum: &mut [Complex64], real: &mut [f64]) {
-        self.inverse_axes21_rows(spectrum, real, &|_| true);
-    }
-
-    /// [`Fft3::inverse_axes21`] for the rows r = m2 + N2 m3 of `real` where `rows(r)`: the
-    /// others keep what they held, and their half-transformed spectra stay in `spectrum`
-    /// for [`Fft3::inverse_axis1_rows`] to finish later.
-    pub fn inverse_axes21_rows(
-        &self,
-        spectrum: &mut [Complex64],
-        real: &mut [f64],
-        rows: &(dyn Fn(usize) -> bool + Sync),
-    ) {
         assert_eq!(real.len(), self.grid.len());
-        assert_eq!(spectrum.len(), self.grid.spectrum_len());
-        self.axis2(spectrum, &*self.inverse_23[0]);
-        self.inverse_axis1_rows(spectrum, real, rows);
+        self.inverse_axis2(spectrum);
+        self.inverse_axis1_rows(spectrum, real, &|_| true);
     }
 
     /// The inverse r2c along axis 1 of the rows r where `rows(r)`, of a spectrum transformed
@@ -235,6 +222,59 @@ impl Fft3 {
                         .expect("c2r buffer sizes are fixed at planning");
                 })
             });
+    }
+
+    /// The inverse transform along axis 2 alone (after [`Fft3::columns`]).
+    pub fn inverse_axis2(&self, spectrum: &mut [Complex64]) {
+        assert_eq!(spectrum.len(), self.grid.spectrum_len());
+        self.axis2(spectrum, &*self.inverse_23[0]);
+    }
+
+    /// The inverse r2c along axis 1 of rows r = m2 + N2 m3 of three spectra (transformed
+    /// back along axes 3 and 2) where `rows(r)`, each row into scratch and handed to
+    /// `f(r, [x, y, z])`; the spectra are not changed (each row is copied first), so
+    /// [`Fft3::inverse_axis1_rows`] can still make the whole fields from them.
+    pub fn inverse_axis1_rows_with(
+        &self,
+        spec: &[Vec<Complex64>; 3],
+        rows: &(dyn Fn(usize) -> bool + Sync),
+        f: &(dyn Fn(usize, [&[f64]; 3]) + Sync),
+    ) {
+        let [n1, n2, n3] = self.grid.n;
+        let nh = self.grid.n1_half();
+        for s in spec.iter() {
+            assert_eq!(s.len(), self.grid.spectrum_len());
+        }
+        let len = self.scratch_len + nh;
+        (0..n2 * n3).into_par_iter().with_min_len(16).for_each(|r| {
+            if !rows(r) {
+                return;
+            }
+            ROWS.with(|b| {
+                let mut b = b.borrow_mut();
+                if b.len() < 3 * n1 {
+                    b.resize(3 * n1, 0.0);
+                }
+                let (rx, rest) = b[..3 * n1].split_at_mut(n1);
+                let (ry, rz) = rest.split_at_mut(n1);
+                with_scratch(len, |s| {
+                    let (c, s) = s.split_at_mut(nh);
+                    let need = self.c2r.get_scratch_len();
+                    for (out, sp) in [&mut *rx, &mut *ry, &mut *rz].into_iter().zip(spec) {
+                        c.copy_from_slice(&sp[r * nh..(r + 1) * nh]);
+                        // A Hermitian spectrum makes these real; drop the round-off.
+                        c[0].im = 0.0;
+                        if n1 % 2 == 0 {
+                            c[nh - 1].im = 0.0;
+                        }
+                        self.c2r
+                            .process_with_scratch(c, out, &mut s[..need])
+                            .expect("c2r buffer sizes are fixed at planning");
+                    }
+                });
+                f(r, [&*rx, &*ry, &*rz]);
+            })
+        });
     }
 
     /// Transforms along axis 2, plane by plane.
