@@ -41,6 +41,19 @@ fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [Complex64]) -> R) -> R {
     })
 }
 
+/// Runs `f` with three rows of `n` reals of this thread's scratch (grown once, reused).
+fn with_rows<R>(n: usize, f: impl FnOnce([&mut [f64]; 3]) -> R) -> R {
+    ROWS.with(|b| {
+        let mut b = b.borrow_mut();
+        if b.len() < 3 * n {
+            b.resize(3 * n, 0.0);
+        }
+        let (x, rest) = b[..3 * n].split_at_mut(n);
+        let (y, z) = rest.split_at_mut(n);
+        f([x, y, z])
+    })
+}
+
 #[derive(Clone, Copy)]
 struct SendPtr(*mut Complex64);
 // SAFETY: used only to hand disjoint column blocks of one buffer to rayon tasks.
@@ -148,13 +161,7 @@ impl Fft3 {
             .enumerate()
             .with_min_len(16)
             .for_each(|(r, ((cx, cy), cz))| {
-                ROWS.with(|b| {
-                    let mut b = b.borrow_mut();
-                    if b.len() < 3 * n1 {
-                        b.resize(3 * n1, 0.0);
-                    }
-                    let (rx, rest) = b[..3 * n1].split_at_mut(n1);
-                    let (ry, rz) = rest.split_at_mut(n1);
+                with_rows(n1, |[rx, ry, rz]| {
                     if !rows(r, [&mut *rx, &mut *ry, &mut *rz]) {
                         for c in [&mut *cx, &mut *cy, &mut *cz] {
                             c.fill(Complex64::new(0.0, 0.0));
@@ -250,13 +257,7 @@ impl Fft3 {
             if !rows(r) {
                 return;
             }
-            ROWS.with(|b| {
-                let mut b = b.borrow_mut();
-                if b.len() < 3 * n1 {
-                    b.resize(3 * n1, 0.0);
-                }
-                let (rx, rest) = b[..3 * n1].split_at_mut(n1);
-                let (ry, rz) = rest.split_at_mut(n1);
+            with_rows(n1, |[rx, ry, rz]| {
                 with_scratch(len, |s| {
                     let (c, s) = s.split_at_mut(nh);
                     let need = self.c2r.get_scratch_len();
