@@ -175,9 +175,65 @@ fn coupling(c: &mut Criterion) {
     g.finish();
 }
 
+/// Few particles on a mesh (36^3 with 100, the bench's small system): the rows-indexed
+/// path (spreading into the r2c row by row; making and interpolating only the reached
+/// rows) against the whole fields (spread, transform, transform back, interpolate).
+fn rows(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rows");
+    let n = 36;
+    let grid = Grid::new([n; 3], 1.0);
+    let cell = Cell::new([n as f64; 3], 0.0);
+    let fft = Fft3::new(grid);
+    let m = 100;
+    let x = positions(m, n as f64);
+    let f: Vec<Vec3> = x.iter().map(|p| [p[1], p[2], p[0]]).collect();
+    let mut cp = Coupling::<Peskin4>::new(grid);
+    cp.update(&x, &cell);
+    assert!(cp.rows_indexed());
+    let z = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
+    let mut spec = [z.clone(), z.clone(), z];
+    let mut field: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
+    let mut out = vec![[0.0; 3]; m];
+    g.bench_function("forward_rows", |b| {
+        b.iter(|| fft.forward_axes12_rows(&mut spec, &|r, rows| cp.spread_row(&f, r, rows)))
+    });
+    g.bench_function("forward_fields", |b| {
+        b.iter(|| {
+            cp.spread(&f, &mut field);
+            for (r, s) in field.iter_mut().zip(spec.iter_mut()) {
+                fft.forward_axes12(r, s);
+            }
+        })
+    });
+    // spectra as the forward pass leaves them (transformed along axes 1, 2), as if back
+    // along axis 2 already: the inverse along axis 1 alone, then interpolation
+    fft.forward_axes12_rows(&mut spec, &|r, rows| cp.spread_row(&f, r, rows));
+    g.bench_function("inverse_rows", |b| {
+        b.iter(|| {
+            fft.inverse_axis1_rows_with(&spec, &|r| cp.row_reached(r), &|r, u| {
+                cp.interpolate_row(r, u)
+            });
+            cp.gather_terms(&mut out)
+        })
+    });
+    g.bench_function("inverse_fields", |b| {
+        b.iter_batched_ref(
+            || spec.clone(),
+            |s| {
+                for (si, r) in s.iter_mut().zip(field.iter_mut()) {
+                    fft.inverse_axis1_rows(si, r, &|_| true);
+                }
+                cp.interpolate(&field, &mut out)
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = stages;
     config = Criterion::default().sample_size(20).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = normals, fft, solve, coupling
+    targets = normals, fft, solve, coupling, rows
 }
 criterion_main!(stages);
