@@ -263,10 +263,23 @@ const MANTISSA: u64 = 0x000f_ffff_ffff_ffff;
 /// u1 = 2 - [1, 2) in (0, 1] with 52 random bits bounds |z| by sqrt(104 ln 2) = 8.5.
 #[inline(always)]
 pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L]) {
+    // the same operations as box_muller_pair, stage by stage over the lanes (for wide L
+    // this schedules better than one loop holding everything)
+    let mut a = [0u64; L];
+    let mut b = [0u64; L];
+    for l in 0..L {
+        (a[l], b[l]) = pair_bits(key, q[l]);
+    }
+    let mut r = [0f64; L];
+    for l in 0..L {
+        let (e, f) = ln_reduce(a[l]);
+        r[l] = (-2.0 * ln_finish(e, f, 1.0 / (2.0 + f))).sqrt();
+    }
     let mut cos = [0f64; L];
     let mut sin = [0f64; L];
     for l in 0..L {
-        (cos[l], sin[l]) = box_muller_pair(key, q[l]);
+        let (c, s) = unit_angle(b[l]);
+        (cos[l], sin[l]) = (r[l] * c, r[l] * s);
     }
     (cos, sin)
 }
