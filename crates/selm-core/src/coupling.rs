@@ -169,10 +169,11 @@ impl<K: Kernel> Coupling<K> {
         ix.start[0] = 0;
     }
 
-    /// Never index the rows (from the next [`Coupling::update`]): the whole-field path.
-    #[cfg(test)]
-    pub(crate) fn disable_row_index(&mut self) {
-        self.rows.disabled = true;
+    /// Whether to index the rows where the particles are few (from the next
+    /// [`Coupling::update`]; on by default). Off, every step spreads and interpolates whole
+    /// fields: the same bits, slower; for benchmarks that separate the particles' own cost.
+    pub fn set_row_index(&mut self, on: bool) {
+        self.rows.disabled = !on;
     }
 
     /// Whether [`Coupling::spread_row`] may be used (the rows are indexed).

@@ -143,7 +143,19 @@ pub struct QuasiSteady {
     mesh: Mesh,
 }
 
+impl Mesh {
+    /// See [`Coupling::set_row_index`].
+    fn set_row_index(&mut self, on: bool) {
+        self.coupling.set_row_index(on);
+    }
+}
+
 impl QuasiSteady {
+    /// See [`Coupling::set_row_index`].
+    pub fn set_row_index(&mut self, on: bool) {
+        self.mesh.set_row_index(on);
+    }
+
     pub fn new(grid: Grid, viscosity: f64) -> Self {
         QuasiSteady {
             mesh: Mesh::new(grid, viscosity),
@@ -238,6 +250,11 @@ pub struct TimeDependent {
 }
 
 impl TimeDependent {
+    /// See [`Coupling::set_row_index`].
+    pub fn set_row_index(&mut self, on: bool) {
+        self.mesh.set_row_index(on);
+    }
+
     /// A fluid at rest. `keep_mean`: a net force accelerates the mean flow (momentum is
     /// kept); otherwise the mean flow is held at zero (the periodic back-flow).
     pub fn new(grid: Grid, viscosity: f64, density: f64, keep_mean: bool) -> Self {
@@ -441,7 +458,7 @@ mod tests {
             let run = |rows: bool| {
                 let mut qs = QuasiSteady::new(grid, 0.9);
                 if !rows {
-                    qs.mesh.coupling.disable_row_index();
+                    qs.mesh.coupling.set_row_index(false);
                 }
                 let mut v = vec![[0.0; 3]; x.len()];
                 let mut t = StageTimers::default();

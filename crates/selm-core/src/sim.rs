@@ -484,6 +484,16 @@ impl Simulation {
     pub fn reset_timers(&mut self) {
         self.timers.reset();
     }
+    /// Whether the mesh may work row by row where the particles are few (on by default;
+    /// the same bits either way): off, every step spreads, transforms and interpolates whole
+    /// fields, which benchmarks use to separate the particles' own cost.
+    pub fn set_row_index(&mut self, on: bool) {
+        match &mut self.solver {
+            Hydro::QuasiSteady(qs) => qs.set_row_index(on),
+            Hydro::TimeDependent(td) => td.set_row_index(on),
+        }
+    }
+
     /// The mesh displacement field of the last step (m1 fastest) [nm]; over dt, the mesh
     /// velocity averaged over the step.
     pub fn mesh_field(&mut self) -> &[Vec<f64>; 3] {

@@ -163,6 +163,8 @@ pub(crate) struct System {
     pub pos: Vec<selm_core::Vec3>,
     pairs: Vec<[usize; 2]>,
     fene: Fene,
+    /// Always whole fields (`Simulation::set_row_index(false)`).
+    pub whole_fields: bool,
 }
 
 impl System {
@@ -198,12 +200,22 @@ impl System {
             pos,
             pairs,
             fene,
+            whole_fields: false,
         }
+    }
+
+    /// The same system, spreading and interpolating whole fields at every step.
+    pub fn with_whole_fields(mut self) -> Self {
+        self.whole_fields = true;
+        self
     }
 
     pub fn simulation(&self, params: SimulationParams) -> Result<Simulation> {
         let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(self.pairs.clone(), self.fene))];
-        Simulation::new(params, self.pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))
+        let mut sim =
+            Simulation::new(params, self.pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))?;
+        sim.set_row_index(!self.whole_fields);
+        Ok(sim)
     }
 }
 
