@@ -53,6 +53,11 @@ pub struct Args {
     /// and of writing one checkpoint.
     #[arg(long)]
     overheads: bool,
+    /// Spread, transform and interpolate whole fields at every step, even where few
+    /// particles leave mesh rows empty (the same results; what the step costs when the
+    /// particles reach every row).
+    #[arg(long)]
+    whole_fields: bool,
     /// One JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -307,7 +312,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if !(a.dx > 0.0 && a.dt > 0.0) {
         bail!("--dx and --dt must be > 0");
     }
-    let sys = System::new(a.cells, a.particles, a.dx, a.dt);
+    let mut sys = System::new(a.cells, a.particles, a.dx, a.dt);
+    sys.whole_fields = a.whole_fields;
     let params = sys.params;
     let grid = params.grid;
     let steps = if a.steps > 0 {
@@ -341,7 +347,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             )
             .map_err(|e| anyhow::anyhow!("{e}"))?,
         );
-        Some(sims.len() - 1)
+        let last = sims.len() - 1;
+        sims[last].set_row_index(!a.whole_fields);
+        Some(last)
     } else {
         None
     };
