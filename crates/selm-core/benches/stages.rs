@@ -210,7 +210,8 @@ fn rows(c: &mut Criterion) {
     fft.forward_axes12_rows(&mut spec, &|r, rows| cp.spread_row(&f, r, rows));
     g.bench_function("inverse_rows", |b| {
         b.iter(|| {
-            fft.inverse_axis1_rows_with(&spec, &|r| cp.row_reached(r), &|r, u| {
+            // SAFETY: inverse_axis1_rows_with hands each row to the closure once
+            fft.inverse_axis1_rows_with(&spec, &|r| cp.row_reached(r), &|r, u| unsafe {
                 cp.interpolate_row(r, u)
             });
             cp.gather_terms(&mut out)

@@ -53,11 +53,14 @@ struct RowIndex {
 
 /// The products of [`Coupling::interpolate_row`], written by rows in parallel into
 /// disjoint ranges (a row's entries), read after all rows by [`Coupling::gather_terms`].
+/// Each product is a cell of its own, so a row writes its range through a shared borrow
+/// of the buffer, and no borrow ever covers another row's products mutably.
 #[derive(Debug, Default)]
-struct TermBuffer(std::cell::UnsafeCell<Vec<Vec3>>);
+struct TermBuffer(Vec<std::cell::UnsafeCell<Vec3>>);
 
-// SAFETY: rows write disjoint ranges (their own entries) through `interpolate_row`, and
-// nothing reads until every row is done (`gather_terms` takes the coupling by &mut).
+// SAFETY: a cell is written only by `interpolate_row` for the row owning it, which its
+// callers promise not to run twice at once for one row, and read only by `gather_terms`,
+// which takes the coupling by &mut (so no write runs meanwhile).
 unsafe impl Sync for TermBuffer {}
 
 /// Row-by-row spreading pays for its sort when a row holds few stencil rows: up to this
@@ -139,14 +142,14 @@ impl<K: Kernel> Coupling<K> {
         for r in 0..rows {
             ix.start[r + 1] += ix.start[r];
         }
-        ix.entries.clear();
-        ix.entries
-            .resize(16 * self.stencils.len(), RowEntry::default());
-        ix.slot.clear();
-        ix.slot.resize(16 * self.stencils.len(), 0);
-        let terms = ix.terms.0.get_mut();
-        terms.clear();
-        terms.resize(64 * self.stencils.len(), [0.0; 3]);
+        // entries, slots and products are all overwritten before they are read (every
+        // entry is in the row it reaches): sized, not cleared
+        let m = self.stencils.len();
+        ix.entries.resize(16 * m, RowEntry::default());
+        ix.slot.resize(16 * m, 0);
+        ix.terms
+            .0
+            .resize_with(64 * m, || std::cell::UnsafeCell::new([0.0; 3]));
         // fill from the row starts, bumping a cursor per row (start[r] itself, restored
         // after by shifting the ends back)
         for (p, st) in self.stencils.iter().enumerate() {
@@ -267,25 +270,24 @@ impl<K: Kernel> Coupling<K> {
 
     /// The interpolation's products w u of mesh row r (three rows of N1 of u), for every
     /// stencil row that reaches it, kept until [`Coupling::gather_terms`]; rows may be
-    /// given in any order and in parallel, each at most once. Needs
-    /// [`Coupling::rows_indexed`].
-    pub fn interpolate_row(&self, r: usize, u: [&[f64]; 3]) {
+    /// given in any order and in parallel. Needs [`Coupling::rows_indexed`].
+    ///
+    /// # Safety
+    /// No other call for the same row r may run at the same time (the two would write the
+    /// same products). Calls for different rows never touch the same memory.
+    pub unsafe fn interpolate_row(&self, r: usize, u: [&[f64]; 3]) {
         assert!(self.rows.valid, "interpolate_row needs the row index");
         let (a, b) = (self.rows.start[r] as usize, self.rows.start[r + 1] as usize);
-        // SAFETY: entries a..b are this row's alone, so terms 4a..4b are written by this
-        // call only (each row is given once), and read only by gather_terms, which needs
-        // &mut self, after every row's call returned.
-        let terms = unsafe { &mut (&mut *self.rows.terms.0.get())[4 * a..4 * b] };
-        for (e, t) in self.rows.entries[a..b]
-            .iter()
-            .zip(terms.chunks_exact_mut(4))
-        {
+        let terms = &self.rows.terms.0[4 * a..4 * b];
+        for (e, t) in self.rows.entries[a..b].iter().zip(terms.chunks_exact(4)) {
             let st = &self.stencils[e.particle as usize];
             let w23 = st.w[2][e.k3 as usize] * st.w[1][e.k2 as usize];
             for k1 in 0..4 {
                 let w = w23 * st.w[0][k1];
                 let i = st.idx[0][k1];
-                t[k1] = [w * u[0][i], w * u[1][i], w * u[2][i]];
+                // SAFETY: entries a..b are row r's alone, and the caller runs no other call
+                // for r meanwhile; gather_terms, the only reader, needs &mut self
+                unsafe { *t[k1].get() = [w * u[0][i], w * u[1][i], w * u[2][i]] };
             }
         }
     }
@@ -296,7 +298,7 @@ impl<K: Kernel> Coupling<K> {
         assert!(self.rows.valid, "gather_terms needs the row index");
         assert_eq!(out.len(), self.stencils.len());
         let ix = &mut self.rows;
-        let terms = &*ix.terms.0.get_mut();
+        let terms = &ix.terms;
         let slot = &ix.slot;
         out.par_iter_mut()
             .enumerate()
@@ -306,7 +308,9 @@ impl<K: Kernel> Coupling<K> {
                 for k3 in 0..4 {
                     for k2 in 0..4 {
                         let e = slot[16 * p + 4 * k3 + k2] as usize;
-                        for t in &terms[4 * e..4 * e + 4] {
+                        for t in &terms.0[4 * e..4 * e + 4] {
+                            // SAFETY: &mut self: no interpolate_row runs meanwhile
+                            let t = unsafe { &*t.get() };
                             acc[0] += t[0];
                             acc[1] += t[1];
                             acc[2] += t[2];

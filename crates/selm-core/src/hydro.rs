@@ -108,9 +108,12 @@ impl Mesh {
                 for s in self.spec.iter_mut() {
                     fft.inverse_axis2(s);
                 }
-                fft.inverse_axis1_rows_with(&self.spec, &|r| coupling.row_reached(r), &|r, u| {
-                    coupling.interpolate_row(r, u)
-                });
+                // SAFETY: inverse_axis1_rows_with hands each row to the closure once
+                fft.inverse_axis1_rows_with(
+                    &self.spec,
+                    &|r| coupling.row_reached(r),
+                    &|r, u| unsafe { coupling.interpolate_row(r, u) },
+                );
             });
             self.partial = true;
             timers.time(Stage::Interpolate, || self.coupling.gather_terms(out));

@@ -239,7 +239,7 @@ impl Fft3 {
 
     /// The inverse r2c along axis 1 of rows r = m2 + N2 m3 of three spectra (transformed
     /// back along axes 3 and 2) where `rows(r)`, each row into scratch and handed to
-    /// `f(r, [x, y, z])`; the spectra are not changed (each row is copied first), so
+    /// `f(r, [x, y, z])`, once per row; the spectra are not changed (each row is copied first), so
     /// [`Fft3::inverse_axis1_rows`] can still make the whole fields from them.
     pub fn inverse_axis1_rows_with(
         &self,

@@ -128,7 +128,8 @@ struct ModeFactors {
 
 impl ModeFactors {
     /// One division per mode: with r = 1/(mu lam c2 d2), 1/(mu lam) = r c2 d2 and
-    /// 1/d2 = r mu lam c2 (the same operations as the lanes of the pass, so the same bits).
+    /// 1/d2 = r mu lam c2 (the lanes of the pass share their division with the noise's ln
+    /// as well, and agree with these to a few ulps).
     #[inline]
     fn new(sym: ModeSymbol, mu: f64) -> Self {
         let d = sym.d;
@@ -200,7 +201,8 @@ impl ModeFactors {
         let da = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
         let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         let e = [0, 1, 2].map(|i| da * d[i] - d2 * m[i]);
-        // the plane basis scales, as the lanes compute them: s2 = sqrt(r/2), s1 = s2 |d|
+        // the plane basis scales s2 = sqrt(r/2), s1 = s2 |d| (the lanes fold them into the
+        // Box-Muller radius's square root)
         let s2 = (0.5 * self.r).sqrt();
         let (s1, s2) = (amp * (s2 * d2.sqrt()), amp * s2);
         let g1 = Complex64::new(s1 * g[0], s1 * g[1]);

@@ -81,8 +81,9 @@ fn mode_source(c: usize, src: Source, n3: usize, k3: usize) -> (usize, usize, bo
 /// The four unit normals of mode (k1, k2, k3), in the order g1.re, g1.im, g2.re, g2.im,
 /// conjugated (g1 -> -conj g1, g2 -> conj g2) where the mode's partner owns the draw: then
 /// `ModeFactors::noise_from` of the mode's own factors gives its noise. A self-conjugate
-/// mode's three real normals are the first three. The scalar twin of the lanes of
-/// [`Stokes::solve_columns`] (the same numbers), for Regime I and for tests.
+/// mode's three real normals are the first three. The scalar twin of the draws of the
+/// lanes of [`Stokes::solve_columns`] (the same pairs), for the self-conjugate modes and
+/// for tests.
 pub(super) fn mode_normals(grid: &Grid, pairs: &NormalPairs, k: [usize; 3]) -> [f64; 4] {
     let n3 = grid.n[2];
     let c = k[0] + grid.n1_half() * k[1];
@@ -374,9 +375,8 @@ fn lanes<const FORCED: bool, const NOISY: bool, const W: usize>(
             } else {
                 n3_step.wrapping_sub(k_off)
             };
-            let at_minus = !own && (partner || k > minus);
-            let conj = at_minus;
-            let x1 = state0.wrapping_add(if at_minus { minus_off } else { k_off });
+            let conj = !own && (partner || k > minus);
+            let x1 = state0.wrapping_add(if conj { minus_off } else { k_off });
             let (a1, b1) = pair_bits_at(x1);
             let (a2, b2) = pair_bits_at(x1.wrapping_add(n3_step));
             let (e1, f1) = ln_reduce(a1);
