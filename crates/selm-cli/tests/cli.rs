@@ -1565,10 +1565,12 @@ fn bench_studies_write_scaling_cholesky_and_memory() {
             "6",
             "--particles",
             "10",
-            // meshes far enough apart that the peak memory difference (about 5 MB) stands
-            // clear of the allocator's granularity
+            // meshes far enough apart that the peak memory difference (about 13 MB) stands
+            // clear of the run-to-run jitter of a child's peak RSS (a few hundred kB:
+            // 12,40 put the fit 2 B/node either side of its floor of 49.1, 12,64 half a
+            // byte either side of 48.7 over 13 runs)
             "--scaling-cells",
-            "12,40",
+            "12,64",
             "--scaling-particles",
             "100,20000",
             "--scaling-mesh",
