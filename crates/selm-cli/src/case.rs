@@ -6,7 +6,6 @@ use selm_core::forces::{
     Bonds, ConstantForce, CosineAngle, Fene, Force, GaussianWell, Harmonic, TangentBending, Triples,
 };
 use selm_core::noise::Streams;
-use selm_core::sim::MAX_FACE_CELLS_PER_STEP;
 use selm_core::units;
 use selm_core::{Cell, FluidParams, Grid, ShearProtocol, SimulationParams, Vec3};
 use serde::{Deserialize, Serialize};
@@ -896,28 +895,32 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         }
     }
     let shear = shear_protocol(case.shear.as_ref(), grid)?;
-    let params = SimulationParams {
-        grid,
-        fluid: FluidParams {
-            viscosity: f.viscosity,
-            density: f.density,
-            temperature: f.temperature,
-            fluctuations: f.fluctuations,
-        },
-        dt: case.integrator.dt,
-        seed: case.seed,
+    let mut params = SimulationParams {
+        regime,
         shear,
+        ..SimulationParams::new(
+            grid,
+            FluidParams {
+                viscosity: f.viscosity,
+                density: f.density,
+                temperature: f.temperature,
+                fluctuations: f.fluctuations,
+            },
+            case.integrator.dt,
+            case.seed,
+        )
     };
     let cells = params.face_cells_per_step();
-    if cells > MAX_FACE_CELLS_PER_STEP {
+    let max_cells = params.max_face_cells_per_step();
+    if cells > max_cells {
         return err(
             "integrator.dt",
             format!(
                 "{}: at the largest shear rate the sheared face moves {cells:.3} mesh cells per step \
-                 (rate x L3 x dt / dx), past the limit of {MAX_FACE_CELLS_PER_STEP} (the kernel's \
+                 (rate x L3 x dt / dx), past the limit of {max_cells} (the kernel's \
                  width); use dt <= {:.4e} or a smaller rate",
                 case.integrator.dt,
-                MAX_FACE_CELLS_PER_STEP * case.integrator.dt / cells
+                max_cells * case.integrator.dt / cells
             ),
         );
     } else if cells > 1.0 {
@@ -1528,14 +1531,10 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
         guards.fene_warn = g.fene_warn.unwrap_or(guards.fene_warn);
         guards.energy_jump_warn = g.energy_jump_warn.unwrap_or(guards.energy_jump_warn);
     }
-    if let Err(selm_core::SimError::Param {
-        field,
-        value,
-        reason,
-    }) = guards.validate()
-    {
+    if let Err((field, value, reason)) = guards.check() {
         return err(field, format!("{value} is not allowed: {reason}"));
     }
+    params.guards = guards;
     let checkpoint_every = match &case.checkpoint {
         None => 0,
         Some(c) if c.every < 0 => {

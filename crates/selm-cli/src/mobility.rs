@@ -8,7 +8,8 @@
 //!   (`DIR/pair_mobility.csv`, `DIR/plots/pair_mobility.png`).
 
 use anyhow::{bail, Context, Result};
-use selm_core::{Cell, Grid, QuasiSteady, ShearFrame};
+use selm_core::hydro::mobility;
+use selm_core::{Cell, Grid, KernelKind, ShearFrame};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -112,8 +113,8 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         frame_strain = frame.frame_strain(a.strain);
     }
     let cell = Cell::new(grid.lengths(), frame_strain);
-    let mut qs = QuasiSteady::new(grid, viscosity);
-    let h = qs.mobility_matrix(&pos, &cell);
+    let mut qs = mobility::quasi_steady(KernelKind::Peskin4, grid, viscosity);
+    let h = mobility::mobility_matrix(qs.as_mut(), &pos, &cell);
     if a.json {
         let v = serde_json::json!({
             "mobility": h,
@@ -255,8 +256,14 @@ fn pair_study(path: &Path, out: &Path, quick: bool) -> Result<ExitCode> {
         rs.par_iter()
             .enumerate()
             .map(|(k, &r)| {
-                let e =
-                    selm_core::validate::pair_relative_tensor(n, r, p.samples, &streams, k as u64);
+                let e = mobility::pair_relative_tensor(
+                    KernelKind::Peskin4,
+                    n,
+                    r,
+                    p.samples,
+                    &streams,
+                    k as u64,
+                );
                 bar.inc(1);
                 e
             })

@@ -335,7 +335,7 @@ impl SpectrumLog {
         written(&mut self.w)
     }
     pub fn write(&mut self, sim: &Simulation) -> Result<()> {
-        if let Some(td) = sim.time_dependent() {
+        if let Some(td) = sim.unsteady_fluid() {
             for (shell, modes, ratio) in
                 td.shell_spectrum(sim.cell().strain, sim.params().fluid.kt())
             {

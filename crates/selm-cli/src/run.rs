@@ -231,10 +231,12 @@ pub fn run_with(
         .map(|t| Analysis::new(built.params.shear, t));
     let species = built.species.clone();
     let m = built.positions.len();
-    let mut sim = Simulation::with_regime(built.params, built.positions, built.terms, built.regime)
-        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    sim.set_guards(built.guards)
-        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let mut sim = Simulation::new(selm_core::System::new(
+        built.params,
+        built.positions,
+        built.terms,
+    ))
+    .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let resumed = if control.resume {
         let ck = Checkpoint::read(out)?;
         if ck.case_hash != hash {
@@ -392,11 +394,13 @@ pub fn run_with(
     // breakings of a step that then failed are part of the record too
     outs.events.write(&sim.take_events())?;
     let interrupted = failure.is_none() && sim.step_count() < steps;
-    for (kind, n) in ["step", "fene", "energy"].iter().zip(sim.warning_counts()) {
-        if n > 5 && !control.quiet {
+    for kind in selm_core::GuardKind::ALL {
+        let (n, first) = (sim.warning_count(kind), selm_core::sim::WARNINGS_PER_KIND);
+        if n > first && !control.quiet {
             eprintln!(
-                "warning: {} more {kind} warnings after the first 5 (counted in summary.json)",
-                n - 5
+                "warning: {} more {} warnings after the first {first} (counted in summary.json)",
+                n - first,
+                kind.name()
             );
         }
     }
@@ -469,13 +473,12 @@ pub fn run_with(
         "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
         "broken_tuples": sim.observables().broken,
         "guard_warnings": {
-            "counts": {
-                "step": sim.warning_counts()[0],
-                "fene": sim.warning_counts()[1],
-                "energy": sim.warning_counts()[2],
-            },
+            "counts": selm_core::GuardKind::ALL
+                .iter()
+                .map(|k| (k.name().to_string(), serde_json::json!(sim.warning_count(*k))))
+                .collect::<serde_json::Map<_, _>>(),
             "first": warnings.iter().map(|w| serde_json::json!({
-                "step": w.step, "time": w.time, "kind": w.kind, "message": w.message
+                "step": w.step, "time": w.time, "kind": w.kind.name(), "message": w.message
             })).collect::<Vec<_>>(),
         },
         "analysis": analysis.as_ref().map(|a| a.results()),

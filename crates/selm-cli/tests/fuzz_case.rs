@@ -205,7 +205,8 @@ fn check(text: &str) -> bool {
         return false;
     };
     if b.params.grid.len() <= 4096 && b.positions.len() <= 5000 {
-        if let Ok(mut sim) = Simulation::new(b.params, b.positions, b.terms) {
+        if let Ok(mut sim) = Simulation::new(selm_core::System::new(b.params, b.positions, b.terms))
+        {
             for _ in 0..b.steps.min(3) {
                 if sim.step().is_err() {
                     break;

@@ -10,7 +10,8 @@ use selm_core::kernel::Peskin4;
 use selm_core::mesh::Fft3;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::stokes::{NoiseDraw, Stokes};
-use selm_core::{Cell, Grid, Vec3};
+use selm_core::timers::StageTimers;
+use selm_core::{Cell, Grid, QuasiSteady, Vec3};
 use std::hint::black_box;
 
 const SIZES: [usize; 2] = [36, 72];
@@ -157,7 +158,7 @@ fn coupling(c: &mut Criterion) {
     for m in [1_000usize, 100_000] {
         let x = positions(m, n as f64);
         let f: Vec<Vec3> = x.iter().map(|p| [p[1], p[2], p[0]]).collect();
-        let mut cp = Coupling::<Peskin4>::new(grid);
+        let mut cp = Coupling::<Peskin4, 4>::new(grid);
         let mut field: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
         let mut out = vec![[0.0; 3]; m];
         g.throughput(Throughput::Elements(m as u64));
@@ -175,60 +176,26 @@ fn coupling(c: &mut Criterion) {
     g.finish();
 }
 
-/// Few particles on a mesh (36^3 with 100, the bench's small system): the rows-indexed
-/// path (spreading into the r2c row by row; making and interpolating only the reached
-/// rows) against the whole fields (spread, transform, transform back, interpolate).
+/// Regime II solves with forces at 36^3 / 100 particles with the rows indexed (each force
+/// row spread just before its r2c, only the reached rows made back and interpolated)
+/// against whole fields (spread, transform, transform back, interpolate): the same bits.
 fn rows(c: &mut Criterion) {
     let mut g = c.benchmark_group("rows");
     let n = 36;
     let grid = Grid::new([n; 3], 1.0);
     let cell = Cell::new([n as f64; 3], 0.0);
-    let fft = Fft3::new(grid);
     let m = 100;
     let x = positions(m, n as f64);
     let f: Vec<Vec3> = x.iter().map(|p| [p[1], p[2], p[0]]).collect();
-    let mut cp = Coupling::<Peskin4>::new(grid);
-    cp.update(&x, &cell);
-    assert!(cp.rows_indexed());
-    let z = vec![Complex64::new(0.0, 0.0); grid.spectrum_len()];
-    let mut spec = [z.clone(), z.clone(), z];
-    let mut field: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; grid.len()]);
     let mut out = vec![[0.0; 3]; m];
-    g.bench_function("forward_rows", |b| {
-        b.iter(|| fft.forward_axes12_rows(&mut spec, &|r, rows| cp.spread_row(&f, r, rows)))
-    });
-    g.bench_function("forward_fields", |b| {
-        b.iter(|| {
-            cp.spread(&f, &mut field);
-            for (r, s) in field.iter_mut().zip(spec.iter_mut()) {
-                fft.forward_axes12(r, s);
-            }
-        })
-    });
-    // spectra as the forward pass leaves them (transformed along axes 1, 2), as if back
-    // along axis 2 already: the inverse along axis 1 alone, then interpolation
-    fft.forward_axes12_rows(&mut spec, &|r, rows| cp.spread_row(&f, r, rows));
-    g.bench_function("inverse_rows", |b| {
-        b.iter(|| {
-            // SAFETY: inverse_axis1_rows_with hands each row to the closure once
-            fft.inverse_axis1_rows_with(&spec, &|r| cp.row_reached(r), &|r, u| unsafe {
-                cp.interpolate_row(r, u)
-            });
-            cp.gather_terms(&mut out)
-        })
-    });
-    g.bench_function("inverse_fields", |b| {
-        b.iter_batched_ref(
-            || spec.clone(),
-            |s| {
-                for (si, r) in s.iter_mut().zip(field.iter_mut()) {
-                    fft.inverse_axis1_rows(si, r, &|_| true);
-                }
-                cp.interpolate(&field, &mut out)
-            },
-            BatchSize::LargeInput,
-        )
-    });
+    let mut t = StageTimers::default();
+    for (name, rows) in [("solve_rows", true), ("solve_fields", false)] {
+        let mut qs = QuasiSteady::<Peskin4, 4>::new(grid, 1.0);
+        qs.set_row_index(rows);
+        g.bench_function(name, |b| {
+            b.iter(|| qs.solve(&x, &cell, Some(&f), 1.0, None, &mut out, &mut t))
+        });
+    }
     g.finish();
 }
 

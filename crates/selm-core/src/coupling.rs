@@ -19,11 +19,20 @@ use crate::mesh::Grid;
 use rayon::prelude::*;
 use std::marker::PhantomData;
 
-/// Node indices (wrapped) and 1-D weights of one particle's 4x4x4 stencil.
-#[derive(Clone, Copy, Debug, Default)]
-struct Stencil {
-    idx: [[usize; 4]; 3],
-    w: [[f64; 4]; 3],
+/// Node indices (wrapped) and 1-D weights of one particle's W x W x W stencil.
+#[derive(Clone, Copy, Debug)]
+struct Stencil<const W: usize> {
+    idx: [[usize; W]; 3],
+    w: [[f64; W]; 3],
+}
+
+impl<const W: usize> Default for Stencil<W> {
+    fn default() -> Self {
+        Stencil {
+            idx: [[0; W]; 3],
+            w: [[0.0; W]; 3],
+        }
+    }
 }
 
 /// One particle's part of one mesh row: the row's stencil indices k2, k3.
@@ -44,43 +53,35 @@ struct RowIndex {
     valid: bool,
     start: Vec<u32>,
     entries: Vec<RowEntry>,
-    /// The entry of particle p's stencil row (k2, k3): `slot[16 p + 4 k3 + k2]`.
+    /// The entry of particle p's stencil row (k2, k3): `slot[W^2 p + W k3 + k2]`.
     slot: Vec<u32>,
-    /// Row-by-row interpolation's products w u, four (k1) per entry, in entry order: each
-    /// row writes only its own entries' (see [`Coupling::interpolate_row`]).
-    terms: TermBuffer,
+    /// Row-by-row interpolation's products w u, W (k1) per entry, in entry order: the
+    /// products of row r are the contiguous range `W start[r] .. W start[r+1]`, so the rows
+    /// are handed disjoint slices of it (see [`Coupling::interpolate_rows`]).
+    terms: Vec<Vec3>,
 }
 
-/// The products of [`Coupling::interpolate_row`], written by rows in parallel into
-/// disjoint ranges (a row's entries), read after all rows by [`Coupling::gather_terms`].
-/// Each product is a cell of its own, so a row writes its range through a shared borrow
-/// of the buffer, and no borrow ever covers another row's products mutably.
-#[derive(Debug, Default)]
-struct TermBuffer(Vec<std::cell::UnsafeCell<Vec3>>);
-
-// SAFETY: a cell is written only by `interpolate_row` for the row owning it, which its
-// callers promise not to run twice at once for one row, and read only by `gather_terms`,
-// which takes the coupling by &mut (so no write runs meanwhile).
-unsafe impl Sync for TermBuffer {}
-
 /// Row-by-row spreading pays for its sort when a row holds few stencil rows: up to this
-/// many per mesh row on average (16 per particle).
+/// many per mesh row on average (W^2 per particle).
 const ROW_INDEX_FILL: usize = 4;
 
-/// Spreading and interpolation for a set of particles with kernel `K`.
-pub struct Coupling<K: Kernel> {
+/// Rows per task of the parallel row-by-row interpolation.
+const ROWS_PER_TASK: usize = 16;
+
+/// Spreading and interpolation for a set of particles with kernel `K` of width `W`.
+pub struct Coupling<K: Kernel<W>, const W: usize> {
     grid: Grid,
-    stencils: Vec<Stencil>,
+    stencils: Vec<Stencil<W>>,
     rows: RowIndex,
     _kernel: PhantomData<K>,
 }
 
-impl<K: Kernel> Coupling<K> {
+impl<K: Kernel<W>, const W: usize> Coupling<K, W> {
     pub fn new(grid: Grid) -> Self {
         const {
             assert!(
-                K::SUPPORT == 4,
-                "the coupling is written for 4-point kernels"
+                W <= u8::MAX as usize,
+                "stencil indices k2, k3 are kept in a byte"
             )
         };
         Coupling {
@@ -103,14 +104,17 @@ impl<K: Kernel> Coupling<K> {
             .for_each(|(st, x)| {
                 let q = cell.to_frame(*x);
                 for a in 0..3 {
-                    let t = q[a] / grid.dx;
-                    let fl = t.floor();
+                    let (first, w) = K::stencil(q[a] / grid.dx);
                     let n = grid.n[a] as i64;
-                    let first = (fl as i64 - 1).rem_euclid(n) as usize;
-                    st.w[a] = K::weights(t - fl);
-                    for k in 0..4 {
-                        let m = first + k;
-                        st.idx[a][k] = if m >= grid.n[a] { m - grid.n[a] } else { m };
+                    let first = first.rem_euclid(n) as usize;
+                    st.w[a] = w;
+                    for k in 0..W {
+                        // a stencil wider than the axis wraps more than once
+                        let mut m = first + k;
+                        while m >= grid.n[a] {
+                            m -= grid.n[a];
+                        }
+                        st.idx[a][k] = m;
                     }
                 }
             });
@@ -124,17 +128,17 @@ impl<K: Kernel> Coupling<K> {
         let rows = n2 * n3;
         let ix = &mut self.rows;
         ix.valid = !ix.disabled
-            && 16 * self.stencils.len() <= ROW_INDEX_FILL * rows
-            && self.stencils.len() <= u32::MAX as usize;
+            && W * W * self.stencils.len() <= ROW_INDEX_FILL * rows
+            && W * W * self.stencils.len() <= u32::MAX as usize;
         if !ix.valid {
             return;
         }
         ix.start.clear();
         ix.start.resize(rows + 1, 0);
-        let row_of = |st: &Stencil, k2: usize, k3: usize| st.idx[1][k2] + n2 * st.idx[2][k3];
+        let row_of = |st: &Stencil<W>, k2: usize, k3: usize| st.idx[1][k2] + n2 * st.idx[2][k3];
         for st in &self.stencils {
-            for k3 in 0..4 {
-                for k2 in 0..4 {
+            for k3 in 0..W {
+                for k2 in 0..W {
                     ix.start[row_of(st, k2, k3) + 1] += 1;
                 }
             }
@@ -145,23 +149,21 @@ impl<K: Kernel> Coupling<K> {
         // entries, slots and products are all overwritten before they are read (every
         // entry is in the row it reaches): sized, not cleared
         let m = self.stencils.len();
-        ix.entries.resize(16 * m, RowEntry::default());
-        ix.slot.resize(16 * m, 0);
-        ix.terms
-            .0
-            .resize_with(64 * m, || std::cell::UnsafeCell::new([0.0; 3]));
+        ix.entries.resize(W * W * m, RowEntry::default());
+        ix.slot.resize(W * W * m, 0);
+        ix.terms.resize(W * W * W * m, [0.0; 3]);
         // fill from the row starts, bumping a cursor per row (start[r] itself, restored
         // after by shifting the ends back)
         for (p, st) in self.stencils.iter().enumerate() {
-            for k3 in 0..4 {
-                for k2 in 0..4 {
+            for k3 in 0..W {
+                for k2 in 0..W {
                     let r = row_of(st, k2, k3);
                     ix.entries[ix.start[r] as usize] = RowEntry {
                         particle: p as u32,
                         k2: k2 as u8,
                         k3: k3 as u8,
                     };
-                    ix.slot[16 * p + 4 * k3 + k2] = ix.start[r];
+                    ix.slot[W * W * p + W * k3 + k2] = ix.start[r];
                     ix.start[r] += 1;
                 }
             }
@@ -180,20 +182,14 @@ impl<K: Kernel> Coupling<K> {
     }
 
     /// Whether [`Coupling::spread_row`] may be used (the rows are indexed).
-    pub fn rows_indexed(&self) -> bool {
+    pub(crate) fn rows_indexed(&self) -> bool {
         self.rows.valid
-    }
-
-    /// Whether a stencil reaches mesh row r = m2 + N2 m3 (where the rows are indexed; every
-    /// row otherwise): the rows spreading writes and interpolation reads.
-    pub fn row_reached(&self, r: usize) -> bool {
-        !self.rows.valid || self.rows.start[r] < self.rows.start[r + 1]
     }
 
     /// Mesh row r = m2 + N2 m3 of f = Lambda F into `out` (three rows of N1, overwritten);
     /// false (and `out` zero) where no stencil reaches the row. The same sums in the same
     /// order as [`Coupling::spread`], so the same bits. Needs [`Coupling::rows_indexed`].
-    pub fn spread_row(&self, forces: &[Vec3], r: usize, out: [&mut [f64]; 3]) -> bool {
+    pub(crate) fn spread_row(&self, forces: &[Vec3], r: usize, out: [&mut [f64]; 3]) -> bool {
         assert!(self.rows.valid, "spread_row needs the row index");
         assert_eq!(forces.len(), self.stencils.len());
         let inv_vol = 1.0 / self.grid.cell_volume();
@@ -208,7 +204,7 @@ impl<K: Kernel> Coupling<K> {
             let f = forces[e.particle as usize];
             let w3 = st.w[2][e.k3 as usize] * inv_vol;
             let w23 = w3 * st.w[1][e.k2 as usize];
-            for k1 in 0..4 {
+            for k1 in 0..W {
                 let w = w23 * st.w[0][k1];
                 let i = st.idx[0][k1];
                 gx[i] += w * f[0];
@@ -245,17 +241,17 @@ impl<K: Kernel> Coupling<K> {
                 let z0 = si * slab;
                 let z1 = z0 + gx.len() / plane;
                 for (st, f) in self.stencils.iter().zip(forces) {
-                    for k3 in 0..4 {
+                    for k3 in 0..W {
                         let m3 = st.idx[2][k3];
                         if m3 < z0 || m3 >= z1 {
                             continue;
                         }
                         let w3 = st.w[2][k3] * inv_vol;
                         let off3 = (m3 - z0) * plane;
-                        for k2 in 0..4 {
+                        for k2 in 0..W {
                             let w23 = w3 * st.w[1][k2];
                             let off = off3 + st.idx[1][k2] * n1;
-                            for k1 in 0..4 {
+                            for k1 in 0..W {
                                 let w = w23 * st.w[0][k1];
                                 let i = off + st.idx[0][k1];
                                 gx[i] += w * f[0];
@@ -268,49 +264,67 @@ impl<K: Kernel> Coupling<K> {
             });
     }
 
-    /// The interpolation's products w u of mesh row r (three rows of N1 of u), for every
-    /// stencil row that reaches it, kept until [`Coupling::gather_terms`]; rows may be
-    /// given in any order and in parallel. Needs [`Coupling::rows_indexed`].
-    ///
-    /// # Safety
-    /// No other call for the same row r may run at the same time (the two would write the
-    /// same products). Calls for different rows never touch the same memory.
-    pub unsafe fn interpolate_row(&self, r: usize, u: [&[f64]; 3]) {
-        assert!(self.rows.valid, "interpolate_row needs the row index");
-        let (a, b) = (self.rows.start[r] as usize, self.rows.start[r + 1] as usize);
-        let terms = &self.rows.terms.0[4 * a..4 * b];
-        for (e, t) in self.rows.entries[a..b].iter().zip(terms.chunks_exact(4)) {
-            let st = &self.stencils[e.particle as usize];
-            let w23 = st.w[2][e.k3 as usize] * st.w[1][e.k2 as usize];
-            for k1 in 0..4 {
-                let w = w23 * st.w[0][k1];
-                let i = st.idx[0][k1];
-                // SAFETY: entries a..b are row r's alone, and the caller runs no other call
-                // for r meanwhile; gather_terms, the only reader, needs &mut self
-                unsafe { *t[k1].get() = [w * u[0][i], w * u[1][i], w * u[2][i]] };
-            }
-        }
-    }
-
-    /// out_j = (Gamma u)_j from the products [`Coupling::interpolate_row`] kept, summed in
-    /// the order of [`Coupling::interpolate`] (k3, k2, k1), so with its bits.
-    pub fn gather_terms(&mut self, out: &mut [Vec3]) {
-        assert!(self.rows.valid, "gather_terms needs the row index");
+    /// out_j = (Gamma u)_j row by row, where the rows are indexed: each mesh row r a stencil
+    /// reaches is made by `make_row(r, visit)` (which calls `visit` with the row's three
+    /// components of u), its products w u kept, and the products summed per particle in
+    /// the order of [`Coupling::interpolate`] (k3, k2, k1), so with its bits. Rows are
+    /// made in parallel, each task holding its rows' products as a slice of its own.
+    pub(crate) fn interpolate_rows<F>(&mut self, make_row: &F, out: &mut [Vec3])
+    where
+        F: Fn(usize, &mut dyn FnMut([&[f64]; 3])) + Sync,
+    {
+        assert!(self.rows.valid, "interpolate_rows needs the row index");
         assert_eq!(out.len(), self.stencils.len());
-        let ix = &mut self.rows;
-        let terms = &ix.terms;
-        let slot = &ix.slot;
+        let RowIndex {
+            start,
+            entries,
+            slot,
+            terms,
+            ..
+        } = &mut self.rows;
+        let (start, entries, stencils) = (&*start, &*entries, &self.stencils);
+        let rows = start.len() - 1;
+        let used = W * start[rows] as usize;
+        rayon::iter::split((0..rows, &mut terms[..used]), |(range, t)| {
+            if range.len() <= ROWS_PER_TASK {
+                return ((range, t), None);
+            }
+            let mid = range.start + range.len() / 2;
+            let cut = W * (start[mid] - start[range.start]) as usize;
+            let (a, b) = t.split_at_mut(cut);
+            ((range.start..mid, a), Some((mid..range.end, b)))
+        })
+        .for_each(|(range, t)| {
+            let base = start[range.start] as usize;
+            for r in range {
+                let (a, b) = (start[r] as usize, start[r + 1] as usize);
+                if a == b {
+                    continue;
+                }
+                let products = &mut t[W * (a - base)..W * (b - base)];
+                make_row(r, &mut |u| {
+                    for (e, p) in entries[a..b].iter().zip(products.chunks_exact_mut(W)) {
+                        let st = &stencils[e.particle as usize];
+                        let w23 = st.w[2][e.k3 as usize] * st.w[1][e.k2 as usize];
+                        for k1 in 0..W {
+                            let w = w23 * st.w[0][k1];
+                            let i = st.idx[0][k1];
+                            p[k1] = [w * u[0][i], w * u[1][i], w * u[2][i]];
+                        }
+                    }
+                });
+            }
+        });
+        let terms = &*terms;
         out.par_iter_mut()
             .enumerate()
             .with_min_len(64)
             .for_each(|(p, o)| {
                 let mut acc = [0.0; 3];
-                for k3 in 0..4 {
-                    for k2 in 0..4 {
-                        let e = slot[16 * p + 4 * k3 + k2] as usize;
-                        for t in &terms.0[4 * e..4 * e + 4] {
-                            // SAFETY: &mut self: no interpolate_row runs meanwhile
-                            let t = unsafe { &*t.get() };
+                for k3 in 0..W {
+                    for k2 in 0..W {
+                        let e = slot[W * W * p + W * k3 + k2] as usize;
+                        for t in &terms[W * e..W * e + W] {
                             acc[0] += t[0];
                             acc[1] += t[1];
                             acc[2] += t[2];
@@ -331,12 +345,12 @@ impl<K: Kernel> Coupling<K> {
             .with_min_len(64)
             .for_each(|(o, st)| {
                 let mut acc = [0.0; 3];
-                for k3 in 0..4 {
+                for k3 in 0..W {
                     let off3 = st.idx[2][k3] * plane;
-                    for k2 in 0..4 {
+                    for k2 in 0..W {
                         let w23 = st.w[2][k3] * st.w[1][k2];
                         let off = off3 + st.idx[1][k2] * n1;
-                        for k1 in 0..4 {
+                        for k1 in 0..W {
                             let w = w23 * st.w[0][k1];
                             let i = off + st.idx[0][k1];
                             acc[0] += w * field[0][i];
@@ -381,7 +395,7 @@ mod tests {
             let grid = Grid::new(n, 1.3);
             let cell = Cell::new(grid.lengths(), strain);
             let (x, f) = particles(m, grid.lengths());
-            let mut c = Coupling::<Peskin4>::new(grid);
+            let mut c = Coupling::<Peskin4, 4>::new(grid);
             c.update(&x, &cell);
             assert!(c.rows_indexed(), "{n:?}");
             let mut field: [Vec<f64>; 3] = std::array::from_fn(|_| vec![1.0; grid.len()]);
@@ -413,7 +427,7 @@ mod tests {
         // too many particles for the index: the field spreading alone
         let grid = Grid::new([4, 4, 4], 1.0);
         let (x, _) = particles(17, grid.lengths());
-        let mut c = Coupling::<Peskin4>::new(grid);
+        let mut c = Coupling::<Peskin4, 4>::new(grid);
         c.update(&x, &Cell::new(grid.lengths(), 0.0));
         assert!(!c.rows_indexed());
     }

@@ -1,7 +1,8 @@
 //! `selm-core`: the Stochastic Eulerian-Lagrangian Method (Atzberger) on a periodic FFT mesh.
 //!
-//! The library knows no file formats. A validated [`sim::SimulationParams`] plus particles and
-//! force terms is bound into a [`sim::Simulation`] that owns the mesh buffers, FFT plans and
+//! The library knows no file formats. A validated [`System`] (parameters, particles, force
+//! terms; built by hand or from a [`model::Model`] description) is bound into a
+//! [`Simulation`] that owns the mesh buffers, FFT plans, the time-stepping scheme and the
 //! random streams. See `docs/ARCHITECTURE.md` for the module map and the data flow of a step.
 
 // Index loops over the three components read like the formulas they implement.
@@ -12,25 +13,31 @@ pub mod coupling;
 pub mod forces;
 pub mod geom;
 pub mod hydro;
+pub mod integrate;
 pub mod kernel;
 pub mod mesh;
 pub mod noise;
 pub mod rheology;
 pub mod shear;
 pub mod sim;
-pub mod simd;
+pub(crate) mod simd;
 pub mod stokes;
 pub mod stress;
+pub mod system;
 pub mod theory;
 pub mod timers;
 pub mod units;
+#[cfg(feature = "validate")]
 pub mod validate;
 
 pub use geom::{Cell, Vec3};
-pub use hydro::QuasiSteady;
+pub use hydro::{FluidParams, Hydrodynamics, QuasiSteady, Regime, StepNoise};
+pub use integrate::SchemeKind;
+pub use kernel::KernelKind;
 pub use mesh::Grid;
 pub use shear::{ShearFrame, ShearProtocol};
 pub use sim::{
-    FluidParams, GuardWarning, Guards, Observables, Regime, SimError, SimState, Simulation,
-    SimulationParams, TopologyEvent,
+    GuardKind, GuardWarning, Guards, Observables, SimError, SimState, Simulation, SimulationParams,
+    TopologyEvent,
 };
+pub use system::{Particles, Species, System};

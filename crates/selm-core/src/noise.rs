@@ -262,7 +262,7 @@ const MANTISSA: u64 = 0x000f_ffff_ffff_ffff;
 /// against std's ln, sin and cos).
 /// u1 = 2 - [1, 2) in (0, 1] with 52 random bits bounds |z| by sqrt(104 ln 2) = 8.5.
 #[inline(always)]
-pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L]) {
+pub(crate) fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L]) {
     // the same operations as box_muller_pair, stage by stage over the lanes (for wide L
     // this schedules better than one loop holding everything)
     let mut a = [0u64; L];
@@ -290,7 +290,8 @@ pub fn box_muller<const L: usize>(key: u64, q: [u64; L]) -> ([f64; L], [f64; L])
 /// division among the ln of two pairs and its own factors, and folds the radius's square
 /// root into its amplitude's).
 #[inline(always)]
-pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
+#[allow(dead_code)] // the scalar statement of one lane, which the lanes are read against
+pub(crate) fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
     let (a, b) = pair_bits(key, q);
     let (e, f) = ln_reduce(a);
     let r = (-2.0 * ln_finish(e, f, 1.0 / (2.0 + f))).sqrt();
@@ -300,14 +301,14 @@ pub fn box_muller_pair(key: u64, q: u64) -> (f64, f64) {
 
 /// The two SplitMix64 outputs of pair `q` of `key`: counters 2q + 1 and 2q + 2.
 #[inline(always)]
-pub fn pair_bits(key: u64, q: u64) -> (u64, u64) {
+pub(crate) fn pair_bits(key: u64, q: u64) -> (u64, u64) {
     pair_bits_at(pair_state(key, q))
 }
 
 /// The SplitMix64 state of pair `q`'s first output, key + (2q + 1) gamma; pair q + j's is
 /// this plus j [`PAIR_STRIDE`] (mod 2^64), which lets lanes step through pairs by additions.
 #[inline(always)]
-pub fn pair_state(key: u64, q: u64) -> u64 {
+pub(crate) fn pair_state(key: u64, q: u64) -> u64 {
     key.wrapping_add(q.wrapping_mul(2).wrapping_add(1).wrapping_mul(GAMMA))
 }
 
@@ -316,7 +317,7 @@ pub const PAIR_STRIDE: u64 = GAMMA.wrapping_mul(2);
 
 /// The two outputs of the pair whose first state is `x` ([`pair_state`]).
 #[inline(always)]
-pub fn pair_bits_at(x: u64) -> (u64, u64) {
+pub(crate) fn pair_bits_at(x: u64) -> (u64, u64) {
     (fmix(x), fmix(x.wrapping_add(GAMMA)))
 }
 
@@ -324,7 +325,7 @@ pub fn pair_bits_at(x: u64) -> (u64, u64) {
 /// 1 + f in [sqrt(1/2), sqrt(2)): returns (e, f). (52 random bits bound the radius
 /// sqrt(-2 ln u1) by sqrt(104 ln 2) = 8.5.)
 #[inline(always)]
-pub fn ln_reduce(a: u64) -> (f64, f64) {
+pub(crate) fn ln_reduce(a: u64) -> (f64, f64) {
     let u1 = 2.0 - f64::from_bits((a >> 12) | ONE_BITS);
     let bits = u1.to_bits();
     // the biased exponent as a float, exactly (2^52 + E, minus 2^52)
@@ -339,7 +340,7 @@ pub fn ln_reduce(a: u64) -> (f64, f64) {
 /// ln u1 from [`ln_reduce`]'s (e, f) and `inv` = 1/(2 + f): ln(1 + f) = 2 atanh(s) with
 /// s = f/(2 + f), |s| <= 0.1716, by fdlibm's minimax series.
 #[inline(always)]
-pub fn ln_finish(e: f64, f: f64, inv: f64) -> f64 {
+pub(crate) fn ln_finish(e: f64, f: f64, inv: f64) -> f64 {
     let s = f * inv;
     let z = s * s;
     let mut p = LN_SERIES[6];
@@ -361,7 +362,7 @@ pub fn ln_finish(e: f64, f: f64, inv: f64) -> f64 {
 /// with j = round(4 u2), |x| <= 1/2; sin and cos of phi = x pi/2 (|phi| <= pi/4) by fdlibm's
 /// kernels, then the quadrant j mod 4 by a swap and sign bits.
 #[inline(always)]
-pub fn unit_angle(b: u64) -> (f64, f64) {
+pub(crate) fn unit_angle(b: u64) -> (f64, f64) {
     let w = 4.0 * (f64::from_bits((b >> 12) | ONE_BITS) - 1.0);
     const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 2^52: adding it rounds to an integer
     let k = w + ROUND;

@@ -22,6 +22,7 @@ static FORCED: AtomicU8 = AtomicU8::new(0);
 /// Makes the hot loops use `isa` (if the CPU has it; `None` returns to the widest). For
 /// tests and benchmarks that compare the builds: every build gives the same bits, so
 /// switching while other work runs changes only its speed.
+#[cfg_attr(not(test), allow(dead_code))]
 pub fn force_isa(isa: Option<Isa>) {
     let code = match isa {
         None => 0,

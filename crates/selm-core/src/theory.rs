@@ -111,6 +111,19 @@ pub fn maxwell_moduli(g: f64, tau: f64, omega: f64) -> (f64, f64) {
     (g * x * x / d, g * x / d)
 }
 
+/// Hasimoto's coefficient of a/L for a simple cubic lattice of spheres.
+pub const HASIMOTO_C1: f64 = 2.837297;
+/// Hasimoto's coefficient of (a/L)^3.
+pub const HASIMOTO_C3: f64 = 4.19;
+
+/// Hasimoto's periodic correction of the self mobility of a sphere of radius a in a cubic
+/// box of side L = N dx: 6 pi mu dx mu_self as a function of a/dx and N,
+/// (1 - C1 a/L + C3 (a/L)^3) / (a/dx).
+pub fn hasimoto(a_over_dx: f64, n: usize) -> f64 {
+    let x = a_over_dx / n as f64;
+    (1.0 - HASIMOTO_C1 * x + HASIMOTO_C3 * x * x * x) / a_over_dx
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

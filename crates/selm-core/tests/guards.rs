@@ -5,7 +5,7 @@
 mod common;
 
 use selm_core::forces::{Bonds, ConstantForce, Fene, Force};
-use selm_core::{Guards, ShearProtocol, SimError, Simulation, SimulationParams};
+use selm_core::{GuardKind, Guards, ShearProtocol, SimError, Simulation, SimulationParams, System};
 
 fn params(dt: f64) -> SimulationParams {
     common::unit_params(8, dt, ShearProtocol::None, false, 1)
@@ -34,18 +34,18 @@ fn pulled(force: f64) -> Vec<Box<dyn Force>> {
 #[test]
 fn a_fene_bond_near_r0_is_warned_about_with_its_particles() {
     // a constant pull of 20 against the FENE spring: equilibrium at 0.995 r0
-    let mut sim = Simulation::new(
+    let mut sim = Simulation::new(System::new(
         params(0.05),
         vec![[3.0, 4.0, 4.0], [4.0, 4.0, 4.0]],
         pulled(20.0),
-    )
+    ))
     .unwrap();
     let mut seen = Vec::new();
     for _ in 0..3000 {
         sim.step().unwrap();
         seen.extend(sim.take_warnings());
     }
-    let fene: Vec<_> = seen.iter().filter(|w| w.kind == "fene").collect();
+    let fene: Vec<_> = seen.iter().filter(|w| w.kind == GuardKind::Fene).collect();
     assert!(!fene.is_empty());
     assert!(
         fene[0].message.contains("bond 0 (particles 0 and 1)"),
@@ -54,16 +54,16 @@ fn a_fene_bond_near_r0_is_warned_about_with_its_particles() {
     );
     // reported in full five times, counted after that
     assert_eq!(fene.len(), 5);
-    assert!(sim.warning_counts()[1] > 5);
+    assert!(sim.warning_count(GuardKind::Fene) > 5);
 }
 
 #[test]
 fn a_step_past_the_stop_threshold_ends_the_run_naming_the_particle() {
-    let mut sim = Simulation::new(
+    let mut sim = Simulation::new(System::new(
         params(1.0),
         vec![[3.0, 4.0, 4.0], [4.0, 4.0, 4.0]],
         Vec::new(),
-    )
+    ))
     .unwrap();
     sim.set_guards(Guards::default()).unwrap();
     // a free pair kicked apart hard: one step moves them by several cells
@@ -77,8 +77,12 @@ fn a_step_past_the_stop_threshold_ends_the_run_naming_the_particle() {
             force: [1000.0, 0.0, 0.0],
         }),
     ];
-    let mut sim2 =
-        Simulation::new(params(1.0), vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]], terms).unwrap();
+    let mut sim2 = Simulation::new(System::new(
+        params(1.0),
+        vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]],
+        terms,
+    ))
+    .unwrap();
     let err = sim2.step().unwrap_err();
     match &err {
         SimError::Unstable {
@@ -101,8 +105,12 @@ fn a_step_past_the_stop_threshold_ends_the_run_naming_the_particle() {
             force: [f, 0.0, 0.0],
         }));
     }
-    let mut sim3 =
-        Simulation::new(params(1.0), vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]], terms2).unwrap();
+    let mut sim3 = Simulation::new(System::new(
+        params(1.0),
+        vec![[2.0, 4.0, 4.0], [6.0, 4.0, 4.0]],
+        terms2,
+    ))
+    .unwrap();
     sim3.set_guards(Guards {
         step_stop: f64::INFINITY,
         ..Guards::default()
@@ -112,7 +120,7 @@ fn a_step_past_the_stop_threshold_ends_the_run_naming_the_particle() {
     let w = sim3.take_warnings();
     assert!(w
         .iter()
-        .any(|w| w.kind == "step" && w.message.contains("dx in one step")));
+        .any(|w| w.kind == GuardKind::Step && w.message.contains("dx in one step")));
     // thresholds are checked
     assert!(sim
         .set_guards(Guards {
@@ -138,9 +146,13 @@ fn an_energy_jump_is_reported() {
             max_extension: 2.0,
         },
     ))];
-    let mut sim =
-        Simulation::new(params(0.01), vec![[3.0, 4.0, 4.0], [4.98, 4.0, 4.0]], fene).unwrap();
+    let mut sim = Simulation::new(System::new(
+        params(0.01),
+        vec![[3.0, 4.0, 4.0], [4.98, 4.0, 4.0]],
+        fene,
+    ))
+    .unwrap();
     sim.step().unwrap();
     let w = sim.take_warnings();
-    assert!(w.iter().any(|w| w.kind == "energy"), "{w:?}");
+    assert!(w.iter().any(|w| w.kind == GuardKind::Energy), "{w:?}");
 }

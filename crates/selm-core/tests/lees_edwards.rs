@@ -8,7 +8,7 @@ mod common;
 
 use selm_core::forces::{Bonds, Fene, Force, Harmonic};
 use selm_core::geom::{add, norm2, sub};
-use selm_core::{Cell, Grid, ShearProtocol, SimError, Simulation, SimulationParams, Vec3};
+use selm_core::{Cell, Grid, ShearProtocol, SimError, Simulation, SimulationParams, System, Vec3};
 
 fn params(n: usize, dt: f64, shear: ShearProtocol, thermal: bool) -> SimulationParams {
     common::unit_params(n, dt, shear, thermal, 3)
@@ -44,7 +44,7 @@ fn check_tracers(shear: ShearProtocol, steps: usize) -> u64 {
     let p = params(n, dt, shear, false);
     let l = n as f64;
     let given = probe_tracers(l);
-    let mut sim = Simulation::new(p, given.clone(), Vec::new()).expect("valid");
+    let mut sim = Simulation::new(System::new(p, given.clone(), Vec::new())).expect("valid");
     let start: Vec<Vec3> = sim.positions().to_vec(); // wrapped by the simulation
     let mut prev = start.clone();
     let mut worst_pos: f64 = 0.0;
@@ -267,7 +267,7 @@ fn bonds_and_positions_are_continuous_through_remaps() {
             },
         )));
     }
-    let mut sim = Simulation::new(p, x, terms).expect("valid");
+    let mut sim = Simulation::new(System::new(p, x, terms)).expect("valid");
     let mut prev: Vec<Vec3> = sim.unwrapped_positions().collect();
     let mut prev_energy = sim.observables().potential_energy;
     let mut remap_steps = 0;
@@ -312,7 +312,7 @@ fn strain_bookkeeping_is_exact_over_many_remaps() {
     let shear = ShearProtocol::Steady { rate, start: 0.0 };
     let p = params(8, 0.05, shear, false);
     let start = vec![[1.0, 2.0, 3.25]];
-    let mut sim = Simulation::new(p, start.clone(), Vec::new()).expect("valid");
+    let mut sim = Simulation::new(System::new(p, start.clone(), Vec::new())).expect("valid");
     for _ in 0..20_000 {
         sim.step().expect("stable");
         let o = sim.observables();
@@ -343,8 +343,12 @@ fn oscillation_of_amplitude_one_half_never_remaps() {
     };
     let dt = 0.5;
     let p = params(8, dt, shear, true);
-    let mut sim =
-        Simulation::new(p, vec![[1.0, 1.0, 1.0], [4.0, 5.0, 6.0]], Vec::new()).expect("valid");
+    let mut sim = Simulation::new(System::new(
+        p,
+        vec![[1.0, 1.0, 1.0], [4.0, 5.0, 6.0]],
+        Vec::new(),
+    ))
+    .expect("valid");
     let mut max_strain: f64 = 0.0;
     // 10 periods; omega t passes pi/2 (+1/2) and 3 pi/2 (-1/2) each period
     for k in 1..=1600u64 {
@@ -403,20 +407,20 @@ fn bad_shear_parameters_are_refused_with_the_field_named() {
         ),
     ];
     for (p, field) in cases {
-        match Simulation::new(p, vec![[1.0; 3]], Vec::new()) {
-            Err(SimError::Param { field: f, .. }) => assert_eq!(f, field),
+        match Simulation::new(System::new(p, vec![[1.0; 3]], Vec::new())) {
+            Err(SimError::Param { path, .. }) => assert_eq!(path, field),
             Err(e) => panic!("{field}: unexpected error {e}"),
             Ok(_) => panic!("{field}: accepted"),
         }
     }
     // without shear any N1 is fine
-    assert!(Simulation::new(
+    assert!(Simulation::new(System::new(
         SimulationParams {
             grid: Grid::new([12, 8, 8], 1.0),
             ..params(8, 0.1, ShearProtocol::None, false)
         },
         vec![[1.0; 3]],
         Vec::new()
-    )
+    ))
     .is_ok());
 }

@@ -8,7 +8,8 @@
 mod common;
 
 use rustfft::num_complex::Complex64;
-use selm_core::hydro::{QuasiSteady, TimeDependent};
+use selm_core::hydro::{QuasiSteady, StepNoise, TimeDependent};
+use selm_core::kernel::{KernelKind, Peskin4};
 use selm_core::noise::Streams;
 use selm_core::stokes::Stokes;
 use selm_core::timers::StageTimers;
@@ -16,11 +17,9 @@ use selm_core::{Cell, Grid, Vec3};
 
 /// Per-node covariance of the velocity components (c11, c22, c33, c13) from the state by
 /// Parseval: (1/N) sum_m w_a w_b = (1/N^2) sum_k Re(w_a(k) w_b(k)*), over the full spectrum.
-fn node_covariance(td: &TimeDependent) -> [f64; 4] {
-    let g = td.grid();
+fn node_covariance(g: Grid, s: &[Vec<Complex64>; 3]) -> [f64; 4] {
     let (n1, nh) = (g.n[0], g.n1_half());
     let n = g.len() as f64;
-    let s = td.state();
     let mut c = [0.0; 4];
     for i in 0..g.spectrum_len() {
         let k1 = i % nh;
@@ -39,7 +38,7 @@ fn node_covariance(td: &TimeDependent) -> [f64; 4] {
 fn equipartition(strain: f64) -> ([f64; 4], [f64; 4]) {
     let grid = Grid::new([32, 32, 32], 1.0);
     let cell = Cell::new(grid.lengths(), strain);
-    let mut td = TimeDependent::new(grid, 1.0, 1.0, false);
+    let mut td = TimeDependent::<Peskin4, 4>::new(grid, 1.0, 1.0, false);
     let mut t = StageTimers::default();
     let mut out: Vec<Vec3> = Vec::new();
     // dt = 300: the slowest mode decays by exp(-(2 pi/32)^2 300) = 1e-5 per step, so
@@ -52,12 +51,16 @@ fn equipartition(strain: f64) -> ([f64; 4], [f64; 4]) {
             &cell,
             None,
             300.0,
-            Some((Streams::new(4), step, 1.0)),
+            Some(StepNoise {
+                streams: Streams::new(4),
+                step,
+                kt: 1.0,
+            }),
             &mut out,
             &mut t,
         );
         if step > 0 {
-            samples.push(node_covariance(&td));
+            samples.push(node_covariance(td.grid(), td.state()));
         }
     }
     let mean: [f64; 4] =
@@ -119,7 +122,7 @@ fn modes_decay_at_the_viscous_rate() {
     let cell = Cell::new(grid.lengths(), 0.0);
     let (mu, rho) = (1.3, 0.7);
     let stokes = Stokes::new(grid, mu);
-    let mut td = TimeDependent::new(grid, mu, rho, false);
+    let mut td = TimeDependent::<Peskin4, 4>::new(grid, mu, rho, false);
     let nh = grid.n1_half();
     let idx = |k: [usize; 3]| k[0] + nh * (k[1] + 12 * k[2]);
     // a divergence-free initial state in a few modes: component 2 for k = (k1, 0, 0)
@@ -143,7 +146,7 @@ fn modes_decay_at_the_viscous_rate() {
         );
     }
     // with noise: lag-one correlation of the |n| = 1 shell
-    let mut td = TimeDependent::new(grid, mu, rho, false);
+    let mut td = TimeDependent::<Peskin4, 4>::new(grid, mu, rho, false);
     let shell = [
         [1usize, 0, 0],
         [0, 1, 0],
@@ -163,7 +166,11 @@ fn modes_decay_at_the_viscous_rate() {
             &cell,
             None,
             dt,
-            Some((Streams::new(9), step, 1.0)),
+            Some(StepNoise {
+                streams: Streams::new(9),
+                step,
+                kt: 1.0,
+            }),
             &mut out,
             &mut t,
         );
@@ -201,8 +208,8 @@ fn momentum_changes_only_by_the_applied_force() {
     let net = vec![[1.0, -2.0, 0.5], [0.0; 3], [0.25, 0.0, 0.0]];
     let mut t = StageTimers::default();
     let mut out = vec![[0.0; 3]; 3];
-    let mut a = TimeDependent::new(grid, 1.0, 1.0, true);
-    let mut b = TimeDependent::new(grid, 1.0, 1.0, true);
+    let mut a = TimeDependent::<Peskin4, 4>::new(grid, 1.0, 1.0, true);
+    let mut b = TimeDependent::<Peskin4, 4>::new(grid, 1.0, 1.0, true);
     let dt = 0.4;
     for step in 0..50 {
         a.step(
@@ -210,7 +217,11 @@ fn momentum_changes_only_by_the_applied_force() {
             &cell,
             Some(&internal),
             dt,
-            Some((Streams::new(1), step, 1.0)),
+            Some(StepNoise {
+                streams: Streams::new(1),
+                step,
+                kt: 1.0,
+            }),
             &mut out,
             &mut t,
         );
@@ -219,7 +230,11 @@ fn momentum_changes_only_by_the_applied_force() {
             &cell,
             Some(&net),
             dt,
-            Some((Streams::new(1), step, 1.0)),
+            Some(StepNoise {
+                streams: Streams::new(1),
+                step,
+                kt: 1.0,
+            }),
             &mut out,
             &mut t,
         );
@@ -247,10 +262,10 @@ fn long_steps_give_the_quasi_steady_displacement() {
     let f = vec![[1.0, -2.0, 0.5], [-1.0, 2.0, -0.5]];
     let mut t = StageTimers::default();
     let (mut d1, mut d2) = (vec![[0.0; 3]; 2], vec![[0.0; 3]; 2]);
-    let mut qs = QuasiSteady::new(grid, 1.0);
+    let mut qs = QuasiSteady::<Peskin4, 4>::new(grid, 1.0);
     let dt = 1e4; // slowest x = (2 pi/12)^2 1e4 = 2.7e3 (rho = 1)
     qs.solve(&pos, &cell, Some(&f), dt, None, &mut d1, &mut t);
-    let mut td = TimeDependent::new(grid, 1.0, 1.0, false);
+    let mut td = TimeDependent::<Peskin4, 4>::new(grid, 1.0, 1.0, false);
     td.step(&pos, &cell, Some(&f), dt, None, &mut d2, &mut t);
     // the second step starts from the steady state of the first: exactly dt H F then
     td.step(&pos, &cell, Some(&f), dt, None, &mut d2, &mut t);
@@ -265,7 +280,7 @@ fn long_steps_give_the_quasi_steady_displacement() {
 }
 
 use selm_core::forces::{ConstantForce, Force};
-use selm_core::{Regime, ShearProtocol, Simulation, SimulationParams};
+use selm_core::{Regime, ShearProtocol, Simulation, SimulationParams, System};
 
 fn params(n: usize, dt: f64, shear: ShearProtocol, thermal: bool) -> SimulationParams {
     common::unit_params(n, dt, shear, thermal, 31)
@@ -290,12 +305,14 @@ fn a_steady_force_gives_the_quasi_steady_drift() {
             }),
         ]
     };
-    let mut one = Simulation::with_regime(
-        p,
+    let mut one = Simulation::new(System::new(
+        SimulationParams {
+            regime: Regime::TimeDependent { keep_mean: false },
+            ..p
+        },
         pos.clone(),
         terms(),
-        Regime::TimeDependent { keep_mean: false },
-    )
+    ))
     .unwrap();
     // the slowest mode relaxes at (2 pi/12)^2 = 0.27: 400 steps = 55 relaxation times
     for _ in 0..400 {
@@ -310,7 +327,7 @@ fn a_steady_force_gives_the_quasi_steady_drift() {
         .zip(&before)
         .map(|(a, b)| cell.separation(*b, *a))
         .collect();
-    let mut qs = QuasiSteady::new(p.grid, 1.0);
+    let mut qs = QuasiSteady::<Peskin4, 4>::new(p.grid, 1.0);
     let f = vec![[1e-3, -2e-3, 5e-4], [-1e-3, 2e-3, -5e-4]];
     let mut want = vec![[0.0; 3]; 2];
     qs.solve(
@@ -351,12 +368,14 @@ fn free_diffusion_matches_regime_two() {
             ]
         })
         .collect();
-    let mut sim = Simulation::with_regime(
-        p,
+    let mut sim = Simulation::new(System::new(
+        SimulationParams {
+            regime: Regime::TimeDependent { keep_mean: false },
+            ..p
+        },
         pos,
         Vec::new(),
-        Regime::TimeDependent { keep_mean: false },
-    )
+    ))
     .unwrap();
     for _ in 0..60 {
         sim.step().unwrap();
@@ -387,8 +406,8 @@ fn free_diffusion_matches_regime_two() {
     let mean = slopes.iter().sum::<f64>() / windows as f64;
     let var = slopes.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / (windows - 1) as f64;
     let se = (var / windows as f64).sqrt();
-    let want =
-        selm_core::validate::cell_averaged_self_mobility(n, 4) / (6.0 * std::f64::consts::PI);
+    let want = selm_core::hydro::mobility::cell_averaged_self_mobility(KernelKind::Peskin4, n, 4)
+        / (6.0 * std::f64::consts::PI);
     eprintln!("Regime I D = {mean:.5} +- {se:.5}, Regime II kT mu_self = {want:.5}");
     assert!((mean - want).abs() < 4.0 * se, "D {mean} +- {se} vs {want}");
     assert!(se < 0.05 * want, "too few samples: se {se}");
@@ -422,19 +441,21 @@ fn slow_shear_keeps_the_covariance_of_the_current_strain() {
     let stokes = Stokes::new(grid, 1.0);
     let run = |rate: f64| -> (f64, f64, f64, f64) {
         let p = params(n, 1.0, ShearProtocol::Steady { rate, start: 0.0 }, true);
-        let mut sim = Simulation::with_regime(
-            p,
+        let mut sim = Simulation::new(System::new(
+            SimulationParams {
+                regime: Regime::TimeDependent { keep_mean: false },
+                ..p
+            },
             vec![[1.0; 3]],
             Vec::new(),
-            Regime::TimeDependent { keep_mean: false },
-        )
+        ))
         .unwrap();
         let (mut dev, mut dev2, mut mean_w) = (0.0, 0.0, 0.0);
         let k = 3000;
         for _ in 0..k {
             sim.step().unwrap();
-            let td = sim.time_dependent().unwrap();
-            let c = node_covariance(td)[3];
+            let td = sim.unsteady_fluid().unwrap();
+            let c = node_covariance(grid, td.state())[3];
             let d = c - c13_theory(&stokes, grid, sim.cell().strain);
             dev += d / k as f64;
             dev2 += d * d / k as f64;
@@ -470,7 +491,7 @@ fn slow_shear_keeps_the_covariance_of_the_current_strain() {
 fn shell_spectrum_is_flat_at_equilibrium() {
     let grid = Grid::new([16, 16, 16], 1.0);
     let cell = Cell::new(grid.lengths(), 0.3);
-    let mut td = TimeDependent::new(grid, 1.0, 1.0, false);
+    let mut td = TimeDependent::<Peskin4, 4>::new(grid, 1.0, 1.0, false);
     let mut t = StageTimers::default();
     let mut out: Vec<Vec3> = Vec::new();
     let k = 30;
@@ -481,7 +502,11 @@ fn shell_spectrum_is_flat_at_equilibrium() {
             &cell,
             None,
             300.0,
-            Some((Streams::new(6), step, 1.0)),
+            Some(StepNoise {
+                streams: Streams::new(6),
+                step,
+                kt: 1.0,
+            }),
             &mut out,
             &mut t,
         );

@@ -6,7 +6,9 @@ use selm_core::forces::{
     Bonds, CosineAngle, Force, GaussianWell, Harmonic, TangentBending, Triples,
 };
 use selm_core::noise::Streams;
-use selm_core::{Cell, FluidParams, Grid, ShearProtocol, Simulation, SimulationParams, Vec3};
+use selm_core::{
+    Cell, FluidParams, Grid, ShearProtocol, Simulation, SimulationParams, System, Vec3,
+};
 
 fn setup() -> (
     SimulationParams,
@@ -14,21 +16,19 @@ fn setup() -> (
     impl Fn() -> Vec<Box<dyn Force>>,
 ) {
     let grid = Grid::new([16, 16, 16], 11.25);
+    let fluid = FluidParams {
+        viscosity: 6.0221e5,
+        density: 602.21,
+        temperature: 300.0,
+        fluctuations: true,
+    };
     let params = SimulationParams {
-        grid,
-        fluid: FluidParams {
-            viscosity: 6.0221e5,
-            density: 602.21,
-            temperature: 300.0,
-            fluctuations: true,
-        },
-        dt: 1.4222,
-        seed: 77,
         // strain 0.034 per step: remaps every ~30 steps, links break within a few dozen
         shear: ShearProtocol::Steady {
             rate: 0.024,
             start: 0.0,
         },
+        ..SimulationParams::new(grid, fluid, 1.4222, 77)
     };
     let cell = Cell::new(grid.lengths(), 0.0);
     let gp = GelParams {
@@ -83,7 +83,7 @@ fn setup() -> (
 fn continuing_from_a_state_is_bit_identical() {
     let (params, pos, terms) = setup();
     let total = 120;
-    let mut reference = Simulation::new(params, pos.clone(), terms()).unwrap();
+    let mut reference = Simulation::new(System::new(params, pos.clone(), terms())).unwrap();
     let mut states = Vec::new();
     for _ in 0..total {
         reference.step().unwrap();
@@ -93,7 +93,7 @@ fn continuing_from_a_state_is_bit_identical() {
     assert!(end.remaps >= 2, "remaps {}", end.remaps);
     assert!(end.broken >= 1, "no link broke");
     for stop in [1usize, 37, 90] {
-        let mut resumed = Simulation::new(params, pos.clone(), terms()).unwrap();
+        let mut resumed = Simulation::new(System::new(params, pos.clone(), terms())).unwrap();
         resumed.restore(states[stop - 1].clone()).unwrap();
         for _ in stop..total {
             resumed.step().unwrap();
@@ -104,7 +104,7 @@ fn continuing_from_a_state_is_bit_identical() {
         assert_eq!(a, b);
     }
     // a state of another structure is refused
-    let mut other = Simulation::new(params, pos[..10].to_vec(), Vec::new()).unwrap();
+    let mut other = Simulation::new(System::new(params, pos[..10].to_vec(), Vec::new())).unwrap();
     assert!(other.restore(states[5].clone()).is_err());
 }
 
@@ -114,7 +114,12 @@ fn continuing_from_a_state_is_bit_identical() {
 fn continuing_a_time_dependent_run_is_bit_identical() {
     let (params, pos, terms) = setup();
     let regime = selm_core::Regime::TimeDependent { keep_mean: false };
-    let mut reference = Simulation::with_regime(params, pos.clone(), terms(), regime).unwrap();
+    let mut reference = Simulation::new(System::new(
+        SimulationParams { regime, ..params },
+        pos.clone(),
+        terms(),
+    ))
+    .unwrap();
     let mut states = Vec::new();
     for _ in 0..90 {
         reference.step().unwrap();
@@ -122,15 +127,25 @@ fn continuing_a_time_dependent_run_is_bit_identical() {
     }
     assert!(reference.observables().remaps >= 2);
     assert!(!states[0].fluid.is_empty());
-    let mut resumed = Simulation::with_regime(params, pos.clone(), terms(), regime).unwrap();
+    let mut resumed = Simulation::new(System::new(
+        SimulationParams { regime, ..params },
+        pos.clone(),
+        terms(),
+    ))
+    .unwrap();
     resumed.restore(states[40].clone()).unwrap();
     for _ in 41..90 {
         resumed.step().unwrap();
     }
     assert_eq!(resumed.state(), reference.state());
     // a Regime II state does not fit a Regime I run
-    let mut two = Simulation::new(params, pos.clone(), terms()).unwrap();
+    let mut two = Simulation::new(System::new(params, pos.clone(), terms())).unwrap();
     two.step().unwrap();
-    let mut one = Simulation::with_regime(params, pos, terms(), regime).unwrap();
+    let mut one = Simulation::new(System::new(
+        SimulationParams { regime, ..params },
+        pos,
+        terms(),
+    ))
+    .unwrap();
     assert!(one.restore(two.state()).is_err());
 }

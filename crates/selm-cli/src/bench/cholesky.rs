@@ -11,6 +11,7 @@ use super::{median, scaling::log_slope, Args};
 use crate::plot::{self, Figure, Series};
 use anyhow::{bail, Result};
 use nalgebra::{DMatrix, DVector};
+use selm_core::kernel::Peskin4;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::stokes::NoiseDraw;
 use selm_core::timers::StageTimers;
@@ -28,7 +29,12 @@ fn positions(m: usize, l: f64, key: u64) -> Vec<Vec3> {
 }
 
 /// 2 k_B T dt H as a dense matrix.
-fn covariance(qs: &mut QuasiSteady, pos: &[Vec3], cell: &Cell, scale: f64) -> DMatrix<f64> {
+fn covariance(
+    qs: &mut QuasiSteady<Peskin4, 4>,
+    pos: &[Vec3],
+    cell: &Cell,
+    scale: f64,
+) -> DMatrix<f64> {
     let h = qs.mobility_matrix(pos, cell);
     let n = h.len();
     DMatrix::from_fn(n, n, |i, j| scale * 0.5 * (h[i][j] + h[j][i]))
@@ -62,7 +68,7 @@ pub fn run(a: &Args) -> Result<()> {
     let (mu, kt, dt) = (units::WATER_VISCOSITY, units::BOLTZMANN * 300.0, a.dt);
     let amplitude = (2.0 * kt * dt / (grid.cell_volume() * grid.len() as f64)).sqrt();
     let scale = 2.0 * kt * dt;
-    let mut qs = QuasiSteady::new(grid, mu);
+    let mut qs = QuasiSteady::<Peskin4, 4>::new(grid, mu);
     let mut t = StageTimers::default();
     let mut rows = Vec::new();
     let mut csv = String::from(
@@ -109,7 +115,7 @@ pub fn run(a: &Args) -> Result<()> {
                 amplitude,
             };
             let t0 = Instant::now();
-            qs.solve(&pos, &cell, None, dt, Some(nd), &mut out, &mut t);
+            qs.solve_with(&pos, &cell, None, dt, Some(nd), &mut out, &mut t);
             t_fft.push(t0.elapsed().as_secs_f64());
         }
         let (f, ch, mv) = (median(&mut t_fft), median(&mut t_chol), median(&mut t_mv));
@@ -147,7 +153,7 @@ pub fn run(a: &Args) -> Result<()> {
     let (m_c, samples) = (6usize, 20_000usize);
     let small = Grid::new([16; 3], a.dx);
     let small_cell = Cell::new(small.lengths(), 0.0);
-    let mut qs_s = QuasiSteady::new(small, mu);
+    let mut qs_s = QuasiSteady::<Peskin4, 4>::new(small, mu);
     let pos = positions(m_c, small.lengths()[0], 99);
     let want = covariance(&mut qs_s, &pos, &small_cell, scale);
     let l = want
@@ -166,7 +172,7 @@ pub fn run(a: &Args) -> Result<()> {
             step: s as u64,
             amplitude: amp_s,
         };
-        qs_s.solve(&pos, &small_cell, None, dt, Some(nd), &mut out, &mut t);
+        qs_s.solve_with(&pos, &small_cell, None, dt, Some(nd), &mut out, &mut t);
         let x = DVector::from_iterator(n, out.iter().flatten().copied());
         c_fft += &x * x.transpose();
         let g = DVector::from_fn(n, |_, _| rng.normal());

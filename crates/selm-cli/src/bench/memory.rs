@@ -3,7 +3,7 @@
 //! particles and over particle counts on a small mesh; least-squares slopes give the bytes
 //! per mesh node and per particle (`DIR/memory.csv`, `DIR/memory.json`).
 
-use super::{scaling::slope, Args, System};
+use super::{scaling::slope, Args, BenchSystem};
 use anyhow::{bail, Context, Result};
 use std::process::ExitCode;
 
@@ -18,7 +18,7 @@ fn peak_rss() -> Option<u64> {
 /// Child side: one system of --cells and --particles, 3 steps and its mesh field, then the
 /// peak RSS as JSON.
 pub fn probe(a: &Args) -> Result<ExitCode> {
-    let sys = System::new(a.cells, a.particles.max(2).div_ceil(2) * 2, a.dx, a.dt);
+    let sys = BenchSystem::new(a.cells, a.particles.max(2).div_ceil(2) * 2, a.dx, a.dt);
     let mut sim = sys.simulation(sys.params)?;
     for _ in 0..3 {
         sim.step().map_err(|e| anyhow::anyhow!("{e}"))?;

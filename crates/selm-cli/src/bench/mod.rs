@@ -163,7 +163,7 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// FENE dimers (Table 8.2 spring) at random positions on a cubic mesh, water at 300 K, with
 /// thermal noise: the benchmark's system.
-pub(crate) struct System {
+pub(crate) struct BenchSystem {
     pub params: SimulationParams,
     pub pos: Vec<selm_core::Vec3>,
     pairs: Vec<[usize; 2]>,
@@ -172,21 +172,16 @@ pub(crate) struct System {
     pub whole_fields: bool,
 }
 
-impl System {
+impl BenchSystem {
     pub fn new(cells: usize, particles: usize, dx: f64, dt: f64) -> Self {
         let grid = Grid::new([cells; 3], dx);
-        let params = SimulationParams {
-            grid,
-            fluid: FluidParams {
-                viscosity: units::WATER_VISCOSITY,
-                density: units::WATER_DENSITY,
-                temperature: 300.0,
-                fluctuations: true,
-            },
-            dt,
-            seed: 1,
-            shear: ShearProtocol::None,
+        let water = FluidParams {
+            viscosity: units::WATER_VISCOSITY,
+            density: units::WATER_DENSITY,
+            temperature: 300.0,
+            fluctuations: true,
         };
+        let params = SimulationParams::new(grid, water, dt, 1);
         let fene = Fene {
             stiffness: 8.9796e3,
             max_extension: 200.0,
@@ -200,7 +195,7 @@ impl System {
             &Streams::new(1),
             0,
         );
-        System {
+        BenchSystem {
             params,
             pos,
             pairs,
@@ -217,8 +212,8 @@ impl System {
 
     pub fn simulation(&self, params: SimulationParams) -> Result<Simulation> {
         let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(self.pairs.clone(), self.fene))];
-        let mut sim =
-            Simulation::new(params, self.pos.clone(), terms).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let mut sim = Simulation::new(selm_core::System::new(params, self.pos.clone(), terms))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         sim.set_row_index(!self.whole_fields);
         Ok(sim)
     }
@@ -268,7 +263,7 @@ impl Floor {
 
 /// Median step times of two systems timed in alternating blocks (so that the difference,
 /// the cost of what one has more, is not a drift of the shared machine).
-pub(crate) fn step_time_pair(a: &System, b: &System, steps: usize) -> Result<(f64, f64)> {
+pub(crate) fn step_time_pair(a: &BenchSystem, b: &BenchSystem, steps: usize) -> Result<(f64, f64)> {
     let mut sims = [a.simulation(a.params)?, b.simulation(b.params)?];
     let (t, _) = time_steps(&mut sims, None, steps, 8)?;
     Ok((t[0].0, t[1].0))
@@ -276,7 +271,7 @@ pub(crate) fn step_time_pair(a: &System, b: &System, steps: usize) -> Result<(f6
 
 /// Median step time and median FFT floor of `steps` steps of a system (after 5 warm-up
 /// steps), in alternating blocks.
-pub(crate) fn step_time(sys: &System, steps: usize) -> Result<(f64, f64)> {
+pub(crate) fn step_time(sys: &BenchSystem, steps: usize) -> Result<(f64, f64)> {
     let mut sim = sys.simulation(sys.params)?;
     let mut floor = Floor::new(sys.params.grid);
     let (t, f) = time_steps(std::slice::from_mut(&mut sim), Some(&mut floor), steps, 8)?;
@@ -312,7 +307,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if !(a.dx > 0.0 && a.dt > 0.0) {
         bail!("--dx and --dt must be > 0");
     }
-    let mut sys = System::new(a.cells, a.particles, a.dx, a.dt);
+    let mut sys = BenchSystem::new(a.cells, a.particles, a.dx, a.dt);
     sys.whole_fields = a.whole_fields;
     let params = sys.params;
     let grid = params.grid;
@@ -339,12 +334,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let td_index = if a.time_dependent {
         let terms: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(sys.pairs.clone(), sys.fene))];
         sims.push(
-            Simulation::with_regime(
-                params,
+            Simulation::new(selm_core::System::new(
+                SimulationParams {
+                    regime: selm_core::Regime::TimeDependent { keep_mean: false },
+                    ..params
+                },
                 sys.pos.clone(),
                 terms,
-                selm_core::Regime::TimeDependent { keep_mean: false },
-            )
+            ))
             .map_err(|e| anyhow::anyhow!("{e}"))?,
         );
         let last = sims.len() - 1;

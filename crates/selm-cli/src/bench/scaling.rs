@@ -3,7 +3,7 @@
 //! exponents, so the O(N log N + M) cost of paper secs. 6-7 shows in measurements:
 //! `DIR/scaling.csv`, `DIR/scaling.json`, `DIR/plots/scaling_n` and `DIR/plots/scaling_m`.
 
-use super::{default_steps, step_time, step_time_pair, Args, System};
+use super::{default_steps, step_time, step_time_pair, Args, BenchSystem};
 use crate::plot::{self, Figure, Series};
 use anyhow::Result;
 
@@ -54,7 +54,7 @@ pub fn run(a: &Args) -> Result<()> {
     let mut by_n = Vec::new();
     eprintln!("scaling against N ({m_fixed} particles, {threads} threads):");
     for &c in &a.scaling_cells {
-        let sys = System::new(c, m_fixed, a.dx, a.dt);
+        let sys = BenchSystem::new(c, m_fixed, a.dx, a.dt);
         let nodes = sys.params.grid.len();
         let steps = steps_for(nodes);
         let (t, f) = step_time(&sys, steps)?;
@@ -79,11 +79,11 @@ pub fn run(a: &Args) -> Result<()> {
     // (rows skipped where few particles leave them empty) is timed the same way
     let c = a.scaling_mesh;
     eprintln!("scaling against M ({c}^3 mesh):");
-    let base = System::new(c, 2, a.dx, a.dt);
+    let base = BenchSystem::new(c, 2, a.dx, a.dt);
     let nodes = base.params.grid.len();
     let steps = steps_for(nodes);
     let (t0, f) = step_time(&base, steps)?;
-    let base_whole = System::new(c, 2, a.dx, a.dt).with_whole_fields();
+    let base_whole = BenchSystem::new(c, 2, a.dx, a.dt).with_whole_fields();
     let (t0w, _) = step_time(&base_whole, steps)?;
     csv.push_str(&format!(
         "particles,{c},{nodes},2,{steps},{t0:.6e},{f:.6e},{:.4},{t0w:.6e},{:.4}\n",
@@ -93,7 +93,7 @@ pub fn run(a: &Args) -> Result<()> {
     let mut by_m = Vec::new();
     for &m in &a.scaling_particles {
         let m = even(m);
-        let sys = System::new(c, m, a.dx, a.dt);
+        let sys = BenchSystem::new(c, m, a.dx, a.dt);
         let (_, t) = step_time_pair(&base, &sys, steps)?;
         let (t0w, tw) = step_time_pair(&base_whole, &sys.with_whole_fields(), steps)?;
         let per = (tw - t0w) / m as f64;

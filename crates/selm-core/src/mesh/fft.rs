@@ -237,45 +237,36 @@ impl Fft3 {
         self.axis2(spectrum, &*self.inverse_23[0]);
     }
 
-    /// The inverse r2c along axis 1 of rows r = m2 + N2 m3 of three spectra (transformed
-    /// back along axes 3 and 2) where `rows(r)`, each row into scratch and handed to
-    /// `f(r, [x, y, z])`, once per row; the spectra are not changed (each row is copied first), so
-    /// [`Fft3::inverse_axis1_rows`] can still make the whole fields from them.
-    pub fn inverse_axis1_rows_with(
+    /// Row r = m2 + N2 m3 of the three fields, made by the inverse r2c along axis 1 from
+    /// spectra transformed back along axes 3 and 2, in this thread's scratch, and handed to
+    /// `f` (the spectra stay whole: each row's spectrum is copied first).
+    pub(crate) fn inverse_axis1_row<R>(
         &self,
         spec: &[Vec<Complex64>; 3],
-        rows: &(dyn Fn(usize) -> bool + Sync),
-        f: &(dyn Fn(usize, [&[f64]; 3]) + Sync),
-    ) {
-        let [n1, n2, n3] = self.grid.n;
+        r: usize,
+        f: impl FnOnce([&[f64]; 3]) -> R,
+    ) -> R {
+        let n1 = self.grid.n[0];
         let nh = self.grid.n1_half();
-        for s in spec.iter() {
-            assert_eq!(s.len(), self.grid.spectrum_len());
-        }
         let len = self.scratch_len + nh;
-        (0..n2 * n3).into_par_iter().with_min_len(16).for_each(|r| {
-            if !rows(r) {
-                return;
-            }
-            with_rows(n1, |[rx, ry, rz]| {
-                with_scratch(len, |s| {
-                    let (c, s) = s.split_at_mut(nh);
-                    let need = self.c2r.get_scratch_len();
-                    for (out, sp) in [&mut *rx, &mut *ry, &mut *rz].into_iter().zip(spec) {
-                        c.copy_from_slice(&sp[r * nh..(r + 1) * nh]);
-                        // A Hermitian spectrum makes these real; drop the round-off.
-                        c[0].im = 0.0;
-                        if n1 % 2 == 0 {
-                            c[nh - 1].im = 0.0;
-                        }
-                        self.c2r
-                            .process_with_scratch(c, out, &mut s[..need])
-                            .expect("c2r buffer sizes are fixed at planning");
+        with_rows(n1, |[rx, ry, rz]| {
+            with_scratch(len, |s| {
+                let (c, s) = s.split_at_mut(nh);
+                let need = self.c2r.get_scratch_len();
+                for (out, sp) in [&mut *rx, &mut *ry, &mut *rz].into_iter().zip(spec) {
+                    c.copy_from_slice(&sp[r * nh..(r + 1) * nh]);
+                    // A Hermitian spectrum makes these real; drop the round-off.
+                    c[0].im = 0.0;
+                    if n1.is_multiple_of(2) {
+                        c[nh - 1].im = 0.0;
                     }
-                });
-                f(r, [&*rx, &*ry, &*rz]);
-            })
-        });
+                    self.c2r
+                        .process_with_scratch(c, out, &mut s[..need])
+                        .expect("c2r buffer sizes are fixed at planning");
+                }
+            });
+            f([&*rx, &*ry, &*rz])
+        })
     }
 
     /// Transforms along axis 2, plane by plane.

@@ -10,16 +10,14 @@ pub fn unit_params(
     thermal: bool,
     seed: u64,
 ) -> SimulationParams {
+    let fluid = FluidParams {
+        viscosity: 1.0,
+        density: 1.0,
+        temperature: 1.0 / selm_core::units::BOLTZMANN,
+        fluctuations: thermal,
+    };
     SimulationParams {
-        grid: Grid::new([n, n, n], 1.0),
-        fluid: FluidParams {
-            viscosity: 1.0,
-            density: 1.0,
-            temperature: 1.0 / selm_core::units::BOLTZMANN,
-            fluctuations: thermal,
-        },
-        dt,
-        seed,
         shear,
+        ..SimulationParams::new(Grid::new([n, n, n], 1.0), fluid, dt, seed)
     }
 }

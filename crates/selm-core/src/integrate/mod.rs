@@ -1,0 +1,190 @@
+//! Time-stepping schemes: how particles are advanced over a step, given the fluid of the run
+//! (the regime, seen through [`Hydrodynamics`]) and the force terms.
+//!
+//! The step loop ([`crate::Simulation::step`]) builds the step's context ([`StepContext`]:
+//! the positions and the forces at them, the frames at both ends of the step, this step's
+//! noise) and asks the scheme to [`Scheme::advance`]: the scheme asks the hydrodynamics for
+//! displacements ([`StepContext::displace`]), may evaluate forces at other positions
+//! ([`StepContext::forces_at`], [`StepContext::moved`]) and returns the displacement of each
+//! particle over the step, relative to the background flow. The loop then moves the
+//! particles (the background flow over the step added exactly), checks them and updates the
+//! topology and forces.
+//!
+//! Adding a scheme: a file beside `euler_maruyama.rs` with a type implementing [`Scheme`],
+//! and one line in the `schemes!` registry below.
+
+mod euler_maruyama;
+
+pub use euler_maruyama::EulerMaruyama;
+
+use crate::forces::{Force, ForceError};
+use crate::geom::{Cell, Vec3};
+use crate::hydro::{Hydrodynamics, StepNoise};
+use crate::timers::{Stage, StageTimers};
+
+/// One step as a scheme sees it.
+pub struct StepContext<'a> {
+    pub dt: f64,
+    /// The step being made (the noise is keyed by it).
+    pub step: u64,
+    /// The time at the start of the step.
+    pub time: f64,
+    /// The frame at the start of the step (wrapped positions are in it).
+    pub cell: &'a Cell,
+    /// The frame at the end of the step (after a remap, if one falls in the step).
+    pub end_cell: &'a Cell,
+    /// The strain increment of the step, s(t + dt) - s(t) (the closed form at both ends).
+    pub strain_increment: f64,
+    /// The positions at the start of the step.
+    pub positions: &'a [Vec3],
+    /// The forces at `positions` (evaluated at the end of the previous step).
+    pub forces: &'a [Vec3],
+    /// Whether any force term exists (without, the solves skip the forward transform).
+    pub forced: bool,
+    /// This step's thermal noise (`None` without fluctuations).
+    pub noise: Option<StepNoise>,
+    hydro: &'a mut dyn Hydrodynamics,
+    terms: &'a [Box<dyn Force>],
+    timers: &'a mut StageTimers,
+}
+
+impl<'a> StepContext<'a> {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn new(
+        dt: f64,
+        step: u64,
+        time: f64,
+        cells: (&'a Cell, &'a Cell),
+        strain_increment: f64,
+        positions: &'a [Vec3],
+        forces: &'a [Vec3],
+        noise: Option<StepNoise>,
+        hydro: &'a mut dyn Hydrodynamics,
+        terms: &'a [Box<dyn Force>],
+        timers: &'a mut StageTimers,
+    ) -> Self {
+        StepContext {
+            dt,
+            step,
+            time,
+            cell: cells.0,
+            end_cell: cells.1,
+            strain_increment,
+            positions,
+            forces,
+            forced: !terms.is_empty(),
+            noise,
+            hydro,
+            terms,
+            timers,
+        }
+    }
+
+    /// The displacement over a step of dt of particles at `positions` in the frame `cell`,
+    /// under `forces` (`None`: none) and with `noise`, from the run's hydrodynamics.
+    pub fn displace(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        noise: Option<StepNoise>,
+        out: &mut [Vec3],
+    ) {
+        self.hydro
+            .displace(positions, cell, forces, self.dt, noise, out, self.timers);
+    }
+
+    /// The forces of every term at `positions` in the frame `cell` (overwriting `out`) and
+    /// their energy.
+    pub fn forces_at(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        out: &mut [Vec3],
+    ) -> Result<f64, ForceError> {
+        let terms = self.terms;
+        self.timers.time(Stage::Forces, || {
+            evaluate_forces(terms, positions, cell, out)
+        })
+    }
+
+    /// Where a particle at `x` (start of the step) is after moving by `d` relative to the
+    /// background flow: the flow over the step added, wrapped into the end frame (see
+    /// [`advect`]).
+    pub fn moved(&self, x: Vec3, d: Vec3) -> Vec3 {
+        self.end_cell.wrap(advect(x, d, self.strain_increment))
+    }
+}
+
+/// x + d plus the background flow over a step with strain increment ds, at the mean height
+/// of the step, x3 + d3/2 (the trapezoid along the straight path of the step: the left-point
+/// height would bias <dx1 dx3> of a diffusing tracer by -1/n after n steps). Not wrapped.
+#[inline]
+pub fn advect(x: Vec3, d: Vec3, ds: f64) -> Vec3 {
+    let mid = 0.5 * d[2];
+    [x[0] + d[0] + ds * (x[2] + mid), x[1] + d[1], x[2] + d[2]]
+}
+
+/// Zeroes `out`, lets every term accumulate into it, and returns the total energy.
+pub fn evaluate_forces(
+    terms: &[Box<dyn Force>],
+    positions: &[Vec3],
+    cell: &Cell,
+    out: &mut [Vec3],
+) -> Result<f64, ForceError> {
+    out.iter_mut().for_each(|f| *f = [0.0; 3]);
+    let mut energy = 0.0;
+    for t in terms {
+        energy += t.accumulate(positions, cell, out)?;
+    }
+    Ok(energy)
+}
+
+/// A time-stepping scheme.
+pub trait Scheme: Send {
+    /// The name in case files and outputs.
+    fn name(&self) -> &'static str;
+    /// Writes into `displacement` how far each particle moves over the step, relative to
+    /// the background flow (which the step loop adds exactly).
+    fn advance(
+        &mut self,
+        ctx: &mut StepContext<'_>,
+        displacement: &mut [Vec3],
+    ) -> Result<(), ForceError>;
+}
+
+macro_rules! schemes {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal => $ty:ty),+ $(,)?) => {
+        /// The schemes a case can name (`integrator.scheme`).
+        #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        pub enum SchemeKind {
+            $($(#[$doc])* #[cfg_attr(feature = "serde", serde(rename = $name))] $variant,)+
+        }
+
+        impl SchemeKind {
+            /// Every registered scheme.
+            pub const ALL: &'static [SchemeKind] = &[$(SchemeKind::$variant),+];
+
+            /// A new instance of the scheme.
+            pub fn make(self) -> Box<dyn Scheme> {
+                match self {
+                    $(SchemeKind::$variant => Box::new(<$ty>::default()),)+
+                }
+            }
+
+            /// The name in case files.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(SchemeKind::$variant => $name,)+
+                }
+            }
+        }
+    };
+}
+
+schemes! {
+    /// Euler-Maruyama (the paper's scheme, the default).
+    #[default]
+    EulerMaruyama = "euler_maruyama" => EulerMaruyama,
+}

@@ -1,0 +1,225 @@
+//! Built-in physics checks (what `selm validate` runs; the test suite runs them at
+//! `Size::Quick`). Each check returns what it measured, what theory expects, the tolerance
+//! and the kind of comparison, with the statistical tolerances derived from the sample size
+//! in the comments. Behind the `validate` feature: a plain build of the library carries
+//! neither these checks nor their linear algebra (nalgebra).
+//!
+//! - [`coupling`]: kernel moments, adjointness and force conservation, divergence;
+//! - [`mobility`]: H symmetric PSD, self mobility and hydrodynamic radius;
+//! - [`noise`]: the noise covariance 2 k_B T dt H;
+//! - [`dynamics`]: Boltzmann statistics, diffusion, a tracer in shear, Green-Kubo.
+
+pub mod coupling;
+pub mod dynamics;
+pub mod mobility;
+pub mod noise;
+
+pub use coupling::{coupling_identities, divergence_free, kernel_moments};
+pub use dynamics::{
+    fene_dimer_boltzmann, free_particle_msd, hookean_dumbbell_rheology, tracer_in_steady_shear,
+};
+pub use mobility::{mobility_symmetric_psd, self_mobility_hasimoto};
+pub use noise::noise_covariance;
+
+use crate::geom::{Cell, Vec3};
+use crate::hydro::FluidParams;
+use crate::noise::{Purpose, Streams};
+
+/// How long the checks may take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Size {
+    /// CI-sized (the test suite): seconds each.
+    Quick,
+    /// Larger samples and meshes: minutes in all.
+    Full,
+}
+
+/// How a check compares what it measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CheckKind {
+    /// |measured - expected| <= tolerance.
+    Within,
+    /// |measured| <= tolerance (expected 0).
+    Below,
+    /// measured >= expected (a lower bound; the tolerance is unused).
+    AtLeast,
+}
+
+impl CheckKind {
+    /// The comparison as the table prints it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            CheckKind::Within => "+-",
+            CheckKind::Below => "<=",
+            CheckKind::AtLeast => ">=",
+        }
+    }
+}
+
+/// One line of the validation table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    pub name: String,
+    pub kind: CheckKind,
+    pub measured: f64,
+    pub expected: f64,
+    pub tolerance: f64,
+    pub pass: bool,
+    /// What was compared, and how the tolerance was set.
+    pub detail: String,
+}
+
+impl Check {
+    pub(crate) fn abs(
+        name: &str,
+        measured: f64,
+        expected: f64,
+        tolerance: f64,
+        detail: String,
+    ) -> Self {
+        Check {
+            name: name.into(),
+            kind: CheckKind::Within,
+            measured,
+            expected,
+            tolerance,
+            pass: (measured - expected).abs() <= tolerance && measured.is_finite(),
+            detail,
+        }
+    }
+    pub(crate) fn below(name: &str, measured: f64, tolerance: f64, detail: String) -> Self {
+        Check {
+            name: name.into(),
+            kind: CheckKind::Below,
+            measured,
+            expected: 0.0,
+            tolerance,
+            pass: measured.abs() <= tolerance && measured.is_finite(),
+            detail,
+        }
+    }
+    pub(crate) fn at_least(name: &str, measured: f64, bound: f64, detail: String) -> Self {
+        Check {
+            name: name.into(),
+            kind: CheckKind::AtLeast,
+            measured,
+            expected: bound,
+            tolerance: 0.0,
+            pass: measured >= bound,
+            detail,
+        }
+    }
+}
+
+/// Reference cell-averaged 6 pi mu dx mu_self of the Peskin 4-point kernel
+/// (PHYSICS-NOTES sec. 9).
+pub const SELF_MOBILITY_REFERENCE: [(usize, f64); 4] = [
+    (16, 0.621481),
+    (32, 0.708632),
+    (36, 0.718420),
+    (64, 0.752775),
+];
+/// Hydrodynamic radius of the Peskin 4-point kernel, cell-averaged, in dx.
+pub const HYDRODYNAMIC_RADIUS: f64 = 1.2546;
+
+/// A fluid with mu = rho = 1 at temperature k_B T = kt.
+pub(crate) fn unit_fluid(kt: f64) -> FluidParams {
+    FluidParams {
+        viscosity: 1.0,
+        density: 1.0,
+        temperature: kt / crate::units::BOLTZMANN,
+        fluctuations: true,
+    }
+}
+
+pub(crate) fn random_positions(n: usize, cell: &Cell, streams: &Streams, step: u64) -> Vec<Vec3> {
+    (0..n)
+        .map(|i| {
+            let mut r = streams.rng(Purpose::Validation, step, i as u64);
+            cell.to_physical([
+                r.uniform() * cell.lengths[0],
+                r.uniform() * cell.lengths[1],
+                r.uniform() * cell.lengths[2],
+            ])
+        })
+        .collect()
+}
+
+/// Runs every check.
+pub fn run_all(size: Size) -> Vec<Check> {
+    let mut out = kernel_moments();
+    out.extend(coupling_identities());
+    out.extend(divergence_free());
+    out.extend(mobility_symmetric_psd(size));
+    out.extend(self_mobility_hasimoto(size));
+    out.extend(noise_covariance(size));
+    out.extend(fene_dimer_boltzmann(size));
+    out.push(free_particle_msd(size));
+    out.extend(tracer_in_steady_shear(size));
+    out.extend(hookean_dumbbell_rheology(size));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_pass(checks: &[Check]) {
+        for c in checks {
+            eprintln!(
+                "{:<45} measured {:>12.6e} expected {:>12.6e} tol {:>10.3e} {} | {}",
+                c.name, c.measured, c.expected, c.tolerance, c.pass, c.detail
+            );
+        }
+        for c in checks {
+            assert!(
+                c.pass,
+                "{}: measured {} expected {} tolerance {} ({})",
+                c.name, c.measured, c.expected, c.tolerance, c.detail
+            );
+        }
+    }
+
+    #[test]
+    fn hookean_dumbbells_green_kubo_matches_nemd() {
+        assert_pass(&hookean_dumbbell_rheology(Size::Quick));
+    }
+
+    #[test]
+    fn tracer_in_steady_shear_follows_foister_van_de_ven() {
+        assert_pass(&tracer_in_steady_shear(Size::Quick));
+    }
+
+    #[test]
+    fn kernel_and_coupling_identities() {
+        let mut v = kernel_moments();
+        v.extend(coupling_identities());
+        v.extend(divergence_free());
+        assert_pass(&v);
+    }
+
+    #[test]
+    fn mobility_is_symmetric_positive_semidefinite() {
+        assert_pass(&mobility_symmetric_psd(Size::Quick));
+    }
+
+    #[test]
+    fn self_mobility_matches_hasimoto() {
+        assert_pass(&self_mobility_hasimoto(Size::Quick));
+    }
+
+    #[test]
+    fn noise_covariance_is_two_kt_dt_h() {
+        assert_pass(&noise_covariance(Size::Quick));
+    }
+
+    #[test]
+    fn fene_dimers_sample_boltzmann() {
+        assert_pass(&fene_dimer_boltzmann(Size::Quick));
+    }
+
+    #[test]
+    fn free_particle_diffuses_with_self_mobility() {
+        assert_pass(&[free_particle_msd(Size::Quick)]);
+    }
+}
