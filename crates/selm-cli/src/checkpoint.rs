@@ -33,6 +33,9 @@ pub struct Checkpoint {
     pub state: SimState,
     /// Output file name -> its length in bytes at the checkpoint.
     pub offsets: BTreeMap<String, u64>,
+    /// Snapshot series -> the steps of the snapshots the run wrote up to the checkpoint
+    /// (`None` in a checkpoint of a build that kept no such list).
+    pub snapshots: Option<BTreeMap<String, Vec<u64>>>,
     pub analysis: Option<Samples>,
 }
 
@@ -44,23 +47,6 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
     h
-}
-
-/// The hash of a case (as JSON with sorted keys), without `integrator.steps`.
-pub fn case_hash(case: &crate::case::Case) -> Result<String> {
-    let mut v = serde_json::to_value(case)?;
-    if let Some(i) = v.get_mut("integrator").and_then(|i| i.as_object_mut()) {
-        i.remove("steps");
-    }
-    // the [sweep] table says how runs are grouped, not what a run is: editing a sweep
-    // must not invalidate the runs it keeps
-    if let Some(o) = v.as_object_mut() {
-        o.remove("sweep");
-    }
-    Ok(format!(
-        "{:016x}",
-        fnv1a(serde_json::to_string(&v)?.as_bytes())
-    ))
 }
 
 fn bits(v: &[f64]) -> Value {
@@ -124,6 +110,7 @@ impl Checkpoint {
             "broken": s.broken,
             "fluid": bits(&s.fluid),
             "offsets": self.offsets,
+            "snapshots": self.snapshots,
             "analysis": self.analysis.as_ref().map(|(t, st, ex)| json!({
                 "time": bits(t), "stress": six_bits(st), "extension": six_bits(ex)
             })),
@@ -184,6 +171,8 @@ impl Checkpoint {
             serde_json::from_value(v["topology"].clone()).context("checkpoint: bad topology")?;
         let offsets: BTreeMap<String, u64> =
             serde_json::from_value(v["offsets"].clone()).context("checkpoint: bad offsets")?;
+        let snapshots: Option<BTreeMap<String, Vec<u64>>> =
+            serde_json::from_value(v["snapshots"].clone()).context("checkpoint: bad snapshots")?;
         let analysis = match &v["analysis"] {
             Value::Null => None,
             a => Some((
@@ -211,6 +200,7 @@ impl Checkpoint {
                 },
             },
             offsets,
+            snapshots,
             analysis,
         })
     }
@@ -238,6 +228,7 @@ mod tests {
                 fluid: vec![0.25, -1e-300],
             },
             offsets: [("thermo.csv".to_string(), 123u64)].into(),
+            snapshots: Some([("velocity".to_string(), vec![0, 100])].into()),
             analysis: Some((
                 vec![0.5],
                 vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]],

@@ -24,9 +24,9 @@ enum Command {
     Run {
         /// Case file (TOML, see docs/case-file.md).
         case: Option<PathBuf>,
-        /// Output directory.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Output directory (default: out).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Override a case key, e.g. --set integrator.steps=500 (repeatable).
         #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
         set: Vec<String>,
@@ -109,7 +109,23 @@ fn main() -> ExitCode {
                 print!("{}", run::DEFAULT_CASE);
                 return ExitCode::SUCCESS;
             }
-            if replicas > 1 {
+            if replicas > 1 && (resume.is_some() || stop_after.is_some()) {
+                Err(anyhow::anyhow!(
+                    "--replicas {replicas} cannot be combined with --resume or --stop-after: \
+                     the replicas run in DIR/replica-K, each its own run; resume one with \
+                     selm run CASE --seed SEED --resume DIR/replica-K (the seeds are in \
+                     DIR/replicas.json), or run the replicas as a sweep (selm sweep), which \
+                     resumes by itself"
+                ))
+            } else if let (Some(r), Some(o)) = (&resume, &out) {
+                Err(anyhow::anyhow!(
+                    "--resume {} and --out {}: a resumed run continues in its own directory; \
+                     give only --resume",
+                    r.display(),
+                    o.display()
+                ))
+            } else if replicas > 1 {
+                let out = out.unwrap_or_else(|| PathBuf::from("out"));
                 with_threads(threads, || {
                     run::run_replicas(case.as_deref(), &out, &set, seed, replicas)
                 })
@@ -119,9 +135,9 @@ fn main() -> ExitCode {
                 let control = run::RunControl {
                     resume: resume.is_some(),
                     stop_after,
-                    quiet: false,
+                    ..run::RunControl::default()
                 };
-                let dir = resume.unwrap_or(out);
+                let dir = resume.or(out).unwrap_or_else(|| PathBuf::from("out"));
                 with_threads(threads, || {
                     run::run_with(case.as_deref(), &dir, &set, seed, control)
                 })

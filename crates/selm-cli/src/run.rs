@@ -1,14 +1,18 @@
-//! `selm run`: reads (or embeds) a case, builds the simulation, steps it with a progress bar
-//! and writes thermo.csv, trajectory.xyz and summary.json. A run that stops on an error
-//! (FENE bond past r0, non-finite state) keeps what it wrote and says why in summary.json.
+//! `selm run`: reads (or embeds) a case, builds the system, binds the simulation and steps
+//! it with a progress bar. Each step the loop asks the writers which are due, computes what
+//! they need once (observables, stress) and hands it to them; checkpoints carry the writers'
+//! offsets and snapshot lists. A run that stops on an error (FENE bond past r0, non-finite
+//! state) keeps what it wrote and says why in summary.json. `--replicas R` runs R
+//! replicas and averages their stress response from memory.
 
 use crate::analysis::Analysis;
-use crate::case;
+use crate::case::{self, Built, Case};
 use crate::checkpoint::{self, Checkpoint};
-use crate::output::{self, EventLog, SpectrumLog, StressLog, Thermo, Trajectory};
+use crate::output::{self, Needs, Record, Resume, Writer};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use selm_core::Simulation;
+use selm_core::stress::{voigt, Stress};
+use selm_core::{GuardKind, Simulation};
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -16,7 +20,8 @@ use std::time::Instant;
 /// The embedded default case (examples/dimers.toml).
 pub const DEFAULT_CASE: &str = include_str!("../../../examples/dimers.toml");
 
-fn read_case(path: Option<&Path>) -> Result<(String, String)> {
+/// The text of a case file (or of the embedded default) and how to name it.
+pub fn read_case(path: Option<&Path>) -> Result<(String, String)> {
     Ok(match path {
         Some(p) => (
             std::fs::read_to_string(p)
@@ -30,10 +35,56 @@ fn read_case(path: Option<&Path>) -> Result<(String, String)> {
     })
 }
 
+/// How a run is started.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunControl {
+    /// Continue from `DIR/checkpoint.selm` instead of starting.
+    pub resume: bool,
+    /// Advance at most this many steps in this invocation, then write a checkpoint and
+    /// stop (status "interrupted", resumable): for batch jobs with a time limit.
+    pub stop_after: Option<u64>,
+    /// No progress bar and no messages (runs inside a sweep).
+    pub quiet: bool,
+    /// Keep the total stress's time series in memory (what the replica average reads).
+    pub keep_stress: bool,
+}
+
+/// What a finished invocation reports besides its files.
+pub struct RunOutcome {
+    pub code: ExitCode,
+    /// (time, strain, shear rate, total sigma_xz) at every stress record, with
+    /// [`RunControl::keep_stress`].
+    pub stress: Vec<[f64; 4]>,
+    /// summary.json's `analysis`.
+    pub analysis: serde_json::Value,
+}
+
+pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
+    run_with(path, out, set, seed, RunControl::default())
+}
+
+/// Reads, builds and runs a case file with `--set` overrides and an optional seed.
+pub fn run_with(
+    path: Option<&Path>,
+    out: &Path,
+    set: &[String],
+    seed: Option<u64>,
+    control: RunControl,
+) -> Result<ExitCode> {
+    let (text, source) = read_case(path)?;
+    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    if let Some(s) = seed {
+        case.seed = s;
+    }
+    let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    Ok(run_built(&case, built, &source, out, control)?.code)
+}
+
 /// R replicas of a case, then the pointwise replica average of the stress response:
 /// replicas.csv (time, strain, shear rate, sigma_13 and eta_p = sigma_13 / rate with their
 /// standard errors over replicas) and replicas.json (each replica's analysis, and the mean
-/// and error over replicas of its eta_p, Psi_1, G', G'').
+/// and error over replicas of its eta_p, Psi_1, G', G''). The stress series come from each
+/// replica's run in memory.
 pub fn run_replicas(
     path: Option<&Path>,
     out: &Path,
@@ -42,13 +93,13 @@ pub fn run_replicas(
     replicas: u64,
 ) -> Result<ExitCode> {
     let (text, source) = read_case(path)?;
-    let case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    if case.output.stress_every <= 0 {
+    let base = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    if base.output.stress_every <= 0 {
         anyhow::bail!(
             "{source}: --replicas averages the stress response: set output.stress_every > 0"
         );
     }
-    let streams = selm_core::noise::Streams::new(seed.unwrap_or(case.seed));
+    let streams = selm_core::noise::Streams::new(seed.unwrap_or(base.seed));
     output::prepare_dir(out)?;
     let mut series: Vec<Vec<[f64; 4]>> = Vec::new();
     let mut analyses = Vec::new();
@@ -57,14 +108,20 @@ pub fn run_replicas(
         let dir = out.join(format!("replica-{k}"));
         let s = streams.replica_seed(k);
         eprintln!("replica {k} of {replicas} (seed {s}) -> {}", dir.display());
-        if run(path, &dir, set, Some(s))? != ExitCode::SUCCESS {
+        let mut case = base.clone();
+        case.seed = s;
+        let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        let control = RunControl {
+            keep_stress: true,
+            ..RunControl::default()
+        };
+        let done = run_built(&case, built, &source, &dir, control)?;
+        if done.code != ExitCode::SUCCESS {
             code = ExitCode::FAILURE;
             eprintln!("replica {k} stopped early; it enters the average up to where it stopped");
         }
-        series.push(read_stress_total_xz(&dir.join("stress.csv"))?);
-        let sum: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-        analyses.push(sum["analysis"].clone());
+        series.push(done.stress);
+        analyses.push(done.analysis);
     }
     let len = series.iter().map(|v| v.len()).min().unwrap_or(0);
     let col = |c: usize| -> Vec<Vec<f64>> {
@@ -127,116 +184,100 @@ pub fn run_replicas(
     Ok(code)
 }
 
-/// (time, strain, shear_rate, total_xz) of each record of a stress.csv.
-fn read_stress_total_xz(path: &Path) -> Result<Vec<[f64; 4]>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines();
-    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let idx = |name: &str| {
-        head.iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("{}: no column {name}", path.display()))
+/// What consumes the stress besides its file: the `[analysis]` and the in-memory series.
+struct StressUse {
+    every: u64,
+    analysis: Option<Analysis>,
+    series: Option<Vec<[f64; 4]>>,
+}
+
+impl StressUse {
+    fn due(&self, step: u64, steps: u64) -> bool {
+        (self.analysis.is_some() || self.series.is_some())
+            && self.every > 0
+            && (step.is_multiple_of(self.every) || step == steps)
+    }
+    fn record(&mut self, o: &selm_core::Observables, s: &Stress) {
+        if let Some(a) = self.analysis.as_mut() {
+            a.record(o, s);
+        }
+        if let Some(v) = self.series.as_mut() {
+            v.push([o.time, o.strain, o.shear_rate, voigt(&s.total)[4]]);
+        }
+    }
+}
+
+/// One record step: the due writers get what they need, computed once.
+fn write_records(
+    sim: &mut Simulation,
+    writers: &mut [Box<dyn Writer>],
+    uses: &mut StressUse,
+    steps: u64,
+) -> Result<()> {
+    let s = sim.step_count();
+    let mut needs = Needs::default();
+    for w in writers.iter().filter(|w| w.due(s, steps)) {
+        let n = w.needs();
+        needs.observables |= n.observables;
+        needs.stress |= n.stress;
+    }
+    if uses.due(s, steps) {
+        needs.observables = true;
+        needs.stress = true;
+    }
+    let events = sim.take_events();
+    let obs = needs.observables.then(|| sim.observables());
+    // only on these steps: the stress is an O(tuples) pass of its own
+    let stress = if needs.stress {
+        Some(sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?)
+    } else {
+        None
     };
-    let cols = [
-        idx("time")?,
-        idx("strain")?,
-        idx("shear_rate")?,
-        idx("total_xz")?,
-    ];
-    lines
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let mut v = [0.0; 4];
-            for (k, &c) in cols.iter().enumerate() {
-                v[k] = f
-                    .get(c)
-                    .and_then(|x| x.parse().ok())
-                    .with_context(|| format!("{}: bad record {l}", path.display()))?;
-            }
-            Ok(v)
-        })
-        .collect()
-}
-
-/// How a run is started.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct RunControl {
-    /// Continue from `DIR/checkpoint.selm` instead of starting.
-    pub resume: bool,
-    /// Advance at most this many steps in this invocation, then write a checkpoint and
-    /// stop (status "interrupted", resumable): for batch jobs with a time limit.
-    pub stop_after: Option<u64>,
-    /// No progress bar and no messages (runs inside a sweep).
-    pub quiet: bool,
-}
-
-pub fn run(path: Option<&Path>, out: &Path, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
-    run_with(path, out, set, seed, RunControl::default())
-}
-
-/// The output files and the checkpoint's view of them.
-struct Outputs {
-    thermo: Thermo,
-    traj: Trajectory,
-    stress: Option<StressLog>,
-    spectrum: Option<SpectrumLog>,
-    events: EventLog,
-}
-
-impl Outputs {
-    fn offsets(&mut self) -> Result<std::collections::BTreeMap<String, u64>> {
-        let mut m = std::collections::BTreeMap::new();
-        m.insert("thermo.csv".to_string(), self.thermo.bytes_written()?);
-        m.insert("trajectory.xyz".to_string(), self.traj.bytes_written()?);
-        m.insert("events.csv".to_string(), self.events.bytes_written()?);
-        if let Some(s) = self.stress.as_mut() {
-            m.insert("stress.csv".to_string(), s.bytes_written()?);
-        }
-        if let Some(s) = self.spectrum.as_mut() {
-            m.insert("spectrum.csv".to_string(), s.bytes_written()?);
-        }
-        Ok(m)
+    if let (true, Some(o), Some(st)) = (uses.due(s, steps), &obs, &stress) {
+        uses.record(o, st);
     }
+    let mut rec = Record {
+        sim,
+        observables: obs.as_ref(),
+        stress: stress.as_ref(),
+        events: &events,
+    };
+    for w in writers.iter_mut().filter(|w| w.due(s, steps)) {
+        w.write(&mut rec)?;
+    }
+    Ok(())
 }
 
-pub fn run_with(
-    path: Option<&Path>,
+/// Runs a built case in `out` (or continues it, with `control.resume`).
+pub fn run_built(
+    case: &Case,
+    built: Built,
+    source: &str,
     out: &Path,
-    set: &[String],
-    seed: Option<u64>,
     control: RunControl,
-) -> Result<ExitCode> {
-    let (text, source) = read_case(path)?;
-    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
-    if let Some(s) = seed {
-        case.seed = s;
-    }
-    let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+) -> Result<RunOutcome> {
     if !control.quiet {
         for w in &built.warnings {
             eprintln!("warning: {w}");
         }
     }
     output::prepare_dir(out)?;
-    let hash = checkpoint::case_hash(&case)?;
-    let steps = built.steps;
-    let (thermo_every, traj_every) = (built.thermo_every, built.trajectory_every);
-    let (stress_every, checkpoint_every) = (built.stress_every, built.checkpoint_every);
-    let (velocity_every, spectrum_every) = (built.velocity_every, built.spectrum_every);
-    let snapshot_every = built.snapshot_every;
-    let triangles = built.triangles.clone();
-    let mut analysis = built
-        .analysis_transient
-        .map(|t| Analysis::new(built.params.shear, t));
-    let species = built.species.clone();
-    let m = built.positions.len();
-    let mut sim = Simulation::new(selm_core::System::new(
-        built.params,
-        built.positions,
-        built.terms,
-    ))
-    .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let hash = case.hash().map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let Built {
+        system,
+        steps,
+        checkpoint_every,
+        output: every,
+        analysis_transient,
+        ..
+    } = built;
+    let m = system.particles.len();
+    let mut sim = Simulation::new(system).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let mut uses = StressUse {
+        every: every.stress,
+        analysis: analysis_transient.map(|t| Analysis::new(sim.params().shear, t)),
+        series: control.keep_stress.then(Vec::new),
+    };
     let resumed = if control.resume {
         let ck = Checkpoint::read(out)?;
         if ck.case_hash != hash {
@@ -251,35 +292,22 @@ pub fn run_with(
         }
         sim.restore(ck.state.clone())
             .map_err(|e| anyhow::anyhow!("{}: {e}", out.join(checkpoint::FILE).display()))?;
-        if let (Some(a), Some(samples)) = (analysis.as_mut(), ck.analysis.clone()) {
+        if let (Some(a), Some(samples)) = (uses.analysis.as_mut(), ck.analysis.clone()) {
             a.restore(samples);
         }
         Some(ck)
     } else {
         None
     };
-    let at = |name: &str| {
-        resumed
-            .as_ref()
-            .map(|c| c.offsets.get(name).copied().unwrap_or(0))
-    };
-    let mut outs = Outputs {
-        thermo: Thermo::create(out, at("thermo.csv"))?,
-        traj: Trajectory::create(out, at("trajectory.xyz"))?,
-        stress: if stress_every > 0 {
-            Some(StressLog::create(out, &sim, at("stress.csv"))?)
-        } else {
-            None
-        },
-        spectrum: if spectrum_every > 0 {
-            Some(SpectrumLog::create(out, at("spectrum.csv"))?)
-        } else {
-            None
-        },
-        events: EventLog::create(out, at("events.csv"))?,
-    };
+    let resume = resumed.as_ref().map(|c| Resume {
+        offsets: c.offsets.clone(),
+        listed: c.snapshots.is_some(),
+        snapshots: c.snapshots.clone().unwrap_or_default(),
+        step: c.state.step,
+    });
+    let mut writers = output::writers(out, &every, &sim, resume.as_ref())?;
     let first = sim.step_count();
-    let echo = serde_json::to_value(&case)?;
+    let echo = serde_json::to_value(case)?;
     let started = Instant::now();
     let g = sim.params().grid;
     let say = |msg: String| {
@@ -313,51 +341,30 @@ pub fn run_with(
         )
         .expect("valid template"),
     );
-    let write_records =
-        |sim: &mut Simulation, outs: &mut Outputs, analysis: &mut Option<Analysis>| -> Result<()> {
-            let s = sim.step_count();
-            let due = |every: u64| every > 0 && (s.is_multiple_of(every) || s == steps);
-            outs.events.write(&sim.take_events())?;
-            // one pass for the observables of this step, if a record needs them
-            let obs = (due(thermo_every) || (outs.stress.is_some() && due(stress_every)))
-                .then(|| sim.observables());
-            if let (true, Some(o)) = (due(thermo_every), &obs) {
-                outs.thermo.write(o)?;
-            }
-            if due(traj_every) {
-                outs.traj.write(sim, &species)?;
-            }
-            if due(velocity_every) {
-                output::write_velocity_vti(out, sim)?;
-            }
-            if due(snapshot_every) {
-                output::write_particles_vtp(out, sim, &species, &triangles)?;
-            }
-            if let (Some(sp), true) = (outs.spectrum.as_mut(), due(spectrum_every)) {
-                sp.write(sim)?;
-            }
-            if let (Some(log), true, Some(o)) = (outs.stress.as_mut(), due(stress_every), &obs) {
-                // only on these steps: the stress is an O(tuples) pass of its own
-                let st = sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?;
-                log.write(o, &st)?;
-                if let Some(a) = analysis.as_mut() {
-                    a.record(o, &st);
+    if resumed.is_none() {
+        write_records(&mut sim, &mut writers, &mut uses, steps)?;
+    }
+    let save =
+        |sim: &Simulation, writers: &mut [Box<dyn Writer>], uses: &StressUse| -> Result<()> {
+            let mut offsets = std::collections::BTreeMap::new();
+            let mut snapshots = std::collections::BTreeMap::new();
+            for w in writers.iter_mut() {
+                if let Some((name, len)) = w.offset()? {
+                    offsets.insert(name, len);
+                }
+                if let Some((name, list)) = w.snapshots() {
+                    snapshots.insert(name, list);
                 }
             }
-            Ok(())
+            Checkpoint {
+                case_hash: hash.clone(),
+                state: sim.state(),
+                offsets,
+                snapshots: Some(snapshots),
+                analysis: uses.analysis.as_ref().map(|a| a.samples()),
+            }
+            .write(out)
         };
-    if resumed.is_none() {
-        write_records(&mut sim, &mut outs, &mut analysis)?;
-    }
-    let save = |sim: &Simulation, outs: &mut Outputs, analysis: &Option<Analysis>| -> Result<()> {
-        Checkpoint {
-            case_hash: hash.clone(),
-            state: sim.state(),
-            offsets: outs.offsets()?,
-            analysis: analysis.as_ref().map(|a| a.samples()),
-        }
-        .write(out)
-    };
     let last = match control.stop_after {
         Some(k) => steps.min(first.saturating_add(k)),
         None => steps,
@@ -369,7 +376,7 @@ pub fn run_with(
             failure = Some(e);
             break;
         }
-        write_records(&mut sim, &mut outs, &mut analysis)?;
+        write_records(&mut sim, &mut writers, &mut uses, steps)?;
         let s = sim.step_count();
         for w in sim.take_warnings() {
             // (println on a hidden bar would drop the line)
@@ -384,7 +391,7 @@ pub fn run_with(
             warnings.push(w);
         }
         if checkpoint_every > 0 && s.is_multiple_of(checkpoint_every) && s < last {
-            save(&sim, &mut outs, &analysis)?;
+            save(&sim, &mut writers, &uses)?;
         }
         if s % 16 == 0 {
             bar.set_position(s);
@@ -392,21 +399,32 @@ pub fn run_with(
     }
     bar.finish_and_clear();
     // breakings of a step that then failed are part of the record too
-    outs.events.write(&sim.take_events())?;
+    let events = sim.take_events();
+    if !events.is_empty() {
+        let mut rec = Record {
+            sim: &mut sim,
+            observables: None,
+            stress: None,
+            events: &events,
+        };
+        for w in writers.iter_mut().filter(|w| w.needs().events) {
+            w.write(&mut rec)?;
+        }
+    }
     let interrupted = failure.is_none() && sim.step_count() < steps;
-    for kind in selm_core::GuardKind::ALL {
-        let (n, first) = (sim.warning_count(kind), selm_core::sim::WARNINGS_PER_KIND);
-        if n > first && !control.quiet {
+    for kind in GuardKind::ALL {
+        let (n, shown) = (sim.warning_count(kind), selm_core::sim::WARNINGS_PER_KIND);
+        if n > shown && !control.quiet {
             eprintln!(
-                "warning: {} more {} warnings after the first {first} (counted in summary.json)",
-                n - first,
+                "warning: {} more {} warnings after the first {shown} (counted in summary.json)",
+                n - shown,
                 kind.name()
             );
         }
     }
     if failure.is_none() {
         // the end of a completed or interrupted run is a checkpoint too (extend or resume)
-        save(&sim, &mut outs, &analysis)?;
+        save(&sim, &mut writers, &uses)?;
     }
     let wall = started.elapsed().as_secs_f64();
     // a force error is found after the move that caused it: that state was never valid
@@ -432,16 +450,8 @@ pub fn run_with(
             )
         })
         .collect();
-    let mut outputs = vec![
-        "thermo.csv",
-        "trajectory.xyz",
-        "events.csv",
-        "checkpoint.selm",
-        "summary.json",
-    ];
-    if stress_every > 0 {
-        outputs.insert(2, "stress.csv");
-    }
+    let mut outputs: Vec<String> = writers.iter().flat_map(|w| w.files()).collect();
+    outputs.extend([checkpoint::FILE.to_string(), "summary.json".to_string()]);
     let status = if failure.is_some() {
         "stopped"
     } else if interrupted {
@@ -449,6 +459,10 @@ pub fn run_with(
     } else {
         "completed"
     };
+    let analysis = uses
+        .analysis
+        .as_ref()
+        .map_or(serde_json::Value::Null, |a| a.results());
     let summary = serde_json::json!({
         "selm_version": env!("CARGO_PKG_VERSION"),
         "git_commit": env!("SELM_GIT_COMMIT"),
@@ -460,6 +474,9 @@ pub fn run_with(
         "case_hash": hash,
         "case": echo,
         "seed": case.seed,
+        "regime": sim.params().regime.name(),
+        "scheme": sim.scheme_name(),
+        "kernel": sim.params().kernel.name(),
         "threads": rayon::current_num_threads(),
         "particles": m,
         "steps_requested": steps,
@@ -473,7 +490,7 @@ pub fn run_with(
         "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
         "broken_tuples": sim.observables().broken,
         "guard_warnings": {
-            "counts": selm_core::GuardKind::ALL
+            "counts": GuardKind::ALL
                 .iter()
                 .map(|k| (k.name().to_string(), serde_json::json!(sim.warning_count(*k))))
                 .collect::<serde_json::Map<_, _>>(),
@@ -481,17 +498,17 @@ pub fn run_with(
                 "step": w.step, "time": w.time, "kind": w.kind.name(), "message": w.message
             })).collect::<Vec<_>>(),
         },
-        "analysis": analysis.as_ref().map(|a| a.results()),
+        "analysis": analysis,
         "outputs": outputs,
     });
     output::write_summary(out, &summary)?;
-    match failure {
+    let code = match &failure {
         Some(e) => {
             say(format!(
                 "error: the run stopped: {e}\n  outputs up to step {done} are in {}",
                 out.display()
             ));
-            Ok(ExitCode::FAILURE)
+            ExitCode::FAILURE
         }
         None if interrupted => {
             say(format!(
@@ -499,7 +516,7 @@ pub fn run_with(
                  --resume {}",
                 out.display()
             ));
-            Ok(ExitCode::SUCCESS)
+            ExitCode::SUCCESS
         }
         None => {
             say(format!(
@@ -507,9 +524,14 @@ pub fn run_with(
                 1e3 * wall / this_run.max(1) as f64,
                 out.display()
             ));
-            Ok(ExitCode::SUCCESS)
+            ExitCode::SUCCESS
         }
-    }
+    };
+    Ok(RunOutcome {
+        code,
+        stress: uses.series.unwrap_or_default(),
+        analysis,
+    })
 }
 
 /// The machine's name, for the record (Linux; "unknown" elsewhere).

@@ -10,7 +10,7 @@
 use crate::case;
 use crate::checkpoint;
 use crate::output;
-use crate::run::{run_with, RunControl};
+use crate::run::{run_built, RunControl};
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use selm_core::noise::Streams;
@@ -180,10 +180,6 @@ fn points(sw: &case::SweepConfig) -> Result<Vec<Point>> {
         .collect())
 }
 
-fn set_arg(key: &str, v: &toml::Value) -> String {
-    format!("{key}={v}")
-}
-
 /// Whether `dir` holds a completed run of this exact case.
 fn complete(dir: &Path, hash: &str) -> bool {
     let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
@@ -195,20 +191,36 @@ fn complete(dir: &Path, hash: &str) -> bool {
     v["status"] == "completed" && v["case_hash"] == hash
 }
 
+/// One run of the sweep: its point, replica, seed, case (typed values applied), identity,
+/// directory and its built system (taken by the job that runs it).
+struct SweepRun {
+    point: usize,
+    replica: u64,
+    case: case::Case,
+    hash: String,
+    dir: PathBuf,
+    built: Mutex<Option<case::Built>>,
+}
+
 pub fn run(a: &Args) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&a.case)
         .with_context(|| format!("cannot read case file {}", a.case.display()))?;
     let source = a.case.display().to_string();
-    let first = case::parse(&text, &a.set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let fail = |e: case::CaseError| anyhow::anyhow!("{source}: {e}");
+    let tree = case::parse_tree(&text, &a.set).map_err(fail)?;
+    let first = case::from_tree(tree.clone()).map_err(fail)?;
     let Some(sw) = first.sweep.clone() else {
         bail!("{source}: no [sweep] table; add one (see docs/case-file.md) or use selm run");
     };
-    let mut common = a.set.clone();
+    // the quick overrides are typed values put into the tree; they may change the sweep
+    // itself (its replicas, say)
+    let mut common = tree;
     if a.quick {
-        common.extend(sw.quick.iter().map(|(k, v)| set_arg(k, v)));
+        for (k, v) in &sw.quick {
+            case::apply_value(&mut common, k, v.clone()).map_err(fail)?;
+        }
     }
-    // the quick overrides may change the sweep itself (its replicas, say)
-    let base = case::parse(&text, &common).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let base = case::from_tree(common.clone()).map_err(fail)?;
     let sw = base.sweep.clone().unwrap_or(sw);
     let pts = points(&sw).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let replicas = match (a.replicas, sw.replicas) {
@@ -220,33 +232,42 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if replicas == 0 {
         bail!("--replicas 0: give at least 1");
     }
-    // every run's overrides and directory, checked before any runs
+    // every run's case, built once here (so every point is checked before any runs)
     let streams = Streams::new(base.seed);
     let mut runs = Vec::new();
     for p in &pts {
+        let point_err = |e: case::CaseError| anyhow::anyhow!("{source}: point {}: {e}", p.index);
+        let mut t = common.clone();
+        for (k, v) in &p.values {
+            case::apply_value(&mut t, k, v.clone()).map_err(point_err)?;
+        }
+        let at_point = case::from_tree(t).map_err(point_err)?;
         for r in 0..replicas {
-            let mut set = common.clone();
-            set.extend(p.values.iter().map(|(k, v)| set_arg(k, v)));
-            let seed = streams.replica_seed(p.index as u64 * replicas + r);
-            let mut c = case::parse(&text, &set)
-                .map_err(|e| anyhow::anyhow!("{source}: point {}: {e}", p.index))?;
-            c.seed = seed;
-            case::build(&c).map_err(|e| anyhow::anyhow!("{source}: point {}: {e}", p.index))?;
-            let hash = checkpoint::case_hash(&c)?;
+            let mut c = at_point.clone();
+            c.seed = streams.replica_seed(p.index as u64 * replicas + r);
+            let built = case::build(&c).map_err(point_err)?;
+            let hash = c.hash().map_err(point_err)?;
             let dir = a
                 .out
                 .join(format!("point-{:03}", p.index))
                 .join(format!("replica-{r}"));
-            runs.push((p.index, r, set, seed, hash, dir));
+            runs.push(SweepRun {
+                point: p.index,
+                replica: r,
+                case: c,
+                hash,
+                dir,
+                built: Mutex::new(Some(built)),
+            });
         }
     }
     output::prepare_dir(&a.out)?;
-    let hashes: Vec<&str> = runs.iter().map(|r| r.4.as_str()).collect();
+    let hashes: Vec<&str> = runs.iter().map(|r| r.hash.as_str()).collect();
     claim_dir(&a.out, &hashes, &source, a.force)?;
     let cores = rayon::current_num_threads().max(1);
     let jobs = a.jobs.unwrap_or(cores).clamp(1, runs.len().max(1));
     let threads = (cores / jobs).max(1);
-    let skipped = runs.iter().filter(|r| complete(&r.5, &r.4)).count();
+    let skipped = runs.iter().filter(|r| complete(&r.dir, &r.hash)).count();
     eprintln!(
         "selm sweep: {} points x {replicas} replicas = {} runs ({skipped} already complete), {jobs} at a time, {threads} thread(s) each",
         pts.len(),
@@ -266,28 +287,39 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         for _ in 0..jobs {
             scope.spawn(|| {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build();
-                let Ok(pool) = pool else {
-                    return;
+                let pool = match pool {
+                    Ok(p) => p,
+                    Err(e) => {
+                        failures
+                            .lock()
+                            .expect("not poisoned")
+                            .push(format!("a job's thread pool cannot start: {e}"));
+                        return;
+                    }
                 };
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some((p, r, set, seed, hash, dir)) = runs.get(i) else {
+                    let Some(run) = runs.get(i) else {
                         break;
                     };
-                    if complete(dir, hash) {
+                    if complete(&run.dir, &run.hash) {
                         continue;
                     }
+                    let Some(built) = run.built.lock().expect("not poisoned").take() else {
+                        continue;
+                    };
                     let control = RunControl {
                         quiet: true,
                         ..RunControl::default()
                     };
                     let res =
-                        pool.install(|| run_with(Some(&a.case), dir, set, Some(*seed), control));
+                        pool.install(|| run_built(&run.case, built, &source, &run.dir, control));
+                    let (p, r) = (run.point, run.replica);
                     match res {
-                        Ok(code) if code == ExitCode::SUCCESS => {}
+                        Ok(done) if done.code == ExitCode::SUCCESS => {}
                         Ok(_) => failures.lock().expect("not poisoned").push(format!(
                             "point {p} replica {r}: stopped (see {})",
-                            dir.join("summary.json").display()
+                            run.dir.join("summary.json").display()
                         )),
                         Err(e) => failures
                             .lock()

@@ -1050,6 +1050,8 @@ fn time_dependent_runs_write_fluid_outputs_and_resume() {
         "bonds.fene.max_extension=80.0",
     ];
     let full = tmpdir("td-full");
+    // a snapshot an earlier run left: not this run's, so not in its index
+    std::fs::write(full.join("velocity-0000000999.vti"), "stale").unwrap();
     let o = selm()
         .arg("run")
         .arg(&case)
@@ -1082,7 +1084,8 @@ fn time_dependent_runs_write_fluid_outputs_and_resume() {
         assert!(full.join(format!("velocity-{st:010}.vti")).exists());
     }
     let pvd = std::fs::read_to_string(full.join("velocity.pvd")).unwrap();
-    assert_eq!(pvd.matches("<DataSet").count(), 3);
+    assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
+    assert!(!pvd.contains("999"), "{pvd}");
     let d = tmpdir("td-resume");
     let o = selm()
         .arg("run")
@@ -1107,6 +1110,7 @@ fn time_dependent_runs_write_fluid_outputs_and_resume() {
         "spectrum.csv",
         "trajectory.xyz",
         "velocity-0000000300.vti",
+        "velocity.pvd",
     ] {
         assert!(
             std::fs::read(d.join(f)).unwrap() == std::fs::read(full.join(f)).unwrap(),
@@ -1280,14 +1284,61 @@ fn particle_snapshots_are_vtk_polydata() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let v = std::fs::read_to_string(d.join("particles-0000000020.vtp")).unwrap();
+    let bytes = std::fs::read(d.join("particles-0000000020.vtp")).unwrap();
+    let at = bytes
+        .windows(14)
+        .position(|w| w == b"<AppendedData ")
+        .expect("an appended block");
+    let v = String::from_utf8(bytes[..at].to_vec()).unwrap();
     assert!(
         v.contains(r#"NumberOfPoints="162""#)
             && v.contains(r#"NumberOfLines="480""#)
-            && v.contains(r#"NumberOfPolys="320""#),
+            && v.contains(r#"NumberOfPolys="320""#)
+            && v.contains(r#"header_type="UInt64""#),
         "{}",
         &v[..400]
     );
+    // the raw block: after '_', each array is a u64 byte count and its values, at the
+    // offsets the header gives
+    let data = &bytes[bytes[at..].iter().position(|b| *b == b'_').unwrap() + at + 1..];
+    let array = |name: &str| -> &[u8] {
+        let tag = v
+            .lines()
+            .find(|l| l.contains(&format!("Name=\"{name}\"")))
+            .unwrap_or_else(|| panic!("no {name}"));
+        let off: usize = tag
+            .split("offset=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let n = u64::from_le_bytes(data[off..off + 8].try_into().unwrap()) as usize;
+        &data[off + 8..off + 8 + n]
+    };
+    let species: Vec<i32> = array("species")
+        .chunks(4)
+        .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(species, vec![3; 162], "vesicle vertices are type 3");
+    let conn: Vec<i64> = array("connectivity")
+        .chunks(8)
+        .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(
+        conn.len(),
+        2 * 480,
+        "the lines' connectivity (the first of that name)"
+    );
+    assert!(conn.iter().all(|&i| (0..162).contains(&i)));
+    let force: Vec<f64> = array("force")
+        .chunks(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(force.len(), 3 * 162);
+    assert!(force.iter().all(|f| f.is_finite()) && force.iter().any(|f| *f != 0.0));
     let pvd = std::fs::read_to_string(d.join("particles.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet").count(), 3);
 }

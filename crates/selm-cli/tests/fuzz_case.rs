@@ -5,11 +5,11 @@
 //! parser and validator never panic and answer within a time limit; a case they accept on a
 //! small mesh also binds and steps a few times without panicking (errors are fine).
 //!
-//! In the suite: `fast_cases` runs 300 cases. The long run (documented in
+//! In the suite: `fast_cases` runs 300 cases from fixed seeds and asserts that a fair share
+//! is accepted and stepped, Regime I among them. The long run (documented in
 //! docs/case-file.md) is the ignored `long_run`:
 //!   SELM_FUZZ_SECONDS=1800 cargo test --release -p selm-cli --test fuzz_case -- --ignored
 
-use proptest::prelude::*;
 use selm_cli::case;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::Simulation;
@@ -193,40 +193,137 @@ fn generate(seed: u64, corpus: &[String]) -> String {
     toml::to_string(&doc).unwrap_or_else(|_| base.clone())
 }
 
-/// The property for one generated case; returns whether it was accepted.
-fn check(text: &str) -> bool {
+/// What became of a generated case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outcome {
+    /// The parser or the validation refused it (with a message).
+    Refused,
+    /// Accepted, but too large to bind in a test.
+    Accepted,
+    /// Accepted, bound and stepped (in its own regime, with its guards).
+    Stepped,
+}
+
+/// The property for one generated case.
+fn check(text: &str) -> Outcome {
     let t0 = Instant::now();
     let Ok(c) = case::parse(text, &[]) else {
-        return false;
+        return Outcome::Refused;
     };
     let built = case::build(&c);
     assert!(t0.elapsed() < Duration::from_secs(20), "slow case:\n{text}");
     let Ok(b) = built else {
-        return false;
+        return Outcome::Refused;
     };
-    if b.params.grid.len() <= 4096 && b.positions.len() <= 5000 {
-        if let Ok(mut sim) = Simulation::new(selm_core::System::new(b.params, b.positions, b.terms))
-        {
-            for _ in 0..b.steps.min(3) {
-                if sim.step().is_err() {
-                    break;
-                }
-                let _ = sim.stress();
-                let _ = sim.observables();
+    let sys = &b.system;
+    if sys.params.grid.len() > 4096 || sys.particles.len() > 5000 {
+        return Outcome::Accepted;
+    }
+    let steps = b.steps.min(3);
+    if let Ok(mut sim) = Simulation::new(b.system) {
+        for _ in 0..steps {
+            if sim.step().is_err() {
+                break;
             }
+            let _ = sim.stress();
+            let _ = sim.observables();
         }
     }
-    true
+    Outcome::Stepped
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 300, failure_persistence: None, ..ProptestConfig::default() })]
-    #[test]
-    fn fast_cases(seed in any::<u64>()) {
-        let corpus = corpus();
-        let text = generate(seed, &corpus);
-        check(&text);
+/// A leaf scaled mildly (a float by e^(N(0, 1/2)), a positive integer by up to a factor 2):
+/// a case that stays plausible, so that the accepted share is not left to chance.
+fn mild(v: &mut toml::Value, g: &mut Gen, depth: usize) {
+    match v {
+        toml::Value::Table(t) if !t.is_empty() && depth < 6 => {
+            let keys: Vec<String> = t.keys().filter(|k| *k != "version").cloned().collect();
+            if keys.is_empty() {
+                return;
+            }
+            let k = keys[g.below(keys.len())].clone();
+            mild(t.get_mut(&k).unwrap(), g, depth + 1)
+        }
+        toml::Value::Array(a) if !a.is_empty() && depth < 6 => {
+            let i = g.below(a.len());
+            mild(&mut a[i], g, depth + 1)
+        }
+        toml::Value::Float(x) => *x *= (0.5 * g.0.normal()).exp(),
+        toml::Value::Integer(i) if *i > 0 => {
+            *i = ((*i as f64) * (0.5 + 1.5 * g.0.uniform())).round().max(1.0) as i64
+        }
+        _ => {}
     }
+}
+
+/// Cases in three kinds by seed: hostile (mutated structurally or as text), hostile on a
+/// small mesh, and mild variations of a seed case on a small mesh (8^3, a few steps), so
+/// that the accepted ones are bound and stepped.
+fn generate_small(seed: u64, corpus: &[String]) -> String {
+    let kind = seed % 3;
+    let text = if kind == 2 {
+        let mut g = Gen(Streams::new(seed).rng(Purpose::Validation, 1, 0));
+        let good: Vec<&String> = corpus.iter().filter(|c| !c.contains("#^")).collect();
+        let base = good[g.below(good.len())];
+        let Ok(t) = base.parse::<toml::Table>() else {
+            return base.to_string();
+        };
+        let mut doc = toml::Value::Table(t);
+        for _ in 0..1 + g.below(2) {
+            mild(&mut doc, &mut g, 0);
+        }
+        // a third of them in Regime I
+        if g.below(3) == 0 {
+            if let Some(toml::Value::Table(i)) = doc.get_mut("integrator") {
+                i.insert("type".into(), toml::Value::String("time_dependent".into()));
+            }
+        }
+        toml::to_string(&doc).unwrap_or_else(|_| base.to_string())
+    } else {
+        generate(seed, corpus)
+    };
+    if kind == 0 {
+        return text;
+    }
+    let Ok(mut doc) = text.parse::<toml::Table>() else {
+        return text;
+    };
+    if let Some(toml::Value::Table(m)) = doc.get_mut("mesh") {
+        m.insert(
+            "cells".into(),
+            toml::Value::Array(vec![toml::Value::Integer(8); 3]),
+        );
+    }
+    toml::to_string(&doc).unwrap_or(text)
+}
+
+/// 300 cases from fixed seeds: none panics, and the generator keeps producing cases that
+/// pass (so that the simulation half of the property runs). The counts are deterministic
+/// (fixed seeds; measured: 229 refused, 1 accepted too large to step, 70 stepped, 22 of them
+/// in Regime I); the floors are about half of them, so the test fails if
+/// the generator drifts to cases that are all refused, not on a change of a few cases.
+#[test]
+fn fast_cases() {
+    let corpus = corpus();
+    let (mut counts, mut regime_one) = ([0usize; 3], 0);
+    for seed in 0..300u64 {
+        let text = generate_small(seed, &corpus);
+        let outcome = check(&text);
+        counts[outcome as usize] += 1;
+        if outcome == Outcome::Stepped && text.contains("time_dependent") {
+            regime_one += 1;
+        }
+    }
+    eprintln!(
+        "fuzz: {} refused, {} accepted, {} stepped ({regime_one} in Regime I)",
+        counts[0], counts[1], counts[2]
+    );
+    assert!(counts[1] + counts[2] >= 35, "too few accepted: {counts:?}");
+    assert!(counts[2] >= 35, "too few stepped: {counts:?}");
+    assert!(
+        regime_one >= 10,
+        "too few Regime I cases stepped: {regime_one}"
+    );
 }
 
 /// The long run: as many cases as fit in SELM_FUZZ_SECONDS (default 60), counted.
@@ -239,16 +336,19 @@ fn long_run() {
         .unwrap_or(60);
     let corpus = corpus();
     let start = Instant::now();
-    let (mut n, mut accepted) = (0u64, 0u64);
+    let (mut n, mut accepted, mut stepped) = (0u64, 0u64, 0u64);
     let base: u64 = std::env::var("SELM_FUZZ_SEED")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(0x5e1f);
     while start.elapsed() < Duration::from_secs(secs) {
-        let text = generate(base.wrapping_add(n.wrapping_mul(0x9e37_79b9)), &corpus);
+        let text = generate_small(base.wrapping_add(n.wrapping_mul(0x9e37_79b9)), &corpus);
         let r = std::panic::catch_unwind(|| check(&text));
         match r {
-            Ok(a) => accepted += a as u64,
+            Ok(o) => {
+                accepted += (o != Outcome::Refused) as u64;
+                stepped += (o == Outcome::Stepped) as u64;
+            }
             Err(_) => {
                 std::fs::write("fuzz-failure.toml", &text).unwrap();
                 panic!("case {n} panicked; input written to fuzz-failure.toml");
@@ -257,13 +357,13 @@ fn long_run() {
         n += 1;
         if n % 5000 == 0 {
             eprintln!(
-                "{n} cases, {accepted} accepted, {:.0} s",
+                "{n} cases, {accepted} accepted, {stepped} stepped, {:.0} s",
                 start.elapsed().as_secs_f64()
             );
         }
     }
     eprintln!(
-        "fuzz: {n} cases in {:.0} s, {accepted} accepted, no panic, none slower than 20 s",
+        "fuzz: {n} cases in {:.0} s, {accepted} accepted, {stepped} stepped, no panic, none slower than 20 s",
         start.elapsed().as_secs_f64()
     );
 }

@@ -4,7 +4,9 @@
 //! tests/golden/NAME/, written by the build before the redesign of issue 15 (make.sh). The
 //! trajectory is compared record by record on what that build wrote: the frame line's keys
 //! and each particle's position text, so the columns added since (an element symbol for
-//! ASE, the integer type) do not count; its species labels must map one to one.
+//! ASE, the integer type) do not count; its species labels must map one to one. Each run's
+//! case hash (checkpoints and sweep directories are keyed by it) equals the one that build
+//! computed (tests/golden/hashes.txt), so a run checkpointed before still resumes.
 
 mod common;
 
@@ -132,6 +134,15 @@ fn compare_trajectory(name: &str, want: &str, got: &str) {
 fn version_one_cases_give_the_golden_outputs_on_one_and_two_threads() {
     let runs = runs();
     assert!(runs.len() >= 8, "{} golden runs", runs.len());
+    let hashes: BTreeMap<String, String> = std::fs::read_to_string(golden().join("hashes.txt"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let (n, h) = l.split_once(' ').unwrap();
+            (n.to_string(), h.trim().to_string())
+        })
+        .collect();
     for run in &runs {
         for threads in ["1", "2"] {
             let out = tmpdir(&format!("golden-{}-{threads}", run.name));
@@ -163,6 +174,15 @@ fn version_one_cases_give_the_golden_outputs_on_one_and_two_threads() {
             let want = std::fs::read_to_string(dir.join("trajectory.xyz")).unwrap();
             let got = std::fs::read_to_string(out.join("trajectory.xyz")).unwrap();
             compare_trajectory(&format!("{} ({threads} threads)", run.name), &want, &got);
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                    .unwrap();
+            assert_eq!(
+                summary["case_hash"].as_str(),
+                hashes.get(&run.name).map(String::as_str),
+                "{}: the case's identity changed (tests/golden/hashes.txt)",
+                run.name
+            );
             let _ = std::fs::remove_dir_all(&out);
         }
     }

@@ -16,6 +16,7 @@ pub mod hydro;
 pub mod integrate;
 pub mod kernel;
 pub mod mesh;
+pub mod model;
 pub mod noise;
 pub mod rheology;
 pub mod shear;

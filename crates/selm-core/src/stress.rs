@@ -18,6 +18,15 @@ pub struct Stress {
     pub total: Mat3,
 }
 
+/// The names of the six components [`voigt`] returns, in its order (outputs use them).
+pub const VOIGT: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
+
+/// The terms that have a stress of their own (a virial), in the order [`Stress::parts`]
+/// lists them: what a stress output's columns are.
+pub fn stress_terms(terms: &[Box<dyn Force>]) -> impl Iterator<Item = &dyn Force> + '_ {
+    terms.iter().filter(|t| t.has_virial()).map(|t| t.as_ref())
+}
+
 /// The six independent components in the order xx, yy, zz, xy, xz, yz (11, 22, 33, 12, 13,
 /// 23), each the symmetric part (the potentials here are rotation invariant, so sigma is
 /// symmetric to round-off).
@@ -34,7 +43,7 @@ pub fn stress(
 ) -> Result<Stress, ForceError> {
     let v = cell.volume();
     let mut out = Stress::default();
-    for t in terms.iter().filter(|t| t.has_virial()) {
+    for t in stress_terms(terms) {
         let w = t.virial(positions, cell)?;
         let s = w.map(|row| row.map(|x| x / v));
         for a in 0..3 {

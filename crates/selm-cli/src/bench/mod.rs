@@ -377,6 +377,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 case_hash: "bench".into(),
                 state: sims[0].state(),
                 offsets: Default::default(),
+                snapshots: None,
                 analysis: None,
             }
             .write(&dir)?;

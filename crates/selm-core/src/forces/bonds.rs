@@ -26,10 +26,13 @@ pub trait BondPotential: Send + Sync {
 
 /// phi = K/2 (r - l)^2.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Harmonic {
     /// Stiffness K [amu ns^-2].
     pub stiffness: f64,
-    /// Rest length l [nm].
+    /// Rest length l [nm] (a case's default: 0).
+    #[cfg_attr(feature = "serde", serde(default))]
     pub rest_length: f64,
 }
 
@@ -60,6 +63,8 @@ impl BondPotential for Harmonic {
 
 /// phi = -(1/2) K r0^2 ln(1 - r^2/r0^2), r < r0.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Fene {
     /// Stiffness K [amu ns^-2].
     pub stiffness: f64,
@@ -87,6 +92,8 @@ impl BondPotential for Fene {
 /// phi = -sigma^2 K exp(-(r - r0)^2 / (2 sigma^2)): harmonic with stiffness K near r0,
 /// a well of depth sigma^2 K; the bond breaks once |r - r0| > `break_at` sigma.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct GaussianWell {
     /// K [amu ns^-2].
     pub stiffness: f64,
@@ -94,8 +101,14 @@ pub struct GaussianWell {
     pub rest_length: f64,
     /// sigma [nm].
     pub width: f64,
-    /// Breaking threshold in units of sigma (the paper's 3).
+    /// Breaking threshold in units of sigma (the paper's 3, a case's default).
+    #[cfg_attr(feature = "serde", serde(default = "three"))]
     pub break_at: f64,
+}
+
+#[cfg(feature = "serde")]
+fn three() -> f64 {
+    3.0
 }
 
 impl BondPotential for GaussianWell {

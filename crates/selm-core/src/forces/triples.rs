@@ -31,6 +31,8 @@ fn arms(a: Vec3, c: Vec3) -> Option<(Vec3, Vec3, f64, f64, f64)> {
 
 /// phi = (K/2) |tau_ij - tau_jk|^2.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct TangentBending {
     /// K [amu nm^2 ns^-2] (an energy: the tangents are unit vectors).
     pub stiffness: f64,

@@ -1,0 +1,446 @@
+//! Case files (TOML, `version = 1`, documented in `docs/case-file.md`): parsing with unknown
+//! keys rejected and every error naming its key path, `--set key.path=value` overrides
+//! ([`overrides`]), the case's identity ([`identity`]), and the build: the system tables are
+//! the core's typed description ([`selm_core::model::Model`], validated there), the run's
+//! schedule, outputs and analysis are this crate's.
+
+pub mod identity;
+pub mod overrides;
+
+use selm_core::model::{
+    AngleType, BondType, ExternalForce, FluidSpec, Group, GuardsSpec, IntegratorSpec, MeshSpec,
+    Model, ModelError, RegimeName, ShearSpec,
+};
+use selm_core::{SchemeKind, System};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+pub use overrides::{apply_override, apply_value};
+pub use selm_core::model::MAX_PARTICLES;
+
+/// The case-file format version this build reads.
+pub const CASE_VERSION: i64 = 1;
+
+/// An error in a case, with the key path it concerns.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct CaseError {
+    pub path: String,
+    pub message: String,
+}
+
+impl From<ModelError> for CaseError {
+    fn from(e: ModelError) -> Self {
+        CaseError {
+            path: e.path,
+            message: e.message,
+        }
+    }
+}
+
+fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, CaseError> {
+    Err(CaseError {
+        path: path.into(),
+        message: message.into(),
+    })
+}
+
+/// A case as read: the system's tables (the core's types) and the run's.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Format version; must be 1.
+    pub version: i64,
+    #[serde(default = "default_name")]
+    pub name: String,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    pub mesh: MeshSpec,
+    #[serde(default)]
+    pub fluid: FluidSpec,
+    pub integrator: IntegratorConfig,
+    #[serde(default)]
+    pub bonds: BTreeMap<String, BondType>,
+    /// Three-body types: tangent bending or cosine bond angle.
+    #[serde(default)]
+    pub angles: BTreeMap<String, AngleType>,
+    #[serde(default)]
+    pub particles: Vec<Group>,
+    #[serde(default)]
+    pub external_force: Vec<ExternalForce>,
+    #[serde(default)]
+    pub shear: Option<ShearSpec>,
+    #[serde(default)]
+    pub output: OutputConfig,
+    #[serde(default)]
+    pub analysis: Option<AnalysisConfig>,
+    #[serde(default)]
+    pub checkpoint: Option<CheckpointConfig>,
+    #[serde(default)]
+    pub guards: Option<GuardsSpec>,
+    #[serde(default)]
+    pub sweep: Option<SweepConfig>,
+    /// The parsed tree the case was read from (overrides applied): its identity.
+    #[serde(skip)]
+    tree: Option<toml::Value>,
+}
+
+fn default_name() -> String {
+    "selm-case".into()
+}
+fn default_seed() -> u64 {
+    1
+}
+
+/// The version-1 name of the integrator, which named the regime: "euler_maruyama" is
+/// Regime II with Euler-Maruyama, "time_dependent" Regime I.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorType {
+    EulerMaruyama,
+    TimeDependent,
+}
+
+/// `[integrator]`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorConfig {
+    /// Version 1's single choice (see [`IntegratorType`]); `regime` and `scheme` say the
+    /// same apart.
+    #[serde(rename = "type", default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<IntegratorType>,
+    /// How the fluid is treated: "quasi_steady" (default) or "time_dependent".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regime: Option<RegimeName>,
+    /// How particles are advanced: "euler_maruyama" (default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<SchemeKind>,
+    pub dt: f64,
+    pub steps: i64,
+}
+
+impl IntegratorConfig {
+    /// Regime and scheme, from `regime`/`scheme` or the version-1 `type`.
+    pub fn spec(&self) -> Result<IntegratorSpec, CaseError> {
+        let from_type = self.kind.map(|k| match k {
+            IntegratorType::EulerMaruyama => RegimeName::QuasiSteady,
+            IntegratorType::TimeDependent => RegimeName::TimeDependent,
+        });
+        let regime = match (from_type, self.regime) {
+            (Some(t), Some(r)) if t != r => {
+                return err(
+                    "integrator.regime",
+                    format!(
+                        "{r:?} contradicts integrator.type (which names the regime {t:?} in \
+                         version 1); remove one of the two"
+                    ),
+                )
+            }
+            (t, r) => r.or(t).unwrap_or_default(),
+        };
+        Ok(IntegratorSpec {
+            regime,
+            scheme: self.scheme.unwrap_or_default(),
+            dt: self.dt,
+        })
+    }
+}
+
+/// The `[sweep]` table, read by `selm sweep` (a plain `selm run` ignores it).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    /// "product" (every combination) or "zip" (the i-th values together).
+    #[serde(default = "product")]
+    pub mode: String,
+    /// Key path -> list of values, e.g. "shear.rate" = [1e-4, 2e-4].
+    pub parameters: BTreeMap<String, Vec<toml::Value>>,
+    /// Replicas per point (default 1; --replicas overrides).
+    pub replicas: Option<i64>,
+    /// Overrides applied with --quick (a smaller version that still shows the trend).
+    #[serde(default)]
+    pub quick: BTreeMap<String, toml::Value>,
+    /// The parameter on the plots' x axis (default: the first in sorted order).
+    pub x: Option<String>,
+}
+fn product() -> String {
+    "product".into()
+}
+
+/// The `[checkpoint]` table.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointConfig {
+    /// Steps between checkpoints (0: only at the end of the run).
+    pub every: i64,
+}
+
+/// The `[analysis]` table: rheology from the stress series at the end of the run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnalysisConfig {
+    /// Samples before start + transient are left out [ns].
+    #[serde(default)]
+    pub transient: f64,
+}
+
+/// `[output]`: steps between records of each output (0: off).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    #[serde(default = "hundred")]
+    pub thermo_every: i64,
+    #[serde(default = "thousand")]
+    pub trajectory_every: i64,
+    /// stress.csv record interval in steps (0 = off).
+    #[serde(default)]
+    pub stress_every: i64,
+    /// Steps between VTK snapshots of the mesh velocity (0 = off).
+    #[serde(default)]
+    pub velocity_every: i64,
+    /// Regime I: steps between records of the velocity's shell spectrum (0 = off).
+    #[serde(default)]
+    pub spectrum_every: i64,
+    /// Steps between VTK PolyData snapshots of particles, bonds and triangles (0 = off).
+    #[serde(default)]
+    pub snapshot_every: i64,
+}
+fn hundred() -> i64 {
+    100
+}
+fn thousand() -> i64 {
+    1000
+}
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            thermo_every: 100,
+            trajectory_every: 1000,
+            stress_every: 0,
+            velocity_every: 0,
+            spectrum_every: 0,
+            snapshot_every: 0,
+        }
+    }
+}
+
+/// The output intervals, checked (0: off).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Intervals {
+    pub thermo: u64,
+    pub trajectory: u64,
+    pub stress: u64,
+    pub velocity: u64,
+    pub spectrum: u64,
+    pub snapshot: u64,
+}
+
+/// A built case: the system the core binds, and what the run loop needs besides.
+pub struct Built {
+    pub system: System,
+    /// Steps the run is to reach.
+    pub steps: u64,
+    /// Steps between checkpoints (0: only at the end).
+    pub checkpoint_every: u64,
+    pub output: Intervals,
+    /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
+    pub analysis_transient: Option<f64>,
+    /// Non-fatal remarks for the user.
+    pub warnings: Vec<String>,
+}
+
+/// The `path` and `message` of a serde error, with the fix a reader needs.
+fn schema_error(path: String, inner: String) -> CaseError {
+    let (path, inner) = selm_core::model::split_path(&path, &selm_core::model::clean(&inner));
+    let message = if let Some(rest) = inner.strip_prefix("unknown variant `") {
+        // a choice among names: say it as the other choices do
+        let (name, expected) = rest.split_once('`').unwrap_or((rest, ""));
+        let names: Vec<String> = expected
+            .split('`')
+            .skip(1)
+            .step_by(2)
+            .map(|n| format!("\"{n}\""))
+            .collect();
+        format!(
+            "\"{name}\" is not known; use {} (see docs/case-file.md)",
+            names.join(", ")
+        )
+    } else if inner.starts_with("unknown field") {
+        format!("{inner}; remove or rename the key (see docs/case-file.md)")
+    } else if inner.starts_with("missing field") {
+        format!("{inner}; add it (see docs/case-file.md)")
+    } else {
+        format!("{inner} (see docs/case-file.md)")
+    };
+    CaseError {
+        path: if path.is_empty() {
+            "(top level)".into()
+        } else {
+            path
+        },
+        message,
+    }
+}
+
+/// Parses TOML text, applies `key.path=value` overrides, and reads the case.
+pub fn parse(text: &str, overrides: &[String]) -> Result<Case, CaseError> {
+    from_tree(parse_tree(text, overrides)?)
+}
+
+/// The parsed TOML tree of a case with `key.path=value` overrides applied (what a sweep
+/// puts its typed values into before reading each point's case).
+pub fn parse_tree(text: &str, overrides: &[String]) -> Result<toml::Value, CaseError> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| CaseError {
+        path: "(case file)".into(),
+        message: format!("not valid TOML: {}", e.to_string().trim()),
+    })?;
+    let mut tree = toml::Value::Table(table);
+    for o in overrides {
+        apply_override(&mut tree, o)?;
+    }
+    Ok(tree)
+}
+
+/// Reads a case from a parsed tree (overrides already applied); the version is checked
+/// first, so a file of another version is refused as such.
+pub fn from_tree(tree: toml::Value) -> Result<Case, CaseError> {
+    if let Some(v) = tree.get("version") {
+        if v.as_integer() != Some(CASE_VERSION) {
+            return err(
+                "version",
+                format!(
+                    "{v} is not supported: this selm reads case version {CASE_VERSION}; set \
+                     version = {CASE_VERSION}"
+                ),
+            );
+        }
+    }
+    let mut case: Case = serde_path_to_error::deserialize(tree.clone())
+        .map_err(|e| schema_error(e.path().to_string(), e.into_inner().to_string()))?;
+    case.tree = Some(tree);
+    Ok(case)
+}
+
+impl Case {
+    /// The case's identity (see [`identity`]): stable across releases for a version-1 case.
+    pub fn hash(&self) -> Result<String, CaseError> {
+        let tree = match &self.tree {
+            Some(t) => t.clone(),
+            None => toml::Value::try_from(self).map_err(|e| CaseError {
+                path: "(case)".into(),
+                message: e.to_string(),
+            })?,
+        };
+        identity::case_hash(&tree, self.seed)
+    }
+
+    /// The system's part of the case as the core's description.
+    pub fn model(&self) -> Result<Model, CaseError> {
+        Ok(Model {
+            seed: self.seed,
+            mesh: self.mesh.clone(),
+            fluid: self.fluid.clone(),
+            integrator: self.integrator.spec()?,
+            bonds: self.bonds.clone(),
+            angles: self.angles.clone(),
+            particles: self.particles.clone(),
+            external_force: self.external_force.clone(),
+            shear: self.shear.clone(),
+            guards: self.guards.clone().unwrap_or_default(),
+        })
+    }
+}
+
+/// Validates the case and builds the system (in the core) and the run's schedule.
+pub fn build(case: &Case) -> Result<Built, CaseError> {
+    let o = &case.output;
+    let mut every = [0u64; 6];
+    for (k, (key, v)) in [
+        ("output.thermo_every", o.thermo_every),
+        ("output.trajectory_every", o.trajectory_every),
+        ("output.stress_every", o.stress_every),
+        ("output.velocity_every", o.velocity_every),
+        ("output.spectrum_every", o.spectrum_every),
+        ("output.snapshot_every", o.snapshot_every),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        if v < 0 {
+            return err(
+                key,
+                format!("{v} is negative; use 0 to switch the output off"),
+            );
+        }
+        every[k] = v as u64;
+    }
+    let output = Intervals {
+        thermo: every[0],
+        trajectory: every[1],
+        stress: every[2],
+        velocity: every[3],
+        spectrum: every[4],
+        snapshot: every[5],
+    };
+    let spec = case.integrator.spec()?;
+    if output.spectrum > 0 && spec.regime != RegimeName::TimeDependent {
+        return err(
+            "output.spectrum_every",
+            "the velocity spectrum is a state of Regime I: set integrator.regime = \
+             \"time_dependent\" or remove the key",
+        );
+    }
+    if case.integrator.steps < 0 {
+        return err(
+            "integrator.steps",
+            format!(
+                "{} is negative; give the number of steps (>= 0)",
+                case.integrator.steps
+            ),
+        );
+    }
+    let checkpoint_every = match &case.checkpoint {
+        None => 0,
+        Some(c) if c.every < 0 => {
+            return err(
+                "checkpoint.every",
+                format!(
+                    "{} is negative; give the steps between checkpoints (0: only at the end)",
+                    c.every
+                ),
+            )
+        }
+        Some(c) => c.every as u64,
+    };
+    let analysis_transient = match &case.analysis {
+        None => None,
+        Some(a) => {
+            if !(a.transient.is_finite() && a.transient >= 0.0) {
+                return err(
+                    "analysis.transient",
+                    format!(
+                        "{} is not allowed: give the time to leave out [ns], >= 0",
+                        a.transient
+                    ),
+                );
+            }
+            if output.stress == 0 {
+                return err(
+                    "analysis",
+                    "the rheology is computed from the stress series: set output.stress_every > 0 \
+                     (e.g. 10)",
+                );
+            }
+            Some(a.transient)
+        }
+    };
+    let built = case.model()?.build()?;
+    Ok(Built {
+        system: built.system,
+        steps: case.integrator.steps as u64,
+        checkpoint_every,
+        output,
+        analysis_transient,
+        warnings: built.warnings,
+    })
+}

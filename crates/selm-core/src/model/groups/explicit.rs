@@ -1,0 +1,165 @@
+//! `builder = "explicit"`: positions listed by hand, with bonds and triples of named types
+//! by index within the group.
+
+use super::{BuildContext, GroupBuilder};
+use crate::geom::Vec3;
+use crate::model::{err, ModelError};
+use crate::system::Species;
+
+#[cfg(feature = "serde")]
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct Explicit {
+    /// Positions [nm].
+    pub positions: Vec<Vec3>,
+    /// Bonded pairs, indices within this group.
+    pub bonds: Option<Vec<[i64; 2]>>,
+    /// The `[bonds.NAME]` of the pairs.
+    pub bond: Option<String>,
+    /// Triples (i, j, k) with vertex j, indices within this group.
+    pub triples: Option<Vec<[i64; 3]>>,
+    /// The `[angles.NAME]` of the triples.
+    pub angle: Option<String>,
+}
+
+impl GroupBuilder for Explicit {
+    fn planned(&self, _path: &str) -> Result<u64, ModelError> {
+        Ok(self.positions.len() as u64)
+    }
+
+    fn build(
+        &self,
+        ctx: &mut BuildContext<'_>,
+        _group: usize,
+        path: &str,
+    ) -> Result<(), ModelError> {
+        let pos = &self.positions;
+        if pos.is_empty() {
+            return err(
+                format!("{path}.positions"),
+                "is empty; list at least one position",
+            );
+        }
+        for (i, x) in pos.iter().enumerate() {
+            if !x.iter().all(|v| v.is_finite()) {
+                return err(
+                    format!("{path}.positions[{i}]"),
+                    format!("{x:?} is not finite"),
+                );
+            }
+        }
+        let start = ctx.particles.len();
+        let index = |key: String, v: i64| -> Result<usize, ModelError> {
+            if v < 0 || v as usize >= pos.len() {
+                return err(
+                    key,
+                    format!(
+                        "index {v} is out of range: the group has {} positions (indices 0..{})",
+                        pos.len(),
+                        pos.len() - 1
+                    ),
+                );
+            }
+            Ok(start + v as usize)
+        };
+        let bond = match &self.bond {
+            Some(b) => Some((b, ctx.bond(&format!("{path}.bond"), b)?)),
+            None => None,
+        };
+        let mut pairs = Vec::new();
+        match (&self.bonds, bond) {
+            (Some(list), Some((name, ty))) => {
+                for (k, &[i, j]) in list.iter().enumerate() {
+                    let key = format!("{path}.bonds[{k}]");
+                    let (a, b) = (index(key.clone(), i)?, index(key.clone(), j)?);
+                    if i == j {
+                        return err(key, format!("[{i}, {j}] bonds a particle to itself"));
+                    }
+                    if let Some(r0) = ty.spec().max_extension() {
+                        let r = ctx.cell.separation(pos[i as usize], pos[j as usize]);
+                        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                        if len >= r0 {
+                            return err(
+                                key,
+                                format!(
+                                    "{} bond [{i}, {j}] starts at length {len} >= max_extension {r0} \
+                                     (bonds.{name}); move the particles closer or raise max_extension",
+                                    ty.name().to_uppercase()
+                                ),
+                            );
+                        }
+                    }
+                    pairs.push([a, b]);
+                }
+            }
+            (Some(_), None) => {
+                return err(
+                    format!("{path}.bond"),
+                    "missing: bonds are listed, so name their type (a [bonds.NAME] entry)",
+                )
+            }
+            (None, Some(_)) => {
+                return err(
+                    format!("{path}.bonds"),
+                    "a bond type is named but no bonds are listed; add bonds = [[i, j], ...] or \
+                     remove bond",
+                )
+            }
+            (None, None) => {}
+        }
+        let angle = match &self.angle {
+            Some(a) => Some((a, ctx.angle(&format!("{path}.angle"), a)?)),
+            None => None,
+        };
+        let mut triples = Vec::new();
+        match (&self.triples, angle) {
+            (Some(list), Some(_)) => {
+                for (k, t) in list.iter().enumerate() {
+                    let key = format!("{path}.triples[{k}]");
+                    let idx = [
+                        index(key.clone(), t[0])?,
+                        index(key.clone(), t[1])?,
+                        index(key.clone(), t[2])?,
+                    ];
+                    if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
+                        return err(key, format!("{t:?} repeats a particle"));
+                    }
+                    triples.push(idx);
+                }
+            }
+            (Some(_), None) => {
+                return err(
+                    format!("{path}.angle"),
+                    "missing: triples are listed, so name their type (an [angles.NAME] entry)",
+                )
+            }
+            (None, Some(_)) => {
+                return err(
+                    format!("{path}.triples"),
+                    "an angle type is named but no triples are listed; add triples = [[i, j, k], \
+                     ...] or remove angle",
+                )
+            }
+            (None, None) => {}
+        }
+        if let Some(b) = &self.bond {
+            ctx.add_pairs(b, pairs);
+        }
+        if let Some(a) = &self.angle {
+            ctx.add_triples(a, triples);
+        }
+        ctx.add_particles(pos, Species::Explicit);
+        Ok(())
+    }
+
+    fn type_names(&self) -> Vec<&str> {
+        self.bond
+            .iter()
+            .chain(&self.angle)
+            .map(String::as_str)
+            .collect()
+    }
+}

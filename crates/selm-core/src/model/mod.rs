@@ -1,0 +1,528 @@
+//! The system as front ends describe it: mesh and kernel, fluid, integrator (regime, scheme,
+//! dt), seed, shear protocol, guards, named bond and angle types, particle groups made by
+//! builders, external forces. One [`Model`] serves every front end (the CLI reads it from
+//! the tables of a TOML case with the `serde` feature, a script builds it in code); it is
+//! validated once, here, by [`Model::build`], which names the key path of anything out of
+//! range and makes the [`System`] a [`crate::Simulation`] is bound from.
+//!
+//! Choices are typed: [`Group`] (builders), [`BondType`], [`AngleType`], [`ShearSpec`] are
+//! registries made by one macro, whose entries each name a variant's type; that type's keys
+//! are the only ones the variant takes (the "not used by this builder" errors come from the
+//! types) and its trait gives the variant's behaviour. Adding a builder, a bond or angle
+//! type or a protocol is one type with its trait impl and one registry line.
+
+mod groups;
+pub(crate) mod tagged;
+mod types;
+
+pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Vesicle};
+pub use tagged::{clean, split_path};
+pub use types::{
+    AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatoryShear,
+    ShearSpec, ShearSpecification, SteadyShear,
+};
+
+use crate::forces::{ConstantForce, Force};
+use crate::geom::Cell;
+use crate::hydro::{FluidParams, Regime};
+use crate::integrate::SchemeKind;
+use crate::kernel::KernelKind;
+use crate::mesh::Grid;
+use crate::noise::Streams;
+use crate::sim::{Guards, SimError, SimulationParams};
+use crate::system::{Particles, System};
+use crate::units;
+use groups::BuildContext;
+use std::collections::BTreeMap;
+
+#[cfg(feature = "serde")]
+use serde::{Deserialize, Serialize};
+
+/// Most particles a system may have (memory: about 0.5 kB each with stencils and buffers).
+pub const MAX_PARTICLES: u64 = 10_000_000;
+/// Most nodes per mesh axis.
+pub const MAX_CELLS_PER_AXIS: i64 = 2048;
+/// Most mesh nodes in all (about 10 GiB of fields).
+pub const MAX_NODES: usize = 512 * 512 * 512;
+
+/// A description that cannot be built, with the key path it concerns.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {message}")]
+pub struct ModelError {
+    pub path: String,
+    pub message: String,
+}
+
+pub(crate) fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, ModelError> {
+    Err(ModelError {
+        path: path.into(),
+        message: message.into(),
+    })
+}
+
+impl From<SimError> for ModelError {
+    fn from(e: SimError) -> Self {
+        match e {
+            SimError::Param {
+                path,
+                value,
+                reason,
+            } => ModelError {
+                path,
+                message: format!("{value} is not allowed: {reason}"),
+            },
+            other => ModelError {
+                path: "particles".into(),
+                message: other.to_string(),
+            },
+        }
+    }
+}
+
+/// A finite number > 0, or an error naming the path and the fix.
+pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        err(
+            path,
+            format!("{v} is not allowed: must be a finite number > 0; {fix}"),
+        )
+    }
+}
+
+/// `[mesh]`.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct MeshSpec {
+    /// Nodes per axis.
+    pub cells: [i64; 3],
+    /// dx [nm].
+    pub spacing: f64,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub kernel: KernelKind,
+}
+
+/// What a non-zero total external force means (`fluid.net_force`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum NetForce {
+    /// Refused: a periodic cell carries no net force.
+    #[default]
+    Error,
+    /// Accepted with the uniform back-flow of the periodic solution (Hasimoto).
+    Backflow,
+    /// Regime I: the net force accelerates the mean flow.
+    Accelerate,
+}
+
+/// `[fluid]`.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct FluidSpec {
+    /// mu [amu nm^-1 ns^-1] (water by default).
+    #[cfg_attr(feature = "serde", serde(default = "water_viscosity"))]
+    pub viscosity: f64,
+    /// rho [amu nm^-3] (water by default).
+    #[cfg_attr(feature = "serde", serde(default = "water_density"))]
+    pub density: f64,
+    /// T [K] (300 by default).
+    #[cfg_attr(feature = "serde", serde(default = "room_temperature"))]
+    pub temperature: f64,
+    /// Thermal fluctuations on (default).
+    #[cfg_attr(feature = "serde", serde(default = "yes"))]
+    pub fluctuations: bool,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub net_force: NetForce,
+}
+
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn water_viscosity() -> f64 {
+    units::WATER_VISCOSITY
+}
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn water_density() -> f64 {
+    units::WATER_DENSITY
+}
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn room_temperature() -> f64 {
+    300.0
+}
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn yes() -> bool {
+    true
+}
+
+impl Default for FluidSpec {
+    fn default() -> Self {
+        FluidSpec {
+            viscosity: units::WATER_VISCOSITY,
+            density: units::WATER_DENSITY,
+            temperature: 300.0,
+            fluctuations: true,
+            net_force: NetForce::Error,
+        }
+    }
+}
+
+/// How the fluid is treated (`integrator.regime`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum RegimeName {
+    /// Regime II, quasi-steady Stokes (paper sec. 7).
+    #[default]
+    QuasiSteady,
+    /// Regime I, time-dependent fluctuating Stokes (paper secs. 5-6).
+    TimeDependent,
+}
+
+/// The integrator: regime, scheme and time step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegratorSpec {
+    pub regime: RegimeName,
+    pub scheme: SchemeKind,
+    /// dt [ns].
+    pub dt: f64,
+}
+
+/// `[guards]`: thresholds of the per-step checks; a missing one takes its default
+/// ([`Guards::for_kernel`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct GuardsSpec {
+    pub step_warn: Option<f64>,
+    pub step_stop: Option<f64>,
+    pub fene_warn: Option<f64>,
+    pub energy_jump_warn: Option<f64>,
+}
+
+/// `[[external_force]]`: a constant force on every particle of some groups, or of a list.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct ExternalForce {
+    /// Group indices (into `particles`); all particles when neither this nor `particles`.
+    pub groups: Option<Vec<i64>>,
+    /// Particle indices (global, in the order the groups are listed).
+    pub particles: Option<Vec<i64>>,
+    /// Force on each particle [amu nm ns^-2].
+    pub force: [f64; 3],
+}
+
+/// The whole description.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// Seed of every random stream (the builders' and the noise's).
+    pub seed: u64,
+    pub mesh: MeshSpec,
+    pub fluid: FluidSpec,
+    pub integrator: IntegratorSpec,
+    pub bonds: BTreeMap<String, BondType>,
+    pub angles: BTreeMap<String, AngleType>,
+    pub particles: Vec<Group>,
+    pub external_force: Vec<ExternalForce>,
+    pub shear: Option<ShearSpec>,
+    pub guards: GuardsSpec,
+}
+
+/// A built description: the system, and remarks for the user (slow mesh sizes, a face that
+/// moves more than a cell per step, ...).
+pub struct Built {
+    pub system: System,
+    pub warnings: Vec<String>,
+}
+
+/// The largest prime factor of n (1 for n <= 1).
+pub fn largest_prime_factor(mut n: usize) -> usize {
+    let mut largest = 1;
+    let mut p = 2;
+    while p * p <= n {
+        while n.is_multiple_of(p) {
+            largest = p;
+            n /= p;
+        }
+        p += 1;
+    }
+    if n > 1 {
+        largest = largest.max(n);
+    }
+    largest
+}
+
+impl Model {
+    /// Validates the description and builds the system: the mesh, the parameters (checked
+    /// by [`SimulationParams::validate`], the one place of the physical ranges), the named
+    /// types, each group by its builder, the force terms (pair and triple types in name
+    /// order, then the builders' own terms, then the external forces) and the net force.
+    pub fn build(&self) -> Result<Built, ModelError> {
+        let mut warnings = Vec::new();
+        let grid = self.grid(&mut warnings)?;
+        let params = self.params(grid, &mut warnings)?;
+        for (name, b) in &self.bonds {
+            b.spec().check(&format!("bonds.{name}"))?;
+            if let Some(r0) = b.spec().max_extension() {
+                let half = grid.lengths().iter().cloned().fold(f64::INFINITY, f64::min) / 2.0;
+                if r0 > half {
+                    warnings.push(format!(
+                        "bonds.{name}.max_extension = {r0} exceeds half the shortest cell length \
+                         ({half}); a bond stretched past {half} nm would be cut by the minimum image"
+                    ));
+                }
+            }
+        }
+        for (name, a) in &self.angles {
+            a.spec().check(&format!("angles.{name}"))?;
+        }
+        if self.particles.is_empty() {
+            return err(
+                "particles",
+                "no particle groups; add a [[particles]] table (see docs/case-file.md)",
+            );
+        }
+        // what the builders would make, checked before any of them runs
+        let mut planned: u64 = 0;
+        for (g, grp) in self.particles.iter().enumerate() {
+            planned = planned.saturating_add(grp.spec().planned(&format!("particles[{g}]"))?);
+        }
+        if planned > MAX_PARTICLES {
+            return err(
+                "particles",
+                format!(
+                    "{planned} particles in all: more than the {MAX_PARTICLES} a case may have"
+                ),
+            );
+        }
+        let mut ctx = BuildContext::new(self, grid, params.fluid.kt());
+        for (g, grp) in self.particles.iter().enumerate() {
+            let start = ctx.particles.len();
+            grp.spec().build(&mut ctx, g, &format!("particles[{g}]"))?;
+            ctx.particles.groups.push(crate::system::Group {
+                builder: grp.name(),
+                range: start..ctx.particles.len(),
+            });
+        }
+        let (mut particles, mut terms) = ctx.finish();
+        terms.extend(self.external_terms(&mut particles)?);
+        let system = System {
+            params,
+            particles,
+            terms,
+        };
+        system.validate()?;
+        Ok(Built { system, warnings })
+    }
+
+    fn grid(&self, warnings: &mut Vec<String>) -> Result<Grid, ModelError> {
+        let width = self.mesh.kernel.width() as i64;
+        let mut n = [0usize; 3];
+        for (a, &c) in self.mesh.cells.iter().enumerate() {
+            if c < width {
+                return err(
+                    format!("mesh.cells[{a}]"),
+                    format!(
+                        "{c} is too small: the {width}-point kernel \"{}\" spans {width} nodes, so \
+                         the mesh needs at least {width} per axis (use {} or more)",
+                        self.mesh.kernel.name(),
+                        2 * width
+                    ),
+                );
+            }
+            if c > MAX_CELLS_PER_AXIS {
+                return err(
+                    format!("mesh.cells[{a}]"),
+                    format!("{c} is larger than the supported {MAX_CELLS_PER_AXIS} per axis"),
+                );
+            }
+            n[a] = c as usize;
+        }
+        if n.iter().product::<usize>() > MAX_NODES {
+            return err(
+                "mesh.cells",
+                format!(
+                    "{n:?} has more than 512^3 nodes (about 10 GiB of fields); use a coarser mesh"
+                ),
+            );
+        }
+        positive(
+            "mesh.spacing",
+            self.mesh.spacing,
+            "give the mesh spacing dx [nm]",
+        )?;
+        for (a, &na) in n.iter().enumerate() {
+            let lp = largest_prime_factor(na);
+            if lp > 7 {
+                let better = (na..).find(|&m| largest_prime_factor(m) <= 7).unwrap_or(na);
+                let lower = (1..=na)
+                    .rev()
+                    .find(|&m| largest_prime_factor(m) <= 7)
+                    .unwrap_or(na);
+                warnings.push(format!(
+                    "mesh.cells[{a}] = {na} has the prime factor {lp}: its FFTs are several times \
+                     slower than for sizes made of 2, 3, 5 and 7; {lower} or {better} would be fast"
+                ));
+            }
+        }
+        Ok(Grid::new(n, self.mesh.spacing))
+    }
+
+    fn params(
+        &self,
+        grid: Grid,
+        warnings: &mut Vec<String>,
+    ) -> Result<SimulationParams, ModelError> {
+        let f = &self.fluid;
+        let time_dependent = self.integrator.regime == RegimeName::TimeDependent;
+        let regime =
+            match (f.net_force, time_dependent) {
+                (NetForce::Accelerate, false) => return err(
+                    "fluid.net_force",
+                    "\"accelerate\" needs integrator.regime = \"time_dependent\" (Regime II has \
+                     no fluid momentum to accelerate); use \"backflow\"",
+                ),
+                (net, true) => Regime::TimeDependent {
+                    keep_mean: net == NetForce::Accelerate,
+                },
+                (_, false) => Regime::QuasiSteady,
+            };
+        let shear = match &self.shear {
+            None => crate::shear::ShearProtocol::None,
+            Some(s) => s.spec().protocol()?,
+        };
+        let mut guards = Guards::for_kernel(self.mesh.kernel);
+        let g = &self.guards;
+        guards.step_warn = g.step_warn.unwrap_or(guards.step_warn);
+        guards.step_stop = g.step_stop.unwrap_or(guards.step_stop);
+        guards.fene_warn = g.fene_warn.unwrap_or(guards.fene_warn);
+        guards.energy_jump_warn = g.energy_jump_warn.unwrap_or(guards.energy_jump_warn);
+        let params = SimulationParams {
+            grid,
+            kernel: self.mesh.kernel,
+            fluid: FluidParams {
+                viscosity: f.viscosity,
+                density: f.density,
+                temperature: f.temperature,
+                fluctuations: f.fluctuations,
+            },
+            regime,
+            scheme: self.integrator.scheme,
+            dt: self.integrator.dt,
+            seed: self.seed,
+            shear,
+            guards,
+        };
+        params.validate()?;
+        let cells = params.face_cells_per_step();
+        if cells > 1.0 {
+            warnings.push(format!(
+                "at the largest shear rate the sheared face moves {cells:.3} mesh cells per step \
+                 (rate x L3 x dt / dx > 1): particles on either side of it pass each other by more \
+                 than a cell per step; dt <= {:.4e} keeps it under one cell",
+                params.dt / cells
+            ));
+        }
+        Ok(params)
+    }
+
+    /// The constant forces, and the check that they add up to zero unless a net force is
+    /// accepted.
+    fn external_terms(&self, particles: &mut Particles) -> Result<Vec<Box<dyn Force>>, ModelError> {
+        let m = particles.len();
+        let groups = &particles.groups;
+        let mut terms: Vec<Box<dyn Force>> = Vec::new();
+        let mut net = [0.0; 3];
+        for (e, ext) in self.external_force.iter().enumerate() {
+            let p = format!("external_force[{e}]");
+            if !ext.force.iter().all(|v| v.is_finite()) {
+                return err(
+                    format!("{p}.force"),
+                    format!("{:?} is not finite", ext.force),
+                );
+            }
+            let mut idx = Vec::new();
+            match (&ext.groups, &ext.particles) {
+                (Some(_), Some(_)) => {
+                    return err(
+                        format!("{p}.particles"),
+                        "give either groups or particles, not both",
+                    )
+                }
+                (None, None) => idx.extend(0..m),
+                (None, Some(ps)) => {
+                    for (k, &i) in ps.iter().enumerate() {
+                        if i < 0 || i as usize >= m {
+                            return err(
+                                format!("{p}.particles[{k}]"),
+                                format!(
+                                    "particle {i} does not exist: there are {m} particles (0..{})",
+                                    m.saturating_sub(1)
+                                ),
+                            );
+                        }
+                        idx.push(i as usize);
+                    }
+                }
+                (Some(gs), None) => {
+                    for (k, &g) in gs.iter().enumerate() {
+                        if g < 0 || g as usize >= groups.len() {
+                            return err(
+                                format!("{p}.groups[{k}]"),
+                                format!(
+                                    "group {g} does not exist: there are {} particle groups (0..{})",
+                                    groups.len(),
+                                    groups.len() - 1
+                                ),
+                            );
+                        }
+                        idx.extend(groups[g as usize].range.clone());
+                    }
+                }
+            }
+            let term = ConstantForce {
+                particles: idx,
+                force: ext.force,
+            };
+            let nf = term.net_force();
+            for k in 0..3 {
+                net[k] += nf[k];
+            }
+            terms.push(Box::new(term));
+        }
+        let scale: f64 = self
+            .external_force
+            .iter()
+            .map(|e| e.force.iter().map(|v| v.abs()).sum::<f64>())
+            .sum::<f64>()
+            * m as f64;
+        let accepted = self.fluid.net_force != NetForce::Error;
+        if !accepted
+            && net
+                .iter()
+                .any(|v| v.abs() > 1e-12 * scale.max(f64::MIN_POSITIVE))
+        {
+            return err(
+                "external_force",
+                format!(
+                    "the external forces add up to {net:?}, not zero: a periodic cell carries no \
+                     net force. Balance them, or set fluid.net_force = \"backflow\" to accept the \
+                     uniform back-flow of the periodic solution (Hasimoto)"
+                ),
+            );
+        }
+        Ok(terms)
+    }
+
+    /// The random streams of the builders.
+    pub(crate) fn streams(&self) -> Streams {
+        Streams::new(self.seed)
+    }
+
+    /// The unsheared cell of the mesh (the builders place structures in it).
+    pub(crate) fn rest_cell(grid: Grid) -> Cell {
+        Cell::new(grid.lengths(), 0.0)
+    }
+}

@@ -1,0 +1,319 @@
+//! The named interaction types of a description (`[bonds.NAME]`, `[angles.NAME]`) and the
+//! shear protocol (`[shear]`): registries of their variants, each a type with the keys it
+//! takes and the behaviour its trait states.
+
+use super::tagged::tagged;
+use super::{err, positive, ModelError};
+use crate::forces::{
+    Bonds, CosineAngle, Fene, Force, GaussianWell, Harmonic, TangentBending, Triples,
+};
+use crate::geom::{Cell, Vec3};
+use crate::noise::Streams;
+use crate::shear::ShearProtocol;
+
+#[cfg(feature = "serde")]
+use serde::{Deserialize, Serialize};
+
+/// What a pair-bond type does in a description.
+pub trait BondSpec {
+    /// Its parameters in range; errors name `path.key`.
+    fn check(&self, path: &str) -> Result<(), ModelError>;
+    /// A term of these bonds over `pairs`, named `name` (outputs, events, dependencies).
+    fn bonds(&self, pairs: Vec<[usize; 2]>, name: &str) -> Box<dyn Force>;
+    /// `count` dimers at equilibrium for this potential (see [`crate::builders::random_dimers`]).
+    fn random_dimers(
+        &self,
+        count: usize,
+        kt: f64,
+        cell: &Cell,
+        streams: &Streams,
+        first: usize,
+    ) -> (Vec<Vec3>, Vec<[usize; 2]>);
+    /// The extension a bond cannot reach, if it has one (a bond must start below it).
+    fn max_extension(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// [`BondSpec`] for any potential: the term and the dimers are generic.
+macro_rules! bond_spec_common {
+    () => {
+        fn bonds(&self, pairs: Vec<[usize; 2]>, name: &str) -> Box<dyn Force> {
+            Box::new(Bonds::new(pairs, *self).named(name))
+        }
+        fn random_dimers(
+            &self,
+            count: usize,
+            kt: f64,
+            cell: &Cell,
+            streams: &Streams,
+            first: usize,
+        ) -> (Vec<Vec3>, Vec<[usize; 2]>) {
+            crate::builders::random_dimers(count, self, kt, cell, streams, first)
+        }
+    };
+}
+
+impl BondSpec for Fene {
+    fn check(&self, path: &str) -> Result<(), ModelError> {
+        positive(
+            &format!("{path}.stiffness"),
+            self.stiffness,
+            "give the spring constant K [amu/ns^2]",
+        )?;
+        positive(
+            &format!("{path}.max_extension"),
+            self.max_extension,
+            "give r0 [nm]",
+        )
+    }
+    fn max_extension(&self) -> Option<f64> {
+        Some(self.max_extension)
+    }
+    bond_spec_common!();
+}
+
+impl BondSpec for Harmonic {
+    fn check(&self, path: &str) -> Result<(), ModelError> {
+        positive(
+            &format!("{path}.stiffness"),
+            self.stiffness,
+            "give the spring constant K [amu/ns^2]",
+        )?;
+        let l = self.rest_length;
+        if !(l.is_finite() && l >= 0.0) {
+            return err(
+                format!("{path}.rest_length"),
+                format!("{l} is not allowed: must be >= 0"),
+            );
+        }
+        Ok(())
+    }
+    bond_spec_common!();
+}
+
+impl BondSpec for GaussianWell {
+    fn check(&self, path: &str) -> Result<(), ModelError> {
+        positive(
+            &format!("{path}.stiffness"),
+            self.stiffness,
+            "give the spring constant K [amu/ns^2]",
+        )?;
+        positive(
+            &format!("{path}.rest_length"),
+            self.rest_length,
+            "give r0 [nm]",
+        )?;
+        positive(&format!("{path}.width"), self.width, "give sigma [nm]")?;
+        positive(
+            &format!("{path}.break_at"),
+            self.break_at,
+            "give the breaking extension in widths (the paper: 3)",
+        )
+    }
+    bond_spec_common!();
+}
+
+tagged! {
+    /// A pair-bond type (`[bonds.NAME]`, `type = ...`).
+    pub enum BondType: BondSpec, tag "type", what "bond type" {
+        /// phi = -(1/2) K r0^2 ln(1 - r^2/r0^2) (eq. 8.8).
+        Fene = "fene" => Fene,
+        /// phi = K/2 (r - l)^2 (eq. 8.11).
+        Harmonic = "harmonic" => Harmonic,
+        /// The gel's breakable well (eq. 8.19).
+        GaussianWell = "gaussian_well" => GaussianWell,
+    }
+}
+
+/// What a three-body type does in a description.
+pub trait AngleSpec {
+    /// Its parameters in range; errors name `path.key`.
+    fn check(&self, path: &str) -> Result<(), ModelError>;
+    /// A term of these triples, named `name`.
+    fn triples(&self, triples: Vec<[usize; 3]>, name: &str) -> Box<dyn Force>;
+}
+
+impl AngleSpec for TangentBending {
+    fn check(&self, path: &str) -> Result<(), ModelError> {
+        positive(
+            &format!("{path}.stiffness"),
+            self.stiffness,
+            "give K [amu nm^2/ns^2] (an energy)",
+        )
+    }
+    fn triples(&self, triples: Vec<[usize; 3]>, name: &str) -> Box<dyn Force> {
+        Box::new(Triples::new(triples, *self).named(name))
+    }
+}
+
+/// phi = -K cos(theta - theta0) as a case gives it: theta0 in degrees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct CosineAngleSpec {
+    /// K [amu nm^2 ns^-2].
+    pub stiffness: f64,
+    /// theta0 [degrees].
+    pub angle: f64,
+}
+
+impl CosineAngleSpec {
+    pub fn potential(&self) -> CosineAngle {
+        CosineAngle {
+            stiffness: self.stiffness,
+            angle: self.angle.to_radians(),
+        }
+    }
+}
+
+impl AngleSpec for CosineAngleSpec {
+    fn check(&self, path: &str) -> Result<(), ModelError> {
+        positive(
+            &format!("{path}.stiffness"),
+            self.stiffness,
+            "give K [amu nm^2/ns^2] (an energy)",
+        )?;
+        let deg = self.angle;
+        if !(deg.is_finite() && (0.0..=180.0).contains(&deg)) {
+            return err(
+                format!("{path}.angle"),
+                format!("{deg} is not allowed: give theta0 in degrees, 0 to 180"),
+            );
+        }
+        Ok(())
+    }
+    fn triples(&self, triples: Vec<[usize; 3]>, name: &str) -> Box<dyn Force> {
+        Box::new(Triples::new(triples, self.potential()).named(name))
+    }
+}
+
+tagged! {
+    /// A three-body type (`[angles.NAME]`, `type = ...`).
+    pub enum AngleType: AngleSpec, tag "type", what "angle type" {
+        /// phi = (K/2) |tau_ij - tau_jk|^2 (eq. 8.12): prefers a straight i-j-k.
+        Bending = "bending" => TangentBending,
+        /// phi = -K cos(theta - theta0) (eq. 8.20).
+        Cosine = "cosine" => CosineAngleSpec,
+    }
+}
+
+/// What a shear protocol is in a description.
+pub trait ShearSpecification {
+    /// The protocol, with its parameters and directions checked (key paths `shear.*`).
+    fn protocol(&self) -> Result<ShearProtocol, ModelError>;
+}
+
+/// Flow along x1 and gradient along x3 are the only directions: anything else is refused
+/// with the fix.
+fn directions(flow: &str, gradient: &str) -> Result<(), ModelError> {
+    if flow != "x1" || gradient != "x3" {
+        let (key, v) = if flow != "x1" {
+            ("shear.flow", flow)
+        } else {
+            ("shear.gradient", gradient)
+        };
+        return err(
+            key,
+            format!(
+                "\"{v}\" is not supported: flow is along x1 and the gradient along x3 \
+                 (flow = \"x1\", gradient = \"x3\"); rotate the case's coordinates to match"
+            ),
+        );
+    }
+    Ok(())
+}
+
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn x1() -> String {
+    "x1".into()
+}
+#[cfg_attr(not(feature = "serde"), allow(dead_code))]
+fn x3() -> String {
+    "x3".into()
+}
+
+/// `protocol = "none"`.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct NoShear {
+    /// Accepted for symmetry with the other protocols; nothing starts.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for NoShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        Ok(ShearProtocol::None)
+    }
+}
+
+/// `protocol = "steady"`: gamma_dot = rate from `start` on.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct SteadyShear {
+    /// gamma_dot [1/ns].
+    pub rate: f64,
+    /// [ns] (default 0).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for SteadyShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        Ok(ShearProtocol::Steady {
+            rate: self.rate,
+            start: self.start,
+        })
+    }
+}
+
+/// `protocol = "oscillatory"`: strain amplitude sin(omega (t - start)).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct OscillatoryShear {
+    /// gamma0.
+    pub amplitude: f64,
+    /// w [rad/ns].
+    pub omega: f64,
+    /// [ns] (default 0).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for OscillatoryShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        Ok(ShearProtocol::Oscillatory {
+            amplitude: self.amplitude,
+            omega: self.omega,
+            start: self.start,
+        })
+    }
+}
+
+tagged! {
+    /// The Lees-Edwards protocol of the frame (`[shear]`, `protocol = ...`).
+    pub enum ShearSpec: ShearSpecification, tag "protocol", what "shear protocol" {
+        None = "none" => NoShear,
+        Steady = "steady" => SteadyShear,
+        Oscillatory = "oscillatory" => OscillatoryShear,
+    }
+}
