@@ -1,23 +1,33 @@
-//! `selm validate`: runs `selm_core::validate` and prints the table.
+//! `selm validate`: runs `selm_core::validate` and prints the table. Each line says how it
+//! compares: `measured +- tolerance of expected`, `|measured| <= tolerance`, or
+//! `measured >= bound` (a lower bound, such as a test's power).
 
-use selm_core::validate::{run_all, Size};
+use selm_core::validate::{run_all, Check, CheckKind, Size};
 use std::process::ExitCode;
+
+/// The comparison of a check as the table prints it.
+pub fn criterion(c: &Check) -> String {
+    match c.kind {
+        CheckKind::Within => format!("{:.6e} +- {:.3e}", c.expected, c.tolerance),
+        CheckKind::Below => format!("|x| <= {:.3e}", c.tolerance),
+        CheckKind::AtLeast => format!(">= {:.6e}", c.expected),
+    }
+}
 
 pub fn run(quick: bool) -> anyhow::Result<ExitCode> {
     let size = if quick { Size::Quick } else { Size::Full };
     let t = std::time::Instant::now();
     let checks = run_all(size);
     println!(
-        "{:<44} {:>14} {:>14} {:>12}  pass",
-        "check", "measured", "expected", "tolerance"
+        "{:<48} {:>14}  {:<28} pass",
+        "check", "measured", "criterion"
     );
     for c in &checks {
         println!(
-            "{:<44} {:>14.6e} {:>14.6e} {:>12.3e}  {}",
+            "{:<48} {:>14.6e}  {:<28} {}",
             c.name,
             c.measured,
-            c.expected,
-            c.tolerance,
+            criterion(c),
             if c.pass { "PASS" } else { "FAIL" }
         );
         println!("    {}", c.detail);

@@ -262,7 +262,7 @@ impl Stokes {
     /// In place over the three component spectra (not transformed along axis 3 here: this
     /// is the pass alone, for tools and tests; a time step runs it inside the FFT, see
     /// [`crate::mesh::Fft3::columns`]):
-    /// spec <- a P spec / (mu lam) + b P xi / sqrt(mu lam) with b = `noise.amplitude`,
+    /// spec <- (dt/N) P spec / (mu lam) + b P xi / sqrt(mu lam) with b = `noise.amplitude`,
     /// mode n = 0 set to zero. With `forced == false` the input spectra are taken as zero
     /// (no forces this step) and only noise is written. The noise of every mode is a pure
     /// function of (seed, step, mode): see [`pass`].
@@ -270,11 +270,11 @@ impl Stokes {
         &mut self,
         spec: &mut [Vec<Complex64>; 3],
         strain: f64,
-        a: f64,
+        dt_over_n: f64,
         forced: bool,
         noise: Option<NoiseDraw>,
     ) {
-        let pass = self.pass(strain, a, forced, noise);
+        let pass = self.pass(strain, dt_over_n, forced, noise);
         let this = &*self;
         crate::mesh::fft::column_blocks(this.grid, spec, forced, None, &|first, count, bufs| {
             this.solve_columns(&pass, first, count, bufs)

@@ -32,8 +32,8 @@ const L: usize = LANES;
 #[derive(Clone, Copy, Debug)]
 pub struct Pass {
     pub strain: f64,
-    /// Scale a of the forced part (with the FFT normalisation folded in).
-    pub a: f64,
+    /// The forced part's scale: dt / N (dt with the FFT normalisation folded in).
+    pub dt_over_n: f64,
     /// Whether the spectra hold forces; otherwise they are taken as zero.
     pub forced: bool,
     /// The step's normals and the noise amplitude b.
@@ -106,11 +106,17 @@ pub(super) fn self_conjugate(grid: &Grid, k: [usize; 3]) -> bool {
 
 impl Stokes {
     /// The pass of this step: the normals of `step` (when `noise` is given) keyed by the
-    /// streams, `a` the forced part's scale.
-    pub fn pass(&self, strain: f64, a: f64, forced: bool, noise: Option<super::NoiseDraw>) -> Pass {
+    /// streams, `dt_over_n` the forced part's scale (dt / N).
+    pub fn pass(
+        &self,
+        strain: f64,
+        dt_over_n: f64,
+        forced: bool,
+        noise: Option<super::NoiseDraw>,
+    ) -> Pass {
         Pass {
             strain,
-            a,
+            dt_over_n,
             forced,
             noise: noise.map(|nd| (self.normal_pairs(nd.streams, nd.step), nd.amplitude)),
         }
@@ -243,7 +249,7 @@ fn column(st: &Stokes, pass: &Pass, c: usize, col: [&mut [Complex64]; 3]) {
             } else {
                 [Complex64::new(0.0, 0.0); 3]
             };
-            let mut u = f.map(|f| f * (pass.a * inv_mu_lam));
+            let mut u = f.map(|f| f * (pass.dt_over_n * inv_mu_lam));
             if let Some((pairs, amp)) = pass.noise {
                 let g = mode_normals(&grid, &pairs, k);
                 let b = amp * inv_mu_lam.sqrt();
@@ -395,7 +401,7 @@ fn lanes<const FORCED: bool, const NOISY: bool, const W: usize>(
             let fre = [f[0][l].re, f[1][l].re, f[2][l].re];
             let fim = [f[0][l].im, f[1][l].im, f[2][l].im];
             // a/(mu lam) and 1/|d|^2
-            let ca = pass.a * (inv_big * c2 * dd);
+            let ca = pass.dt_over_n * (inv_big * c2 * dd);
             let inv_d2 = inv_big * mu_lam * c2;
             let pre = (fre[0] * d[0] + fre[1] * d[1] + fre[2] * d[2]) * inv_d2;
             let pim = (fim[0] * d[0] + fim[1] * d[1] + fim[2] * d[2]) * inv_d2;
@@ -474,7 +480,7 @@ mod tests {
             let d = mf.d;
             let proj = (f[0] * d[0] + f[1] * d[1] + f[2] * d[2]) * mf.inv_d2;
             for i in 0..3 {
-                u[i] = (f[i] - proj * d[i]) * (pass.a * mf.inv_mu_lam);
+                u[i] = (f[i] - proj * d[i]) * (pass.dt_over_n * mf.inv_mu_lam);
             }
         }
         if let Some((pairs, amp)) = pass.noise {

@@ -181,6 +181,7 @@ mod tests {
     }
 
     #[test]
+    #[ignore = "tier 2 (.ci/tier2): 64k steps of 100 dumbbells, a minute and a half"]
     fn hookean_dumbbells_green_kubo_matches_nemd() {
         assert_pass(&hookean_dumbbell_rheology(Size::Quick));
     }
@@ -214,6 +215,7 @@ mod tests {
     }
 
     #[test]
+    #[ignore = "tier 2 (.ci/tier2): 64 dimers x 100k steps, a minute and a half"]
     fn fene_dimers_sample_boltzmann() {
         assert_pass(&fene_dimer_boltzmann(Size::Quick));
     }

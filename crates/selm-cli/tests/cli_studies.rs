@@ -1,0 +1,214 @@
+//! The paper's studies at their quick scale, each checked for its trend (tier 2: run by .ci/tier2, `cargo test --release -- --ignored`; minutes each).
+
+mod common;
+
+use common::*;
+use std::path::PathBuf;
+
+fn quick_sweep(example: &str) -> PathBuf {
+    let d = tmpdir(example);
+    let o = selm()
+        .args(["sweep"])
+        .arg(repo().join(format!("examples/{example}.toml")))
+        .args(["--quick", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    d
+}
+
+/// The fene-shear study at its quick scale: eta_p falls with the rate (shear thinning),
+/// each drop larger than 3 combined standard errors, and the figure is written.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn fene_shear_quick_sweep_shows_shear_thinning() {
+    let d = quick_sweep("fene-shear");
+    let rows = csv_rows(&d.join("sweep.csv"));
+    let head: Vec<&str> = rows[0].split(',').collect();
+    let (cm, cs) = (
+        head.iter().position(|h| *h == "eta_p_mean").unwrap(),
+        head.iter().position(|h| *h == "eta_p_se").unwrap(),
+    );
+    let eta: Vec<(f64, f64)> = rows[1..]
+        .iter()
+        .map(|r| {
+            let f: Vec<f64> = r
+                .split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            (f[cm], f[cs])
+        })
+        .collect();
+    assert_eq!(eta.len(), 3);
+    for w in eta.windows(2) {
+        let ((a, sa), (b, sb)) = (w[0], w[1]);
+        assert!(
+            a - b > 3.0 * (sa * sa + sb * sb).sqrt(),
+            "no thinning: {eta:?}"
+        );
+    }
+    assert!(d.join("plots/eta_p.png").exists() && d.join("plots/psi_1.svg").exists());
+    // FENE-P overlay, lambda fitted at the lowest rate: the model meets the first point
+    let (h, fp) = csv_table(&d.join("fene_p.csv"));
+    let (e, m) = (col(&h, "eta_p_mean"), col(&h, "eta_p_fene_p"));
+    assert!((fp[0][m] / fp[0][e] - 1.0).abs() < 1e-6, "{fp:?}");
+    assert!(fp.windows(2).all(|w| w[1][m] < w[0][m]), "FENE-P thins");
+}
+
+/// Figs. 8.5-8.7 at the quick scale: a dilute elastic particle is a viscoelastic liquid,
+/// G'' > G' at low w with G'' ~ w and G' ~ w^2, G' > G'' at high w; the stress follows the
+/// rate (cos) at low w and the strain (sin) at high w.
+///
+/// Tolerances: the slope between two frequencies has the standard error
+/// sqrt((se_a/G_a)^2 + (se_b/G_b)^2)/ln(w_b/w_a) from the runs' own errors; we allow 3 of
+/// those plus the curvature of a single-mode (Maxwell) response over the interval, whose
+/// local slopes are 1 - 2x^2/(1+x^2) for G'' and 2 - 2x^2/(1+x^2) for G' (x = w tau): with
+/// the measured crossover (tau about 4 ns) that is below 0.1 for G'' at w <= 0.03 and below
+/// 0.3 for G' at w <= 0.1.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn vesicle_quick_sweep_shows_viscoelastic_moduli() {
+    let d = quick_sweep("vesicle-oscillatory");
+    let (h, rows) = csv_table(&d.join("sweep.csv"));
+    let (w, g1, s1, g2, s2) = (
+        col(&h, "shear.omega"),
+        col(&h, "storage_modulus_mean"),
+        col(&h, "storage_modulus_se"),
+        col(&h, "loss_modulus_mean"),
+        col(&h, "loss_modulus_se"),
+    );
+    assert_eq!(rows.len(), 9);
+    for r in &rows[..2] {
+        assert!(
+            r[g2] - r[g1] > 3.0 * r[s1].hypot(r[s2]),
+            "G'' > G' at low w: {r:?}"
+        );
+    }
+    let last = &rows[rows.len() - 1];
+    assert!(
+        last[g1] - last[g2] > 3.0 * last[s1].hypot(last[s2]),
+        "{last:?}"
+    );
+    let slope = |a: &[f64], b: &[f64], m: usize, s: usize| {
+        let l = (b[w] / a[w]).ln();
+        ((b[m] / a[m]).ln() / l, (a[s] / a[m]).hypot(b[s] / b[m]) / l)
+    };
+    let (k2, e2) = slope(&rows[0], &rows[1], g2, s2);
+    assert!((k2 - 1.0).abs() < 0.1 + 3.0 * e2, "G'' slope {k2} +- {e2}");
+    let (k1, e1) = slope(&rows[1], &rows[2], g1, s1);
+    assert!((k1 - 2.0).abs() < 0.3 + 3.0 * e1, "G' slope {k1} +- {e1}");
+    // phase: the binned stress against cos (rate) and sin (strain)
+    let (h, ph) = csv_table(&d.join("sigma_xz_phase.csv"));
+    let (cw, ct, cm) = (col(&h, "omega"), col(&h, "phase"), col(&h, "sigma_xz_mean"));
+    for (omega, basis) in [(0.01, f64::cos as fn(f64) -> f64), (100.0, f64::sin)] {
+        let sel: Vec<&Vec<f64>> = ph.iter().filter(|r| r[cw] == omega).collect();
+        assert_eq!(sel.len(), 24);
+        let dot: f64 = sel.iter().map(|r| r[cm] * basis(r[ct])).sum();
+        let norm: f64 = sel.iter().map(|r| r[cm] * r[cm]).sum::<f64>().sqrt()
+            * sel.iter().map(|r| basis(r[ct]).powi(2)).sum::<f64>().sqrt();
+        assert!(dot / norm > 0.9, "w = {omega}: correlation {}", dot / norm);
+    }
+    for f in ["moduli.png", "moduli.svg", "sigma_xz_phase.png"] {
+        assert!(d.join("plots").join(f).exists(), "{f}");
+    }
+}
+
+/// Figs. 8.9-8.10 at the quick scale: under steady shear the gel's eta_p(t) rises while the
+/// network is stretched, peaks, and falls as links break; breakings accumulate. The bin
+/// errors are blocking errors of the bin's samples; the peak must exceed the first bin by a
+/// factor 3 and the last bin by 20 % and by 5 errors.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn gel_quick_sweep_peaks_then_falls_as_links_break() {
+    let d = quick_sweep("gel-shear");
+    let (h, rows) = csv_table(&d.join("eta_p_t.csv"));
+    let (m, s, b) = (
+        col(&h, "eta_p_mean"),
+        col(&h, "eta_p_se"),
+        col(&h, "broken_mean"),
+    );
+    let n = rows.len();
+    assert_eq!(n, 40);
+    let (k, peak) = rows
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1[m].total_cmp(&b.1[m]))
+        .map(|(k, r)| (k, r[m]))
+        .unwrap();
+    assert!((3..n - 3).contains(&k), "peak in bin {k} of {n}");
+    assert!(peak > 3.0 * rows[0][m], "{peak} vs {}", rows[0][m]);
+    let end = &rows[n - 1];
+    assert!(
+        end[m] < 0.8 * peak && peak - end[m] > 5.0 * end[s].hypot(rows[k][s]),
+        "{peak} then {}",
+        end[m]
+    );
+    assert!(rows.windows(2).all(|w| w[1][b] >= w[0][b]));
+    assert!(end[b] >= 10.0, "only {} links broke", end[b]);
+    for f in ["eta_p_t.png", "broken_t.png"] {
+        assert!(d.join("plots").join(f).exists(), "{f}");
+    }
+}
+
+/// Fig. 7.1 at the quick scale (32^3): the immersed-boundary pair tensor follows RPY in the
+/// far field and is softer in the near field, vanishing as the blobs coincide.
+///
+/// Tolerance at r >= 3 dx: PHYSICS-NOTES sec. 9 gives the pair mobility mu_12 within
+/// 1.3 % of RPY there. H_rel / (2/(6 pi mu a)) = 1 - mu_12/mu_0, so a relative error e of
+/// mu_12 is an absolute error e (1 - H_rel) here; we add 3 standard errors of the sample
+/// mean and 0.003 for what the periodic box leaves after the back-flows cancel (the
+/// O(r^2/L^3) image terms; 0.2 % at r = L/4 between 32^3 and 64^3).
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn mobility_quick_study_matches_rpy_far_and_is_softer_near() {
+    let d = tmpdir("mobility-study");
+    let o = selm()
+        .args(["mobility"])
+        .arg(repo().join("examples/mobility.toml"))
+        .args(["--quick", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (h, rows) = csv_table(&d.join("pair_mobility.csv"));
+    let c = |n: &str| col(&h, n);
+    let (r, ra) = (c("r_over_dx"), c("r_over_a"));
+    assert_eq!(rows.len(), 24);
+    for row in &rows {
+        for (m, s, rpy) in [
+            (c("parallel_mean"), c("parallel_se"), c("rpy_parallel")),
+            (
+                c("perpendicular_mean"),
+                c("perpendicular_se"),
+                c("rpy_perpendicular"),
+            ),
+        ] {
+            if row[r] >= 3.0 {
+                let tol = 0.013 * (1.0 - row[rpy]) + 3.0 * row[s] + 0.003;
+                assert!((row[m] - row[rpy]).abs() < tol, "r = {}: {row:?}", row[r]);
+            }
+            if row[ra] < 1.5 {
+                assert!(row[m] < row[rpy], "softer near field at r = {}", row[r]);
+            }
+        }
+    }
+    assert!(rows[0][c("parallel_mean")] < 0.02 && rows[0][c("perpendicular_mean")] < 0.03);
+    assert!(rows
+        .windows(2)
+        .all(|w| w[1][c("parallel_mean")] > w[0][c("parallel_mean")]));
+    assert!(d.join("plots/pair_mobility.png").exists());
+    // a bad study file names the field and the fix
+    let bad = d.join("bad.toml");
+    let text_in = std::fs::read_to_string(repo().join("examples/mobility.toml"))
+        .unwrap()
+        .replace("r_max = 12.0", "r_max = 40.0");
+    std::fs::write(&bad, text_in).unwrap();
+    let o = selm().args(["mobility"]).arg(&bad).output().unwrap();
+    assert!(!o.status.success());
+    assert!(
+        text(&o).contains("pair_mobility.r_max: 40 is not below half the box"),
+        "{}",
+        text(&o)
+    );
+}

@@ -1,0 +1,194 @@
+//! Sweeps: parallel runs, aggregation, resume, and directories that hold another sweep.
+
+mod common;
+
+use common::*;
+
+const SWEEP_CASE: &str = r#"
+version = 1
+seed = 9
+[mesh]
+cells = [8, 8, 8]
+spacing = 10.0
+[integrator]
+dt = 1.0
+steps = 120
+[bonds.spring]
+type = "harmonic"
+stiffness = 2.0e4
+[[particles]]
+builder = "random_dimers"
+count = 6
+bond = "spring"
+[shear]
+protocol = "steady"
+rate = 1.0e-3
+[output]
+thermo_every = 0
+trajectory_every = 0
+stress_every = 5
+[analysis]
+transient = 20.0
+[sweep]
+mode = "product"
+replicas = 2
+x = "shear.rate"
+[sweep.parameters]
+"shear.rate" = [1.0e-3, 4.0e-3]
+"integrator.dt" = [1.0, 0.5]
+[sweep.quick]
+"integrator.steps" = 60
+"#;
+
+/// A sweep: product of two lists x 2 replicas = 8 runs in parallel, aggregated with errors;
+/// killed part-way and restarted, it skips the runs already complete and ends with the same
+/// aggregate as an uninterrupted sweep.
+#[test]
+fn sweeps_run_in_parallel_aggregate_and_resume() {
+    let d = tmpdir("sweep");
+    let case = d.join("case.toml");
+    std::fs::write(&case, SWEEP_CASE).unwrap();
+    let full = d.join("full");
+    let o = selm()
+        .args(["sweep"])
+        .arg(&case)
+        .args(["--jobs", "2", "--set", "integrator.steps=4000", "--out"])
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("4 points x 2 replicas = 8 runs (0 already complete)"),
+        "{}",
+        text(&o)
+    );
+    let rows = csv_rows(&full.join("sweep.csv"));
+    assert_eq!(rows.len(), 5);
+    assert!(
+        rows[0].starts_with("point,shear.rate,integrator.dt,replicas,eta_p_mean,eta_p_se"),
+        "{}",
+        rows[0]
+    );
+    for r in &rows[1..] {
+        let f: Vec<&str> = r.split(',').collect();
+        assert_eq!(f[3], "2");
+        assert!(
+            f[4].parse::<f64>().unwrap().is_finite() && f[5].parse::<f64>().unwrap() > 0.0,
+            "{r}"
+        );
+    }
+    // plots of every result against the x parameter, PNG and SVG, labelled with units
+    let png = std::fs::read(full.join("plots/eta_p.png")).unwrap();
+    assert_eq!(&png[..4], b"\x89PNG");
+    let svg = std::fs::read_to_string(full.join("plots/eta_p.svg")).unwrap();
+    assert!(
+        svg.contains("<svg")
+            && svg.contains("shear.rate [1/ns]")
+            && svg.contains("eta_p [amu nm^-1 ns^-1]")
+    );
+    assert!(svg.contains("integrator.dt = 0.5"), "legend");
+    // the replicas of a point have different seeds; the same replica of two points too
+    let seed = |p: usize, r: usize| {
+        summary(&full.join(format!("point-{p:03}/replica-{r}")))["seed"].clone()
+    };
+    assert_ne!(seed(0, 0), seed(0, 1));
+    assert_ne!(seed(0, 0), seed(1, 0));
+    // interrupted: kill a second sweep once some runs are done, then restart it
+    let part = d.join("part");
+    let mut child = selm()
+        .args(["sweep"])
+        .arg(&case)
+        .args(["--jobs", "1", "--set", "integrator.steps=4000", "--out"])
+        .arg(&part)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < std::time::Duration::from_secs(60) {
+        let done = (0..4)
+            .flat_map(|p| (0..2).map(move |r| (p, r)))
+            .filter(|(p, r)| {
+                part.join(format!("point-{p:03}/replica-{r}/summary.json"))
+                    .exists()
+            })
+            .count();
+        if done >= 3 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let _ = child.kill();
+    child.wait().unwrap();
+    let o = selm()
+        .args(["sweep"])
+        .arg(&case)
+        .args(["--set", "integrator.steps=4000", "--out"])
+        .arg(&part)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    // some runs were complete, not all
+    assert!(!text(&o).contains("(0 already complete)"), "{}", text(&o));
+    assert!(!text(&o).contains("(8 already complete)"), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(part.join("sweep.csv")).unwrap(),
+        std::fs::read_to_string(full.join("sweep.csv")).unwrap()
+    );
+    // --quick applies the quick overrides
+    let q = d.join("quick");
+    let o = selm()
+        .args(["sweep"])
+        .arg(&case)
+        .args(["--quick", "--replicas", "1", "--out"])
+        .arg(&q)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        summary(&q.join("point-000/replica-0"))["steps_completed"],
+        60
+    );
+}
+
+/// An output directory that holds another sweep is refused with the fix named, and replaced
+/// with --force; the same sweep again resumes (every run already complete).
+#[test]
+fn a_directory_holding_a_different_sweep_is_refused_unless_forced() {
+    let d = tmpdir("sweep-other");
+    let case = d.join("case.toml");
+    std::fs::write(&case, SWEEP_CASE).unwrap();
+    let out = d.join("out");
+    let sweep = |extra: &[&str]| {
+        selm()
+            .args(["sweep"])
+            .arg(&case)
+            .args(["--quick", "--replicas", "1", "--out"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = sweep(&[]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = sweep(&[]);
+    assert!(
+        o.status.success() && text(&o).contains("(4 already complete)"),
+        "{}",
+        text(&o)
+    );
+    let other = ["--set", "fluid.temperature=310"];
+    let o = sweep(&other);
+    assert!(!o.status.success());
+    let t = text(&o);
+    assert!(
+        t.contains("the directory holds a different sweep (from")
+            && t.contains("choose another --out, or pass --force to replace it"),
+        "{t}"
+    );
+    let o = sweep(&[other[0], other[1], "--force"]);
+    assert!(
+        o.status.success() && text(&o).contains("(0 already complete)"),
+        "{}",
+        text(&o)
+    );
+}
