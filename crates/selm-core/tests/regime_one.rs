@@ -8,7 +8,7 @@
 mod common;
 
 use rustfft::num_complex::Complex64;
-use selm_core::hydro::{QuasiSteady, StepNoise, TimeDependent};
+use selm_core::hydro::{Hydrodynamics, QuasiSteady, StepNoise, TimeDependent, UnsteadyFluid};
 use selm_core::kernel::{KernelKind, Peskin4};
 use selm_core::noise::Streams;
 use selm_core::stokes::Stokes;

@@ -25,11 +25,6 @@ pub struct TimeDependent<K: Kernel<W>, const W: usize> {
 }
 
 impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
-    /// See [`Hydrodynamics::set_row_index`].
-    pub fn set_row_index(&mut self, on: bool) {
-        self.mesh.coupling.set_row_index(on);
-    }
-
     /// A fluid at rest. `keep_mean`: a net force accelerates the mean flow (momentum is
     /// kept); otherwise the mean flow is held at zero (the periodic back-flow).
     pub fn new(grid: Grid, viscosity: f64, density: f64, keep_mean: bool) -> Self {
@@ -42,10 +37,6 @@ impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
             scratch: Vec::new(),
             noise_scratch: Default::default(),
         }
-    }
-
-    pub fn grid(&self) -> Grid {
-        self.mesh.grid
     }
 
     /// Advances the fluid one step and writes each particle's displacement (the
@@ -88,55 +79,47 @@ impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
         });
         self.mesh.backward(out, Axes::All, timers);
     }
+}
 
-    /// The displacement field of the last step (m1 fastest) [nm].
-    pub fn field(&self) -> &[Vec<f64>; 3] {
-        &self.mesh.real
+impl<K: Kernel<W>, const W: usize> Hydrodynamics for TimeDependent<K, W> {
+    fn grid(&self) -> Grid {
+        self.mesh.grid
     }
-
-    /// After a remap by `shift` images, the velocity state re-indexed to the new frame
-    /// (exact: a permutation of modes, notes sec. 2).
-    pub fn remap(&mut self, frame: &ShearFrame, shift: i64) {
+    fn displace(
+        &mut self,
+        positions: &[Vec3],
+        cell: &Cell,
+        forces: Option<&[Vec3]>,
+        dt: f64,
+        noise: Option<StepNoise>,
+        out: &mut [Vec3],
+        timers: &mut StageTimers,
+    ) {
+        self.step(positions, cell, forces, dt, noise, out, timers);
+    }
+    /// The velocity state re-indexed to the new frame (exact: a permutation of modes, notes
+    /// sec. 2).
+    fn remap(&mut self, frame: &ShearFrame, shift: i64) {
         for s in self.state.iter_mut() {
             frame.reindex_spectrum(self.mesh.grid, s, shift, &mut self.scratch);
         }
     }
-
-    /// The velocity state: unnormalised transforms of the three components (half
-    /// spectrum, k1 fastest).
-    pub fn state(&self) -> &[Vec<Complex64>; 3] {
-        &self.state
+    fn displacement_field(&mut self) -> &[Vec<f64>; 3] {
+        &self.mesh.real
     }
-    pub fn state_mut(&mut self) -> &mut [Vec<Complex64>; 3] {
-        &mut self.state
-    }
-
-    /// The state as (re, im) of the three component spectra in turn (what a checkpoint
-    /// stores).
-    pub fn flat_state(&self) -> Vec<f64> {
-        self.state
-            .iter()
-            .flat_map(|c| c.iter().flat_map(|v| [v.re, v.im]))
-            .collect()
-    }
-
-    /// Restores [`TimeDependent::flat_state`]; false (nothing changed) if its length does not
-    /// fit this mesh.
-    pub fn set_flat_state(&mut self, flat: &[f64]) -> bool {
-        let per = 2 * self.mesh.grid.spectrum_len();
-        if flat.len() != 3 * per {
-            return false;
+    /// The state transformed back (three components, m1 fastest) [nm/ns].
+    fn velocity_field(&mut self, _dt: f64) -> [Vec<f64>; 3] {
+        let g = self.mesh.grid;
+        let inv_n = 1.0 / g.len() as f64;
+        let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.len()]);
+        for (s, o) in self.state.iter().zip(out.iter_mut()) {
+            let mut tmp: Vec<Complex64> = s.iter().map(|v| v * inv_n).collect();
+            self.mesh.fft.inverse(&mut tmp, o);
         }
-        for (comp, part) in self.state.iter_mut().zip(flat.chunks(per)) {
-            for (v, re_im) in comp.iter_mut().zip(part.chunks(2)) {
-                *v = Complex64::new(re_im[0], re_im[1]);
-            }
-        }
-        true
+        out
     }
-
-    /// Kinetic energy (rho dx^3 / 2) sum_m |w_m|^2 by Parseval over the half spectrum.
-    pub fn kinetic_energy(&self) -> f64 {
+    /// (rho dx^3 / 2) sum_m |w_m|^2 by Parseval over the half spectrum.
+    fn kinetic_energy(&self) -> f64 {
         let g = self.mesh.grid;
         let n1 = g.n[0];
         let nh = g.n1_half();
@@ -154,12 +137,51 @@ impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
         }
         0.5 * self.density * g.cell_volume() * sum / g.len() as f64
     }
+    /// (re, im) of the three component spectra in turn.
+    fn fluid_state(&self) -> Vec<f64> {
+        self.state
+            .iter()
+            .flat_map(|c| c.iter().flat_map(|v| [v.re, v.im]))
+            .collect()
+    }
+    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
+        let per = 2 * self.mesh.grid.spectrum_len();
+        if flat.len() != 3 * per {
+            return Err(3 * per);
+        }
+        for (comp, part) in self.state.iter_mut().zip(flat.chunks(per)) {
+            for (v, re_im) in comp.iter_mut().zip(part.chunks(2)) {
+                *v = Complex64::new(re_im[0], re_im[1]);
+            }
+        }
+        Ok(())
+    }
+    fn set_row_index(&mut self, on: bool) {
+        self.mesh.coupling.set_row_index(on);
+    }
+    fn unsteady(&self) -> Option<&dyn UnsteadyFluid> {
+        Some(self)
+    }
+    fn unsteady_mut(&mut self) -> Option<&mut dyn UnsteadyFluid> {
+        Some(self)
+    }
+}
 
-    /// The velocity spectrum by shells of |n| (the integer wavevector's length, rounded):
-    /// for each shell, its number of stored modes and the mean of |w_k|^2 over them divided
-    /// by its equilibrium value N k_B T/(rho dx^3) tr P_k; 1 at equilibrium (a structure
-    /// factor of the velocity, for validation).
-    pub fn shell_spectrum(&self, strain: f64, kt: f64) -> Vec<(usize, usize, f64)> {
+impl<K: Kernel<W>, const W: usize> UnsteadyFluid for TimeDependent<K, W> {
+    fn state(&self) -> &[Vec<Complex64>; 3] {
+        &self.state
+    }
+    fn state_mut(&mut self) -> &mut [Vec<Complex64>; 3] {
+        &mut self.state
+    }
+    fn momentum(&self) -> Vec3 {
+        let g = self.mesh.grid;
+        std::array::from_fn(|j| self.density * g.cell_volume() * self.state[j][0].re)
+    }
+    /// Shells of |n| (the integer wavevector's length, rounded): for each, its number of
+    /// stored modes and the mean of |w_k|^2 over them divided by its equilibrium value
+    /// N k_B T/(rho dx^3) tr P_k.
+    fn shell_spectrum(&self, strain: f64, kt: f64) -> Vec<(usize, usize, f64)> {
         let g = self.mesh.grid;
         let [n1, n2, n3] = g.n;
         let nh = g.n1_half();
@@ -183,87 +205,5 @@ impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
             .filter(|&sh| count[sh] > 0)
             .map(|sh| (sh, count[sh], sum[sh] / count[sh] as f64))
             .collect()
-    }
-
-    /// Total fluid momentum rho dx^3 sum_m w_m (the n = 0 mode).
-    pub fn momentum(&self) -> Vec3 {
-        let g = self.mesh.grid;
-        std::array::from_fn(|j| self.density * g.cell_volume() * self.state[j][0].re)
-    }
-
-    /// The mesh velocity field (three components, m1 fastest) [nm/ns].
-    pub fn velocity_field(&mut self) -> [Vec<f64>; 3] {
-        let g = self.mesh.grid;
-        let inv_n = 1.0 / g.len() as f64;
-        let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.len()]);
-        for (s, o) in self.state.iter().zip(out.iter_mut()) {
-            let mut tmp: Vec<Complex64> = s.iter().map(|v| v * inv_n).collect();
-            self.mesh.fft.inverse(&mut tmp, o);
-        }
-        out
-    }
-}
-
-impl<K: Kernel<W>, const W: usize> Hydrodynamics for TimeDependent<K, W> {
-    fn grid(&self) -> Grid {
-        self.mesh.grid
-    }
-    fn displace(
-        &mut self,
-        positions: &[Vec3],
-        cell: &Cell,
-        forces: Option<&[Vec3]>,
-        dt: f64,
-        noise: Option<StepNoise>,
-        out: &mut [Vec3],
-        timers: &mut StageTimers,
-    ) {
-        self.step(positions, cell, forces, dt, noise, out, timers);
-    }
-    fn remap(&mut self, frame: &ShearFrame, shift: i64) {
-        TimeDependent::remap(self, frame, shift);
-    }
-    fn displacement_field(&mut self) -> &[Vec<f64>; 3] {
-        self.field()
-    }
-    fn velocity_field(&mut self, _dt: f64) -> [Vec<f64>; 3] {
-        TimeDependent::velocity_field(self)
-    }
-    fn kinetic_energy(&self) -> f64 {
-        TimeDependent::kinetic_energy(self)
-    }
-    fn fluid_state(&self) -> Vec<f64> {
-        self.flat_state()
-    }
-    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
-        if self.set_flat_state(flat) {
-            Ok(())
-        } else {
-            Err(6 * self.mesh.grid.spectrum_len())
-        }
-    }
-    fn set_row_index(&mut self, on: bool) {
-        TimeDependent::set_row_index(self, on);
-    }
-    fn unsteady(&self) -> Option<&dyn UnsteadyFluid> {
-        Some(self)
-    }
-    fn unsteady_mut(&mut self) -> Option<&mut dyn UnsteadyFluid> {
-        Some(self)
-    }
-}
-
-impl<K: Kernel<W>, const W: usize> UnsteadyFluid for TimeDependent<K, W> {
-    fn state(&self) -> &[Vec<Complex64>; 3] {
-        TimeDependent::state(self)
-    }
-    fn state_mut(&mut self) -> &mut [Vec<Complex64>; 3] {
-        TimeDependent::state_mut(self)
-    }
-    fn momentum(&self) -> Vec3 {
-        TimeDependent::momentum(self)
-    }
-    fn shell_spectrum(&self, strain: f64, kt: f64) -> Vec<(usize, usize, f64)> {
-        TimeDependent::shell_spectrum(self, strain, kt)
     }
 }

@@ -3,7 +3,7 @@
 //! types, Gaussian-well links and the cosine angles at their ends as terms of the group's
 //! own (an angle leaves with its link).
 
-use super::{count, BuildContext, GroupBuilder};
+use super::{count, must_be, BuildContext, GroupBuilder};
 use crate::builders::GelParams;
 use crate::forces::{Bonds, Triples};
 use crate::model::types::{AngleType, BondType};
@@ -80,14 +80,15 @@ impl GroupBuilder for Gel {
                 format!("{sites:?}: give binding-site indices within a chain of {points} points"),
             );
         }
-        let BondType::Harmonic(h) = ctx.bond(&format!("{path}.bond"), &self.bond)? else {
-            return err(
-                format!("{path}.bond"),
-                format!(
-                    "bonds.{} must be of type \"harmonic\" for the gel's chains",
-                    self.bond
-                ),
-            );
+        let key = format!("{path}.bond");
+        let BondType::Harmonic(h) = ctx.bond(&key, &self.bond)? else {
+            return Err(must_be(
+                &key,
+                "bonds",
+                &self.bond,
+                "harmonic",
+                "the gel's chains",
+            ));
         };
         if h.rest_length <= 0.0 {
             return err(
@@ -95,34 +96,35 @@ impl GroupBuilder for Gel {
                 "the gel's chain bonds need a rest length > 0 (the paper: 30 nm)",
             );
         }
-        let AngleType::Bending(_) = ctx.angle(&format!("{path}.angle"), &self.angle)? else {
-            return err(
-                format!("{path}.angle"),
-                format!(
-                    "angles.{} must be of type \"bending\" for the gel's chains",
-                    self.angle
-                ),
-            );
+        let key = format!("{path}.angle");
+        let AngleType::Bending(_) = ctx.angle(&key, &self.angle)? else {
+            return Err(must_be(
+                &key,
+                "angles",
+                &self.angle,
+                "bending",
+                "the gel's chains",
+            ));
         };
-        let BondType::GaussianWell(well) = ctx.bond(&format!("{path}.link"), &self.link)? else {
-            return err(
-                format!("{path}.link"),
-                format!(
-                    "bonds.{} must be of type \"gaussian_well\" for the gel's links",
-                    self.link
-                ),
-            );
+        let key = format!("{path}.link");
+        let BondType::GaussianWell(well) = ctx.bond(&key, &self.link)? else {
+            return Err(must_be(
+                &key,
+                "bonds",
+                &self.link,
+                "gaussian_well",
+                "the gel's links",
+            ));
         };
-        let AngleType::Cosine(cosine) =
-            ctx.angle(&format!("{path}.link_angle"), &self.link_angle)?
-        else {
-            return err(
-                format!("{path}.link_angle"),
-                format!(
-                    "angles.{} must be of type \"cosine\" for the gel's links",
-                    self.link_angle
-                ),
-            );
+        let key = format!("{path}.link_angle");
+        let AngleType::Cosine(cosine) = ctx.angle(&key, &self.link_angle)? else {
+            return Err(must_be(
+                &key,
+                "angles",
+                &self.link_angle,
+                "cosine",
+                "the gel's links",
+            ));
         };
         let cosine = cosine.potential();
         let min_distance = self.min_distance.unwrap_or(0.5 * h.rest_length);

@@ -181,6 +181,20 @@ impl<'a> BuildContext<'a> {
     }
 }
 
+/// The error of a type of the wrong kind: `bonds.NAME must be of type "KIND" for PURPOSE`.
+pub(crate) fn must_be(
+    path: &str,
+    table: &str,
+    name: &str,
+    kind: &str,
+    purpose: &str,
+) -> ModelError {
+    ModelError {
+        path: path.to_string(),
+        message: format!("{table}.{name} must be of type \"{kind}\" for {purpose}"),
+    }
+}
+
 /// The count at `path.key` if it is at least `min`, or an error naming it ("0 dimers: give
 /// count >= 1").
 pub(crate) fn count(

@@ -2,7 +2,7 @@
 //! [`crate::builders::vesicle`]): harmonic edges with the reference sphere's rest lengths
 //! and tangent bending over opposite neighbours.
 
-use super::{BuildContext, GroupBuilder};
+use super::{must_be, BuildContext, GroupBuilder};
 use crate::forces::{Bonds, Harmonic, Triples};
 use crate::geom::Vec3;
 use crate::model::types::{AngleType, BondType};
@@ -69,23 +69,13 @@ impl GroupBuilder for Vesicle {
                 format!("{center:?} is not finite"),
             );
         }
-        let BondType::Harmonic(h) = ctx.bond(&format!("{path}.bond"), &self.bond)? else {
-            return err(
-                format!("{path}.bond"),
-                format!(
-                    "bonds.{} must be of type \"harmonic\" for a vesicle",
-                    self.bond
-                ),
-            );
+        let key = format!("{path}.bond");
+        let BondType::Harmonic(h) = ctx.bond(&key, &self.bond)? else {
+            return Err(must_be(&key, "bonds", &self.bond, "harmonic", "a vesicle"));
         };
-        let AngleType::Bending(bend) = ctx.angle(&format!("{path}.angle"), &self.angle)? else {
-            return err(
-                format!("{path}.angle"),
-                format!(
-                    "angles.{} must be of type \"bending\" for a vesicle",
-                    self.angle
-                ),
-            );
+        let key = format!("{path}.angle");
+        let AngleType::Bending(bend) = ctx.angle(&key, &self.angle)? else {
+            return Err(must_be(&key, "angles", &self.angle, "bending", "a vesicle"));
         };
         let v = crate::builders::vesicle(level as usize, d, center);
         let start = ctx.particles.len();
