@@ -278,7 +278,11 @@ impl Fft3 {
             with_scratch(len, |s| {
                 for c0 in (0..nh).step_by(BLOCK) {
                     let b = BLOCK.min(nh - c0);
-                    plane_column_block(p, n2, nh, c0, b, plan, s);
+                    // SAFETY: the plane slice is exclusively ours (c0 + b <= nh, n2 rows of
+                    // nh). Safe indexing here (per-element bounds checks, or step_by
+                    // iterators) measured 0.33 M instructions more per step at 36^3, 2 %
+                    // of the step (callgrind, 120 steps of the default case).
+                    unsafe { column_block(p.as_mut_ptr(), n2, nh, c0, b, plan, s) };
                 }
             })
         });
@@ -404,33 +408,6 @@ unsafe fn scatter(
         let row = base.add(r * stride + c0);
         for j in 0..b {
             *row.add(j) = buf[j * rows + r];
-        }
-    }
-}
-
-/// [`column_block`] on a block held by exclusive borrow (a plane of a spectrum): safe
-/// indexing, the same operations.
-fn plane_column_block(
-    block: &mut [Complex64],
-    rows: usize,
-    stride: usize,
-    c0: usize,
-    b: usize,
-    fft: &dyn Fft<f64>,
-    scratch: &mut [Complex64],
-) {
-    let (buf, fs) = scratch.split_at_mut(BLOCK * rows);
-    let buf = &mut buf[..b * rows];
-    for r in 0..rows {
-        for j in 0..b {
-            buf[j * rows + r] = block[r * stride + c0 + j];
-        }
-    }
-    let need = fft.get_inplace_scratch_len();
-    fft.process_with_scratch(buf, &mut fs[..need]);
-    for r in 0..rows {
-        for j in 0..b {
-            block[r * stride + c0 + j] = buf[j * rows + r];
         }
     }
 }
