@@ -106,3 +106,37 @@ fn slow_mesh_sizes_are_warned_about() {
     assert!(text(&o).contains("36 or 40 would be fast"));
     assert!(!text(&o).contains("mesh.cells[1]"));
 }
+
+/// Flag combinations that would silently drop one of them are refused with the way out.
+#[test]
+fn replicas_with_resume_or_stop_after_and_resume_with_out_are_refused() {
+    let d = tmpdir("flags");
+    for extra in [
+        vec!["--replicas", "2", "--stop-after", "5"],
+        vec!["--replicas", "2", "--resume"],
+    ] {
+        let mut args = vec!["run"];
+        args.extend(extra.iter());
+        let mut cmd = selm();
+        cmd.args(&args);
+        if extra.contains(&"--resume") {
+            cmd.arg(&d);
+        }
+        let o = cmd.output().unwrap();
+        assert!(!o.status.success(), "{extra:?} accepted");
+        assert!(
+            text(&o).contains("cannot be combined with --resume or --stop-after"),
+            "{}",
+            text(&o)
+        );
+    }
+    let o = selm()
+        .args(["run", "--resume"])
+        .arg(&d)
+        .arg("--out")
+        .arg(d.join("other"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(text(&o).contains("give only --resume"), "{}", text(&o));
+}
