@@ -7,6 +7,7 @@ pub mod analysis;
 pub mod bench;
 pub mod case;
 pub mod checkpoint;
+pub mod host;
 pub mod mobility;
 pub mod output;
 pub mod plot;

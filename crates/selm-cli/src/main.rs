@@ -46,6 +46,10 @@ enum Command {
         /// Stop after this many steps of this invocation, with a checkpoint (resume later).
         #[arg(long, value_name = "STEPS")]
         stop_after: Option<u64>,
+        /// Check and build the case, print the memory it needs and the time per step it
+        /// would take here, and stop before the first step.
+        #[arg(long)]
+        dry_run: bool,
         /// Run R independent replicas (in DIR/replica-K, seeds derived from the case seed)
         /// and average the stress response over them (DIR/replicas.csv, DIR/replicas.json).
         #[arg(long, default_value_t = 1)]
@@ -83,6 +87,17 @@ where
         if t == 0 {
             anyhow::bail!("--threads 0: give at least 1 thread");
         }
+        // more workers than the machine runs at once only slow the step (the results are
+        // the same for any count): capped, and said
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let t = if t > cores {
+            eprintln!(
+                "warning: --threads {t}: this machine runs {cores} thread(s) at once; using {cores}"
+            );
+            cores
+        } else {
+            t
+        };
         b = b.num_threads(t);
     }
     let pool = b
@@ -104,10 +119,16 @@ fn main() -> ExitCode {
             replicas,
             resume,
             stop_after,
+            dry_run,
         } => {
             if print_default {
                 print!("{}", run::DEFAULT_CASE);
                 return ExitCode::SUCCESS;
+            }
+            if dry_run {
+                return finish(with_threads(threads, || {
+                    run::dry_run(case.as_deref(), &set, seed)
+                }));
             }
             if replicas > 1 && (resume.is_some() || stop_after.is_some()) {
                 Err(anyhow::anyhow!(
@@ -148,6 +169,10 @@ fn main() -> ExitCode {
         Command::Validate { quick, threads } => with_threads(threads, || validate::run(quick)),
         Command::Bench(args) => with_threads(args.threads, || bench::run(&args)),
     };
+    finish(result)
+}
+
+fn finish(result: anyhow::Result<ExitCode>) -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {

@@ -80,6 +80,103 @@ pub fn run_with(
     Ok(run_built(&case, built, &source, out, control)?.code)
 }
 
+/// `selm run --dry-run`: the case checked and built as a run would (every error a run
+/// would meet before its first step), then what it would take: the memory, by part, against
+/// what this process may use, and the time per step expected on this machine (a model of
+/// the step scaled from transforms of a 24^3 mesh timed here; `selm bench` measures it).
+pub fn dry_run(path: Option<&Path>, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
+    let (text, source) = read_case(path)?;
+    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    if let Some(s) = seed {
+        case.seed = s;
+    }
+    let threads = rayon::current_num_threads();
+    let model = case.model().map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let outputs = case::outputs_memory(
+        &model,
+        &case::build(&case)
+            .map_err(|e| anyhow::anyhow!("{source}: {e}"))?
+            .output,
+    )
+    .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let need = model
+        .memory_estimate(threads)
+        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?
+        .with_outputs(outputs);
+    let budget = crate::host::memory_budget(threads);
+    let particles = model
+        .planned_particles()
+        .map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let g = selm_core::Grid::new(
+        [
+            case.mesh.cells[0] as usize,
+            case.mesh.cells[1] as usize,
+            case.mesh.cells[2] as usize,
+        ],
+        case.mesh.spacing,
+    );
+    let per_step = expected_step_seconds(g, model.integrator.regime, particles, threads);
+    let steps = case.integrator.steps.max(0) as f64;
+    println!(
+        "{source}: case '{}', {particles} particles, mesh {}x{}x{}, {:?} regime, {} steps",
+        case.name, g.n[0], g.n[1], g.n[2], model.integrator.regime, case.integrator.steps
+    );
+    println!("memory: about {}", need.describe());
+    match &budget {
+        Some(b) => println!(
+            "this process may use {} ({})",
+            selm_core::sim::memory::bytes(b.bytes),
+            b.source
+        ),
+        None => println!("no memory limit found"),
+    }
+    println!(
+        "time: about {:.3} ms per step on {threads} thread(s), {:.1} s for the run (a model \
+         of the step over its FFT floor, timed here; selm bench measures the step)",
+        1e3 * per_step,
+        per_step * steps
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The step time expected on this machine: six 3-D transforms of the case's mesh timed
+/// here (of a 64^3 mesh scaled by N log N, for larger ones), times the step's measured overhead over its FFT
+/// floor (1.3 in Regime II, 3.5 in Regime I: docs/performance.md), plus 0.4 us per
+/// particle, over the threads' speed-up (about T^0.75, measured 1.6-1.7 on two).
+pub fn expected_step_seconds(
+    grid: selm_core::Grid,
+    regime: selm_core::model::RegimeName,
+    particles: u64,
+    threads: usize,
+) -> f64 {
+    use rustfft::num_complex::Complex64;
+    let small = if grid.len() <= 64 * 64 * 64 {
+        grid
+    } else {
+        selm_core::Grid::new([64; 3], 1.0)
+    };
+    let fft = selm_core::mesh::Fft3::new(small);
+    let mut real = vec![0.5; small.len()];
+    let mut spec = vec![Complex64::new(0.0, 0.0); small.spectrum_len()];
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let t = Instant::now();
+        for _ in 0..3 {
+            fft.forward(&mut real, &mut spec);
+            fft.inverse(&mut spec, &mut real);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    let cost = |n: f64| n * n.log2().max(1.0);
+    let floor = best * cost(grid.len() as f64) / cost(small.len() as f64);
+    let overhead = match regime {
+        selm_core::model::RegimeName::QuasiSteady => 1.3,
+        selm_core::model::RegimeName::TimeDependent => 3.5,
+    };
+    // the transforms ran on this pool already: the particles' share scales alone
+    floor * overhead + 0.4e-6 * particles as f64 / (threads as f64).powf(0.75)
+}
+
 /// R replicas of a case, then the pointwise replica average of the stress response:
 /// replicas.csv (time, strain, shear rate, sigma_13 and eta_p = sigma_13 / rate with their
 /// standard errors over replicas) and replicas.json (each replica's analysis, and the mean
@@ -184,6 +281,37 @@ pub fn run_replicas(
     Ok(code)
 }
 
+/// Why a run stopped before its last step.
+#[derive(Debug)]
+enum Stop {
+    /// The simulation refused to go on (a broken bond, a runaway, a non-finite value).
+    Sim(selm_core::SimError),
+    /// An output could not be written (a full disk, a failing device).
+    Output(String),
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stop::Sim(e) => write!(f, "{e}"),
+            Stop::Output(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl Stop {
+    /// From a record step's error: the simulation's own, or a failed write.
+    fn from_record(e: anyhow::Error) -> Self {
+        match e.downcast::<selm_core::SimError>() {
+            Ok(s) => Stop::Sim(s),
+            Err(e) => Stop::Output(format!(
+                "{e:#}; the outputs up to the last checkpoint are intact: free the space or \
+                 fix the device, then continue with --resume"
+            )),
+        }
+    }
+}
+
 /// What consumes the stress besides its file: the `[analysis]` and the in-memory series.
 struct StressUse {
     every: u64,
@@ -226,10 +354,15 @@ fn write_records(
         needs.stress = true;
     }
     let events = sim.take_events();
-    let obs = needs.observables.then(|| sim.observables());
+    // what is written must be finite: a non-finite value stops the run before its record
+    let obs = if needs.observables {
+        Some(sim.finite_observables()?)
+    } else {
+        None
+    };
     // only on these steps: the stress is an O(tuples) pass of its own
     let stress = if needs.stress {
-        Some(sim.stress().map_err(|e| anyhow::anyhow!("{e}"))?)
+        Some(sim.finite_stress()?)
     } else {
         None
     };
@@ -243,7 +376,8 @@ fn write_records(
         events: &events,
     };
     for w in writers.iter_mut().filter(|w| w.due(s, steps)) {
-        w.write(&mut rec)?;
+        w.write(&mut rec)
+            .with_context(|| format!("step {s}: writing {}", w.files().join(", ")))?;
     }
     Ok(())
 }
@@ -341,8 +475,11 @@ pub fn run_built(
         )
         .expect("valid template"),
     );
+    let mut failure: Option<Stop> = None;
     if resumed.is_none() {
-        write_records(&mut sim, &mut writers, &mut uses, steps)?;
+        if let Err(e) = write_records(&mut sim, &mut writers, &mut uses, steps) {
+            failure = Some(Stop::from_record(e));
+        }
     }
     let save =
         |sim: &Simulation, writers: &mut [Box<dyn Writer>], uses: &StressUse| -> Result<()> {
@@ -369,14 +506,16 @@ pub fn run_built(
         Some(k) => steps.min(first.saturating_add(k)),
         None => steps,
     };
-    let mut failure = None;
     let mut warnings: Vec<selm_core::GuardWarning> = Vec::new();
-    while sim.step_count() < last {
+    while failure.is_none() && sim.step_count() < last {
         if let Err(e) = sim.step() {
-            failure = Some(e);
+            failure = Some(Stop::Sim(e));
             break;
         }
-        write_records(&mut sim, &mut writers, &mut uses, steps)?;
+        if let Err(e) = write_records(&mut sim, &mut writers, &mut uses, steps) {
+            failure = Some(Stop::from_record(e));
+            break;
+        }
         let s = sim.step_count();
         for w in sim.take_warnings() {
             // (println on a hidden bar would drop the line)
@@ -391,7 +530,10 @@ pub fn run_built(
             warnings.push(w);
         }
         if checkpoint_every > 0 && s.is_multiple_of(checkpoint_every) && s < last {
-            save(&sim, &mut writers, &uses)?;
+            if let Err(e) = save(&sim, &mut writers, &uses) {
+                failure = Some(Stop::from_record(e));
+                break;
+            }
         }
         if s % 16 == 0 {
             bar.set_position(s);
@@ -400,7 +542,7 @@ pub fn run_built(
     bar.finish_and_clear();
     // breakings of a step that then failed are part of the record too
     let events = sim.take_events();
-    if !events.is_empty() {
+    if !events.is_empty() && !matches!(failure, Some(Stop::Output(_))) {
         let mut rec = Record {
             sim: &mut sim,
             observables: None,
@@ -408,9 +550,21 @@ pub fn run_built(
             events: &events,
         };
         for w in writers.iter_mut().filter(|w| w.needs().events) {
-            w.write(&mut rec)?;
+            if let Err(e) = w.write(&mut rec) {
+                failure = Some(Stop::from_record(e));
+            }
         }
     }
+    // the last state's observables go into summary.json: they must be finite too
+    let final_obs = match sim.finite_observables() {
+        Ok(o) => Some(o),
+        Err(e) => {
+            if failure.is_none() {
+                failure = Some(Stop::Sim(e));
+            }
+            None
+        }
+    };
     let interrupted = failure.is_none() && sim.step_count() < steps;
     for kind in GuardKind::ALL {
         let (n, shown) = (sim.warning_count(kind), selm_core::sim::WARNINGS_PER_KIND);
@@ -424,12 +578,17 @@ pub fn run_built(
     }
     if failure.is_none() {
         // the end of a completed or interrupted run is a checkpoint too (extend or resume)
-        save(&sim, &mut writers, &uses)?;
+        if let Err(e) = save(&sim, &mut writers, &uses) {
+            failure = Some(Stop::from_record(e));
+        }
     }
     let wall = started.elapsed().as_secs_f64();
-    // a force error is found after the move that caused it: that state was never valid
+    // a force error, or a non-finite value, is found after the move that caused it: that
+    // state was never valid (and was not written)
     let done = match &failure {
-        Some(selm_core::SimError::Force { .. }) => sim.step_count() - 1,
+        Some(Stop::Sim(
+            selm_core::SimError::Force { .. } | selm_core::SimError::NonFiniteOutput { .. },
+        )) => sim.step_count().saturating_sub(1),
         _ => sim.step_count(),
     };
     let this_run = done.saturating_sub(first);
@@ -487,7 +646,10 @@ pub fn run_built(
         "wall_seconds": wall,
         "seconds_per_step": if this_run > 0 { wall / this_run as f64 } else { 0.0 },
         "stage_seconds_per_step": breakdown,
-        "final": if failure.is_none() { output::observables_json(&sim.observables()) } else { serde_json::Value::Null },
+        "final": match (&failure, &final_obs) {
+            (None, Some(o)) => output::observables_json(o),
+            _ => serde_json::Value::Null,
+        },
         "broken_tuples": sim.observables().broken,
         "guard_warnings": {
             "counts": GuardKind::ALL
@@ -501,7 +663,12 @@ pub fn run_built(
         "analysis": analysis,
         "outputs": outputs,
     });
-    output::write_summary(out, &summary)?;
+    if let Err(e) = output::write_summary(out, &summary) {
+        say(format!("error: {e:#}"));
+        if failure.is_none() {
+            failure = Some(Stop::Output(format!("{e:#}")));
+        }
+    }
     let code = match &failure {
         Some(e) => {
             say(format!(
@@ -541,4 +708,88 @@ fn host_name() -> String {
         .map(|s| s.trim().to_string())
         .or_else(|_| std::env::var("HOSTNAME"))
         .unwrap_or_else(|_| "unknown".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use selm_core::forces::{BondStats, Force, ForceError};
+    use selm_core::{Cell, Vec3};
+
+    /// A term whose bond statistics turn non-finite once particle 0 has moved past x1 = 22:
+    /// the observables thermo.csv would write are not finite then.
+    struct Drifting;
+    impl Force for Drifting {
+        fn name(&self) -> &str {
+            "drifting"
+        }
+        fn accumulate(&self, _: &[Vec3], _: &Cell, f: &mut [Vec3]) -> Result<f64, ForceError> {
+            f[0][0] += 1.0e7;
+            f[1][0] -= 1.0e7;
+            Ok(0.0)
+        }
+        fn bond_stats(&self, x: &[Vec3], _: &Cell) -> Option<BondStats> {
+            let v = if x[0][0] > 22.0 { f64::NAN } else { 1.0 };
+            Some(BondStats {
+                count: 1,
+                mean_length_sq: v,
+                max_ratio: v,
+                extension_sum: [[v; 3]; 3],
+            })
+        }
+    }
+
+    /// A non-finite value in an output stops the run with status "stopped", the quantity
+    /// and the step named; thermo.csv holds the records up to the last finite step and no
+    /// non-finite number.
+    #[test]
+    fn a_non_finite_output_stops_the_run_and_keeps_the_finite_records() {
+        let text = r#"
+version = 1
+[mesh]
+cells = [8, 8, 8]
+spacing = 5.0
+[fluid]
+fluctuations = false
+[integrator]
+dt = 1.0
+steps = 400
+[[particles]]
+builder = "explicit"
+positions = [[20.0, 20.0, 20.0], [5.0, 5.0, 5.0]]
+[output]
+thermo_every = 1
+trajectory_every = 0
+"#;
+        let case = case::parse(text, &[]).unwrap();
+        let mut built = case::build(&case).unwrap();
+        built.system.terms.push(Box::new(Drifting));
+        let dir = std::env::temp_dir().join(format!("selm-nonfinite-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let control = RunControl {
+            quiet: true,
+            ..RunControl::default()
+        };
+        let done = run_built(&case, built, "(test)", &dir, control).unwrap();
+        assert_eq!(done.code, ExitCode::FAILURE);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["status"], "stopped");
+        let err = s["error"].as_str().unwrap();
+        assert!(
+            err.contains("is not finite") && err.contains("step"),
+            "{err}"
+        );
+        let thermo = std::fs::read_to_string(dir.join("thermo.csv")).unwrap();
+        assert!(
+            !thermo.contains("NaN") && !thermo.contains("inf"),
+            "{thermo}"
+        );
+        let records = thermo.lines().count() - 1;
+        let stop = s["steps_completed"].as_u64().unwrap();
+        assert!(stop > 0 && stop < 400, "{s}");
+        assert_eq!(records as u64, stop + 1, "records 0..=stop");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

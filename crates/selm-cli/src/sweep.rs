@@ -265,7 +265,16 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     let hashes: Vec<&str> = runs.iter().map(|r| r.hash.as_str()).collect();
     claim_dir(&a.out, &hashes, &source, a.force)?;
     let cores = rayon::current_num_threads().max(1);
-    let jobs = a.jobs.unwrap_or(cores).clamp(1, runs.len().max(1));
+    if let Some(j) = a.jobs.filter(|&j| j > cores) {
+        eprintln!(
+            "warning: --jobs {j}: this machine runs {cores} thread(s) at once; using {cores}"
+        );
+    }
+    let jobs = a
+        .jobs
+        .unwrap_or(cores)
+        .clamp(1, runs.len().max(1))
+        .min(cores);
     let threads = (cores / jobs).max(1);
     let skipped = runs.iter().filter(|r| complete(&r.dir, &r.hash)).count();
     eprintln!(

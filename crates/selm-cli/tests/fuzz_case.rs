@@ -46,6 +46,8 @@ impl Gen {
     }
     fn value(&mut self) -> toml::Value {
         use toml::Value as V;
+        // counts up to the documented limits (5 10^6 dimers: 10^7 particles; 20 000 gel
+        // chains; 2048 cells per axis) and the edges of i64
         let ints = [
             0i64,
             1,
@@ -60,6 +62,9 @@ impl Gen {
             i64::MIN,
             100_000,
             1 << 40,
+            5_000_000,
+            20_000,
+            2048,
         ];
         let floats = [
             0.0,
@@ -76,6 +81,14 @@ impl Gen {
             f64::NEG_INFINITY,
             2.5e6,
             30.0,
+            // the edges of f64: subnormals, the extremes, just inside them
+            5e-324,
+            -5e-324,
+            1e-308,
+            1e308,
+            -1e308,
+            f64::MIN,
+            f64::EPSILON,
         ];
         match self.below(9) {
             0 => V::Integer(ints[self.below(ints.len())]),
@@ -204,16 +217,46 @@ enum Outcome {
     Stepped,
 }
 
-/// The property for one generated case.
+/// The memory a fuzzed case may plan for: cases that need more are refused by the budget
+/// check before anything large is allocated (as a run on a smaller machine would be).
+const FUZZ_BUDGET: u64 = 1 << 30;
+
+/// A refusal is one message of bounded length, whatever the input.
+fn bounded(e: &case::CaseError, text: &str) {
+    let m = e.to_string();
+    assert!(
+        m.len() <= 1000 && !m.contains('\n'),
+        "a message of {} bytes for:\n{}",
+        m.len(),
+        &text[..text.len().min(2000)]
+    );
+}
+
+/// The property for one generated case: refused with one bounded message, or built within
+/// the memory budget and, where small enough, bound and stepped with every output a run
+/// would write finite (a step or an output that is not stops with an error, as the run
+/// loop does).
 fn check(text: &str) -> Outcome {
     let t0 = Instant::now();
-    let Ok(c) = case::parse(text, &[]) else {
-        return Outcome::Refused;
+    let c = match case::parse(text, &[]) {
+        Ok(c) => c,
+        Err(e) => {
+            bounded(&e, text);
+            return Outcome::Refused;
+        }
     };
-    let built = case::build(&c);
+    let budget = selm_core::model::Budget {
+        bytes: FUZZ_BUDGET,
+        source: "the fuzz test's budget".into(),
+    };
+    let built = case::build_within(&c, Some(&budget), 1);
     assert!(t0.elapsed() < Duration::from_secs(20), "slow case:\n{text}");
-    let Ok(b) = built else {
-        return Outcome::Refused;
+    let b = match built {
+        Ok(b) => b,
+        Err(e) => {
+            bounded(&e, text);
+            return Outcome::Refused;
+        }
     };
     let sys = &b.system;
     if sys.params.grid.len() > 4096 || sys.particles.len() > 5000 {
@@ -225,8 +268,12 @@ fn check(text: &str) -> Outcome {
             if sim.step().is_err() {
                 break;
             }
-            let _ = sim.stress();
-            let _ = sim.observables();
+            // what thermo.csv and stress.csv would get: finite, or refused
+            let (Ok(o), Ok(s)) = (sim.finite_observables(), sim.finite_stress()) else {
+                break;
+            };
+            assert!(o.first_non_finite().is_none() && s.first_non_finite().is_none());
+            assert!(sim.positions().iter().flatten().all(|x| x.is_finite()));
         }
     }
     Outcome::Stepped

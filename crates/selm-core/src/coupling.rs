@@ -92,6 +92,43 @@ impl<K: Kernel<W>, const W: usize> Coupling<K, W> {
         }
     }
 
+    /// Room for the stencils of `particles` particles (and their row index, where they
+    /// are few enough to be indexed), reserved fallibly: the steps then allocate nothing.
+    pub fn reserve(&mut self, particles: usize) -> Result<(), crate::sim::SimError> {
+        let oom = |what: &'static str, bytes: usize| crate::sim::SimError::OutOfMemory {
+            what,
+            bytes: bytes as u64,
+        };
+        self.stencils
+            .try_reserve_exact(particles.saturating_sub(self.stencils.len()))
+            .map_err(|_| {
+                oom(
+                    "the stencils",
+                    particles * std::mem::size_of::<Stencil<W>>(),
+                )
+            })?;
+        let [_, n2, n3] = self.grid.n;
+        if W * W * particles <= ROW_INDEX_FILL * n2 * n3 {
+            let e = W * W * particles;
+            let terms = W * e;
+            self.rows
+                .entries
+                .try_reserve_exact(e.saturating_sub(self.rows.entries.len()))
+                .and_then(|_| {
+                    self.rows
+                        .slot
+                        .try_reserve_exact(e.saturating_sub(self.rows.slot.len()))
+                })
+                .and_then(|_| {
+                    self.rows
+                        .terms
+                        .try_reserve_exact(terms.saturating_sub(self.rows.terms.len()))
+                })
+                .map_err(|_| oom("the row index", terms * 24))?;
+        }
+        Ok(())
+    }
+
     /// Recomputes the stencils for `positions` (physical x) in the frame of `cell`.
     /// Allocates only when the particle count grows.
     pub fn update(&mut self, positions: &[Vec3], cell: &Cell) {

@@ -18,6 +18,23 @@ pub struct Stress {
     pub total: Mat3,
 }
 
+impl Stress {
+    /// The first component that is not finite: ("TERM_COMPONENT", value).
+    pub fn first_non_finite(&self) -> Option<(String, f64)> {
+        self.parts
+            .iter()
+            .map(|(n, m)| (n.as_str(), m))
+            .chain([("total", &self.total)])
+            .find_map(|(n, m)| {
+                voigt(m)
+                    .iter()
+                    .zip(VOIGT)
+                    .find(|(v, _)| !v.is_finite())
+                    .map(|(v, c)| (format!("{n}_{c}"), *v))
+            })
+    }
+}
+
 /// The names of the six components [`voigt`] returns, in its order (outputs use them).
 pub const VOIGT: [&str; 6] = ["xx", "yy", "zz", "xy", "xz", "yz"];
 

@@ -156,3 +156,57 @@ fn an_energy_jump_is_reported() {
     let w = sim.take_warnings();
     assert!(w.iter().any(|w| w.kind == GuardKind::Energy), "{w:?}");
 }
+
+/// A term whose energy turns non-finite: the step that makes it stops the run with the
+/// quantity named, and the state stays the last valid one's for the caller to report.
+#[test]
+fn a_non_finite_energy_stops_the_run_naming_it() {
+    use selm_core::forces::ForceError;
+    use selm_core::{Cell, Vec3};
+    struct Blows(f64);
+    impl Force for Blows {
+        fn name(&self) -> &str {
+            "blows"
+        }
+        fn accumulate(&self, x: &[Vec3], _: &Cell, _: &mut [Vec3]) -> Result<f64, ForceError> {
+            // finite until the particle has moved past x1 = 4.05
+            Ok(if x[0][0] > self.0 { f64::NAN } else { 1.0 })
+        }
+    }
+    let p = SimulationParams {
+        fluid: selm_core::FluidParams {
+            fluctuations: false,
+            ..common::unit_params(8, 0.1, ShearProtocol::None, false, 1).fluid
+        },
+        ..common::unit_params(8, 0.1, ShearProtocol::None, false, 1)
+    };
+    let push = ConstantForce {
+        particles: vec![0],
+        force: [1.0, 0.0, 0.0],
+    };
+    let back = ConstantForce {
+        particles: vec![1],
+        force: [-1.0, 0.0, 0.0],
+    };
+    let terms: Vec<Box<dyn Force>> = vec![Box::new(push), Box::new(back), Box::new(Blows(4.05))];
+    let mut sim = Simulation::new(System::new(
+        p,
+        vec![[4.0, 4.0, 4.0], [1.0, 1.0, 1.0]],
+        terms,
+    ))
+    .unwrap();
+    let mut stopped = None;
+    for _ in 0..1000 {
+        if let Err(e) = sim.step() {
+            stopped = Some(e);
+            break;
+        }
+    }
+    match stopped {
+        Some(SimError::NonFiniteOutput { quantity, step, .. }) => {
+            assert_eq!(quantity, "the potential energy");
+            assert!(step > 1, "after some steps: {step}");
+        }
+        other => panic!("expected a non-finite energy stop, got {other:?}"),
+    }
+}

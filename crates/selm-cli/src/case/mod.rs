@@ -32,10 +32,49 @@ pub struct CaseError {
 impl From<ModelError> for CaseError {
     fn from(e: ModelError) -> Self {
         CaseError {
-            path: e.path,
-            message: e.message,
+            path: bounded(&e.path, 200),
+            message: bounded(&e.message, 600),
         }
     }
+}
+
+/// At most `max` characters of `s`: a longer text (a value or key quoted from a huge input)
+/// keeps its start and says how much was left out.
+pub fn bounded(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let keep: String = s.chars().take(max.saturating_sub(40)).collect();
+    format!("{keep}... ({} more characters)", n - keep.chars().count())
+}
+
+/// Line, column and a short excerpt around byte `at` of `text`, control characters shown
+/// escaped: what a syntax error quotes of an input of any size.
+pub fn excerpt(text: &str, at: usize) -> String {
+    let at = at.min(text.len());
+    let at = (0..=at)
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0);
+    let line = text[..at].matches('\n').count() + 1;
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let column = text[line_start..at].chars().count() + 1;
+    let before: String = {
+        let head: Vec<char> = text[line_start..at].chars().collect();
+        head[head.len().saturating_sub(30)..].iter().collect()
+    };
+    let after: String = text[at..]
+        .chars()
+        .take_while(|c| *c != '\n')
+        .take(30)
+        .collect();
+    let show = |t: &str| t.escape_debug().to_string();
+    format!(
+        "line {line}, column {column}: ...{}<HERE>{}...",
+        show(&before),
+        show(&after)
+    )
 }
 
 fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, CaseError> {
@@ -276,9 +315,9 @@ fn schema_error(path: String, inner: String) -> CaseError {
         path: if path.is_empty() {
             "(top level)".into()
         } else {
-            path
+            bounded(&path, 200)
         },
-        message,
+        message: bounded(&message, 600),
     }
 }
 
@@ -292,7 +331,11 @@ pub fn parse(text: &str, overrides: &[String]) -> Result<Case, CaseError> {
 pub fn parse_tree(text: &str, overrides: &[String]) -> Result<toml::Value, CaseError> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| CaseError {
         path: "(case file)".into(),
-        message: format!("not valid TOML: {}", e.to_string().trim()),
+        message: format!(
+            "not valid TOML: {} at {}",
+            bounded(e.message().trim(), 200),
+            excerpt(text, e.span().map_or(0, |s| s.start))
+        ),
     })?;
     let mut tree = toml::Value::Table(table);
     for o in overrides {
@@ -351,8 +394,42 @@ impl Case {
     }
 }
 
-/// Validates the case and builds the system (in the core) and the run's schedule.
+/// What the outputs hold in memory on the steps they write: a velocity snapshot's field
+/// (24 bytes per node, Regime I's transform temporaries 16 more), and the checkpoint's
+/// payload (the bits of every float as JSON numbers in a value tree: about 160 bytes per
+/// node of Regime I's state, 470 per particle).
+pub fn outputs_memory(model: &Model, every: &Intervals) -> Result<u64, CaseError> {
+    let est = model.memory_estimate(1)?;
+    let nodes = est.mesh / 48;
+    let particles = model.planned_particles()?;
+    let unsteady = model.integrator.regime == RegimeName::TimeDependent;
+    let snapshot = if every.velocity > 0 {
+        if unsteady {
+            40 * nodes
+        } else {
+            24 * nodes
+        }
+    } else {
+        0
+    };
+    let checkpoint = 470 * particles + if unsteady { 160 * nodes } else { 0 };
+    Ok(snapshot.max(checkpoint))
+}
+
+/// Validates the case and builds the system (in the core) and the run's schedule, refused
+/// before anything large is allocated if it needs more memory than this process may use
+/// (see [`crate::host`]) with the current thread pool.
 pub fn build(case: &Case) -> Result<Built, CaseError> {
+    let threads = rayon::current_num_threads();
+    build_within(case, crate::host::memory_budget(threads).as_ref(), threads)
+}
+
+/// [`build`] against a given memory budget (`None`: none).
+pub fn build_within(
+    case: &Case,
+    budget: Option<&selm_core::model::Budget>,
+    threads: usize,
+) -> Result<Built, CaseError> {
     let o = &case.output;
     let mut every = [0u64; 6];
     for (k, (key, v)) in [
@@ -434,7 +511,9 @@ pub fn build(case: &Case) -> Result<Built, CaseError> {
             Some(a.transient)
         }
     };
-    let built = case.model()?.build()?;
+    let model = case.model()?;
+    let outputs = outputs_memory(&model, &output)?;
+    let built = model.build_within(budget, threads, outputs)?;
     Ok(Built {
         system: built.system,
         steps: case.integrator.steps as u64,

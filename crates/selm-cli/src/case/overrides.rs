@@ -9,7 +9,8 @@ pub fn key_segments(key: &str) -> Result<Vec<String>, CaseError> {
     let bad = |why: &str| CaseError {
         path: "--set".into(),
         message: format!(
-            "'{key}' is not a key path ({why}); write e.g. integrator.steps or particles[0].count"
+            "'{}' is not a key path ({why}); write e.g. integrator.steps or particles[0].count",
+            super::bounded(key, 80)
         ),
     };
     if key.trim().is_empty() {

@@ -170,6 +170,7 @@ pub fn prepare_dir(dir: &Path) -> Result<()> {
 /// to its last record.
 pub struct RecordFile {
     name: &'static str,
+    path: PathBuf,
     w: BufWriter<File>,
 }
 
@@ -206,10 +207,11 @@ impl RecordFile {
         };
         let mut w = BufWriter::new(f);
         if let (None, Some(h)) = (resume_at, header) {
-            writeln!(w, "{h}")?;
-            w.flush()?;
+            writeln!(w, "{h}")
+                .and_then(|_| w.flush())
+                .with_context(|| format!("cannot write {}", path.display()))?;
         }
-        Ok(RecordFile { name, w })
+        Ok(RecordFile { name, path, w })
     }
 
     pub fn name(&self) -> &'static str {
@@ -225,16 +227,19 @@ impl RecordFile {
     pub fn end_record(&mut self) -> Result<()> {
         self.w
             .flush()
-            .with_context(|| format!("cannot write {}", self.name))
+            .with_context(|| format!("cannot write {}", self.path.display()))
     }
 
     /// (name, bytes written so far): every record is flushed, so a record boundary.
     pub fn offset(&mut self) -> Result<Option<(String, u64)>> {
-        self.w.flush()?;
-        Ok(Some((
-            self.name.to_string(),
-            self.w.get_ref().metadata()?.len(),
-        )))
+        self.end_record()?;
+        let len = self
+            .w
+            .get_ref()
+            .metadata()
+            .with_context(|| format!("cannot read the length of {}", self.path.display()))?
+            .len();
+        Ok(Some((self.name.to_string(), len)))
     }
 }
 

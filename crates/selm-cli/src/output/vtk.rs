@@ -221,6 +221,15 @@ fn write_velocity(path: &Path, sim: &mut Simulation) -> Result<()> {
     let g = sim.params().grid;
     let (s, time) = (sim.cell().strain, sim.time());
     let v = sim.velocity_field();
+    if let Some(bad) = v.iter().flatten().find(|x| !x.is_finite()) {
+        return Err(sim
+            .non_finite_output(
+                "the mesh velocity",
+                *bad,
+                "fluid.density, fluid.temperature and the forces",
+            )
+            .into());
+    }
     let n = g.len();
     let arrays = vec![Array {
         name: "velocity",
@@ -273,6 +282,15 @@ fn write_particles(path: &Path, sim: &Simulation) -> Result<()> {
                 lines.push([m[0], m[1]]);
             }
         });
+    }
+    if let Some(bad) = sim.forces().iter().flatten().find(|x| !x.is_finite()) {
+        return Err(sim
+            .non_finite_output(
+                "a particle's force",
+                *bad,
+                "the stiffnesses of [bonds] and [angles] and the external forces",
+            )
+            .into());
     }
     let p = sim.particles();
     let tri = &p.triangles;

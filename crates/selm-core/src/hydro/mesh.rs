@@ -7,6 +7,8 @@ use crate::coupling::Coupling;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::{Fft3, Grid};
+use crate::sim::memory::filled;
+use crate::sim::SimError;
 use crate::stokes::Stokes;
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;
@@ -26,17 +28,19 @@ pub(super) struct Mesh<K: Kernel<W>, const W: usize> {
 }
 
 impl<K: Kernel<W>, const W: usize> Mesh<K, W> {
-    pub(super) fn new(grid: Grid, viscosity: f64) -> Self {
+    pub(super) fn try_new(grid: Grid, viscosity: f64) -> Result<Self, SimError> {
         let z = Complex64::new(0.0, 0.0);
-        Mesh {
+        let field = || filled(grid.len(), 0.0, "the mesh fields");
+        let spectrum = || filled(grid.spectrum_len(), z, "the mesh spectra");
+        Ok(Mesh {
             grid,
             fft: Fft3::new(grid),
             stokes: Stokes::new(grid, viscosity),
             coupling: Coupling::new(grid),
-            real: std::array::from_fn(|_| vec![0.0; grid.len()]),
-            spec: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
+            real: [field()?, field()?, field()?],
+            spec: [spectrum()?, spectrum()?, spectrum()?],
             partial: false,
-        }
+        })
     }
 
     /// Makes `real` from the rows the last backward left in `spec`.

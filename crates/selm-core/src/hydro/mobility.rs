@@ -21,7 +21,9 @@ pub fn quasi_steady(kernel: KernelKind, grid: Grid, mu: f64) -> Box<dyn Hydrodyn
         temperature: 0.0,
         fluctuations: false,
     };
-    Regime::QuasiSteady.bind(kernel, grid, &fluid)
+    Regime::QuasiSteady
+        .bind(kernel, grid, &fluid)
+        .expect("the mesh's fields fit in memory")
 }
 
 /// The 3M x 3M mobility H (row 3i+a: particle i, component a), column by column: the

@@ -27,6 +27,7 @@ use crate::kernel::{Kernel, KernelKind, KernelVisitor};
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::shear::ShearFrame;
+use crate::sim::SimError;
 use crate::timers::StageTimers;
 use rustfft::num_complex::Complex64;
 
@@ -89,6 +90,8 @@ pub trait Hydrodynamics: Send {
     /// Whether the mesh may work row by row where the particles are few (on by default;
     /// the same bits either way).
     fn set_row_index(&mut self, on: bool);
+    /// Room for the stencils (and row index) of `particles` particles, reserved fallibly.
+    fn reserve(&mut self, particles: usize) -> Result<(), SimError>;
     /// Regime I's velocity state, for its own outputs and checks.
     fn unsteady(&self) -> Option<&dyn UnsteadyFluid> {
         None
@@ -131,28 +134,32 @@ impl FluidParams {
 
 impl Regime {
     /// The regime's solver on `grid` with the kernel `kernel`.
+    /// The regime's solver on `grid` with the kernel `kernel`; its large buffers are
+    /// allocated fallibly (an error names what could not be had).
     pub fn bind(
         self,
         kernel: KernelKind,
         grid: Grid,
         fluid: &FluidParams,
-    ) -> Box<dyn Hydrodynamics> {
+    ) -> Result<Box<dyn Hydrodynamics>, SimError> {
         struct Bind(Regime, Grid, FluidParams);
         impl KernelVisitor for Bind {
-            type Output = Box<dyn Hydrodynamics>;
-            fn visit<K: Kernel<W>, const W: usize>(self) -> Box<dyn Hydrodynamics> {
+            type Output = Result<Box<dyn Hydrodynamics>, SimError>;
+            fn visit<K: Kernel<W>, const W: usize>(self) -> Self::Output {
                 let Bind(regime, grid, fluid) = self;
-                match regime {
+                Ok(match regime {
                     Regime::QuasiSteady => {
-                        Box::new(QuasiSteady::<K, W>::new(grid, fluid.viscosity))
+                        Box::new(QuasiSteady::<K, W>::try_new(grid, fluid.viscosity)?)
                     }
-                    Regime::TimeDependent { keep_mean } => Box::new(TimeDependent::<K, W>::new(
-                        grid,
-                        fluid.viscosity,
-                        fluid.density,
-                        keep_mean,
-                    )),
-                }
+                    Regime::TimeDependent { keep_mean } => {
+                        Box::new(TimeDependent::<K, W>::try_new(
+                            grid,
+                            fluid.viscosity,
+                            fluid.density,
+                            keep_mean,
+                        )?)
+                    }
+                })
             }
         }
         kernel.visit(Bind(self, grid, *fluid))

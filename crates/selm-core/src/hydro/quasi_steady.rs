@@ -8,6 +8,7 @@ use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::Grid;
 use crate::shear::ShearFrame;
+use crate::sim::SimError;
 use crate::stokes::{NoiseDraw, Stokes};
 use crate::timers::{Stage, StageTimers};
 
@@ -17,10 +18,17 @@ pub struct QuasiSteady<K: Kernel<W>, const W: usize> {
 }
 
 impl<K: Kernel<W>, const W: usize> QuasiSteady<K, W> {
+    /// Regime II on `grid` (panics if the mesh fields cannot be allocated: for tools and
+    /// tests; a simulation binds through [`QuasiSteady::try_new`]).
     pub fn new(grid: Grid, viscosity: f64) -> Self {
-        QuasiSteady {
-            mesh: Mesh::new(grid, viscosity),
-        }
+        Self::try_new(grid, viscosity).expect("the mesh's fields fit in memory")
+    }
+
+    /// As [`QuasiSteady::new`], with the large buffers allocated fallibly.
+    pub fn try_new(grid: Grid, viscosity: f64) -> Result<Self, SimError> {
+        Ok(QuasiSteady {
+            mesh: Mesh::try_new(grid, viscosity)?,
+        })
     }
 
     pub fn grid(&self) -> Grid {
@@ -150,6 +158,9 @@ impl<K: Kernel<W>, const W: usize> Hydrodynamics for QuasiSteady<K, W> {
     }
     fn set_row_index(&mut self, on: bool) {
         QuasiSteady::set_row_index(self, on);
+    }
+    fn reserve(&mut self, particles: usize) -> Result<(), SimError> {
+        self.mesh.coupling.reserve(particles)
     }
 }
 

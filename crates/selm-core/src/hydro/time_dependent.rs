@@ -9,6 +9,8 @@ use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::Grid;
 use crate::shear::ShearFrame;
+use crate::sim::memory::filled;
+use crate::sim::SimError;
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;
 
@@ -28,15 +30,40 @@ impl<K: Kernel<W>, const W: usize> TimeDependent<K, W> {
     /// A fluid at rest. `keep_mean`: a net force accelerates the mean flow (momentum is
     /// kept); otherwise the mean flow is held at zero (the periodic back-flow).
     pub fn new(grid: Grid, viscosity: f64, density: f64, keep_mean: bool) -> Self {
+        Self::try_new(grid, viscosity, density, keep_mean)
+            .expect("the fluid's state fits in memory")
+    }
+
+    /// As [`TimeDependent::new`], with the large buffers allocated fallibly (the noise
+    /// draws' spectra included, which would otherwise grow on the first step).
+    pub fn try_new(
+        grid: Grid,
+        viscosity: f64,
+        density: f64,
+        keep_mean: bool,
+    ) -> Result<Self, SimError> {
         let z = Complex64::new(0.0, 0.0);
-        TimeDependent {
-            mesh: Mesh::new(grid, viscosity),
+        let spectrum = |what| filled(grid.spectrum_len(), z, what);
+        let state = "the fluid's velocity state";
+        let noise = "the fluid's noise draws";
+        let mut scratch = Vec::new();
+        scratch
+            .try_reserve_exact(grid.spectrum_len())
+            .map_err(|_| SimError::OutOfMemory {
+                what: "the remap scratch",
+                bytes: 16 * grid.spectrum_len() as u64,
+            })?;
+        Ok(TimeDependent {
+            mesh: Mesh::try_new(grid, viscosity)?,
             density,
             keep_mean,
-            state: std::array::from_fn(|_| vec![z; grid.spectrum_len()]),
-            scratch: Vec::new(),
-            noise_scratch: Default::default(),
-        }
+            state: [spectrum(state)?, spectrum(state)?, spectrum(state)?],
+            scratch,
+            noise_scratch: Box::new([
+                [spectrum(noise)?, spectrum(noise)?, spectrum(noise)?],
+                [spectrum(noise)?, spectrum(noise)?, spectrum(noise)?],
+            ]),
+        })
     }
 
     /// Advances the fluid one step and writes each particle's displacement (the
@@ -158,6 +185,9 @@ impl<K: Kernel<W>, const W: usize> Hydrodynamics for TimeDependent<K, W> {
     }
     fn set_row_index(&mut self, on: bool) {
         self.mesh.coupling.set_row_index(on);
+    }
+    fn reserve(&mut self, particles: usize) -> Result<(), SimError> {
+        self.mesh.coupling.reserve(particles)
     }
     fn unsteady(&self) -> Option<&dyn UnsteadyFluid> {
         Some(self)

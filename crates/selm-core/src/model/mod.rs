@@ -29,7 +29,7 @@ use crate::integrate::SchemeKind;
 use crate::kernel::KernelKind;
 use crate::mesh::Grid;
 use crate::noise::Streams;
-use crate::sim::{Guards, SimError, SimulationParams};
+use crate::sim::{Guards, MemoryEstimate, SimError, SimulationParams};
 use crate::system::{Particles, System};
 use crate::units;
 use groups::BuildContext;
@@ -86,9 +86,35 @@ pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), ModelError> 
     } else {
         err(
             path,
-            format!("{v} is not allowed: must be a finite number > 0; {fix}"),
+            format!(
+                "{} is not allowed: must be a finite number > 0; {fix}",
+                crate::sim::show(v)
+            ),
         )
     }
+}
+
+/// A quantity derived from the input at `path` (its value `value`) finite and in the normal
+/// range (not inf, 0 or subnormal), or an error naming the input, the quantity and the fix.
+pub(crate) fn derived(path: &str, value: f64, what: &str, q: f64) -> Result<(), ModelError> {
+    if q.is_normal() {
+        return Ok(());
+    }
+    let how = if q.is_nan() {
+        "is not a number"
+    } else if q.is_infinite() {
+        "overflows"
+    } else {
+        "underflows"
+    };
+    err(
+        path,
+        format!(
+            "{} is not allowed: {what} {how} ({q:e}); give a value whose square and \
+             products with the other parameters stay within double precision",
+            crate::sim::show(value)
+        ),
+    )
 }
 
 /// `[mesh]`.
@@ -230,6 +256,15 @@ pub struct Model {
     pub guards: GuardsSpec,
 }
 
+/// How much memory a build may plan for, and where the figure comes from (a front end
+/// reads it off the machine: cgroup limit, available memory, address-space limit).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Budget {
+    pub bytes: u64,
+    /// What sets it ("the cgroup's memory.max", "RLIMIT_AS", "MemAvailable").
+    pub source: String,
+}
+
 /// A built description: the system, and remarks for the user (slow mesh sizes, a face that
 /// moves more than a cell per step, ...).
 pub struct Built {
@@ -260,9 +295,76 @@ impl Model {
     /// types, each group by its builder, the force terms (pair and triple types in name
     /// order, then the builders' own terms, then the external forces) and the net force.
     pub fn build(&self) -> Result<Built, ModelError> {
+        self.build_within(None, 1, 0)
+    }
+
+    /// The memory a run of this description on `threads` threads needs (see
+    /// [`MemoryEstimate`]), from the mesh, the regime and the particles the builders will
+    /// make.
+    pub fn memory_estimate(&self, threads: usize) -> Result<MemoryEstimate, ModelError> {
+        let grid = self.grid(&mut Vec::new())?;
+        let regime = match self.integrator.regime {
+            RegimeName::QuasiSteady => Regime::QuasiSteady,
+            RegimeName::TimeDependent => Regime::TimeDependent { keep_mean: false },
+        };
+        Ok(MemoryEstimate::of(
+            grid,
+            regime,
+            self.planned_particles()?,
+            threads,
+        ))
+    }
+
+    /// The particles the groups will make (checked against the limit).
+    pub fn planned_particles(&self) -> Result<u64, ModelError> {
+        let mut planned: u64 = 0;
+        for (g, grp) in self.particles.iter().enumerate() {
+            planned = planned.saturating_add(grp.spec().planned(&format!("particles[{g}]"))?);
+        }
+        if planned > MAX_PARTICLES {
+            return err(
+                "particles",
+                format!(
+                    "{planned} particles in all: more than the {MAX_PARTICLES} a case may have"
+                ),
+            );
+        }
+        Ok(planned)
+    }
+
+    /// [`Model::build`], refused before anything large is allocated when the run would need
+    /// more memory than `budget` (for `threads` threads, and `outputs` bytes the front end's
+    /// outputs hold on the steps they write).
+    pub fn build_within(
+        &self,
+        budget: Option<&Budget>,
+        threads: usize,
+        outputs: u64,
+    ) -> Result<Built, ModelError> {
         let mut warnings = Vec::new();
         let grid = self.grid(&mut warnings)?;
         let params = self.params(grid, &mut warnings)?;
+        if let Some(b) = budget {
+            let need = self.memory_estimate(threads)?.with_outputs(outputs);
+            if need.total() > b.bytes {
+                let path = if need.mesh + need.fluid_state >= need.particles {
+                    "mesh.cells"
+                } else {
+                    "particles"
+                };
+                return err(
+                    path,
+                    format!(
+                        "the run needs about {}, more than the {} this process may use ({}); \
+                         use a coarser mesh or fewer particles, or run where more memory is \
+                         available",
+                        need.describe(),
+                        crate::sim::memory::bytes(b.bytes),
+                        b.source
+                    ),
+                );
+            }
+        }
         for (name, b) in &self.bonds {
             b.spec().check(&format!("bonds.{name}"))?;
             if let Some(r0) = b.spec().max_extension() {

@@ -3,7 +3,7 @@
 //! takes and the behaviour its trait states.
 
 use super::tagged::tagged;
-use super::{err, positive, ModelError};
+use super::{derived, err, positive, ModelError};
 use crate::forces::{
     Bonds, CosineAngle, Fene, Force, GaussianWell, Harmonic, TangentBending, Triples,
 };
@@ -65,6 +65,15 @@ impl BondSpec for Fene {
             &format!("{path}.max_extension"),
             self.max_extension,
             "give r0 [nm]",
+        )?;
+        let r0 = self.max_extension;
+        let key = format!("{path}.max_extension");
+        derived(&key, r0, "r0^2", r0 * r0)?;
+        derived(
+            &key,
+            r0,
+            "the energy scale K r0^2",
+            self.stiffness * r0 * r0,
         )
     }
     fn max_extension(&self) -> Option<f64> {
@@ -86,6 +95,11 @@ impl BondSpec for Harmonic {
                 format!("{path}.rest_length"),
                 format!("{l} is not allowed: must be >= 0"),
             );
+        }
+        if l > 0.0 {
+            let key = format!("{path}.rest_length");
+            derived(&key, l, "l^2", l * l)?;
+            derived(&key, l, "the energy scale K l^2", self.stiffness * l * l)?;
         }
         Ok(())
     }
@@ -109,7 +123,18 @@ impl BondSpec for GaussianWell {
             &format!("{path}.break_at"),
             self.break_at,
             "give the breaking extension in widths (the paper: 3)",
-        )
+        )?;
+        let (w, key) = (self.width, format!("{path}.width"));
+        derived(&key, w, "sigma^2", w * w)?;
+        derived(&key, w, "the well depth K sigma^2", self.stiffness * w * w)?;
+        derived(
+            &key,
+            w,
+            "the breaking extension break_at sigma",
+            self.break_at * w,
+        )?;
+        let r0 = self.rest_length;
+        derived(&format!("{path}.rest_length"), r0, "r0^2", r0 * r0)
     }
     bond_spec_common!();
 }

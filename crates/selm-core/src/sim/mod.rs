@@ -20,12 +20,14 @@
 //! sums. The stress ([`Simulation::stress`]) is computed only when asked for.
 
 mod guards;
+pub mod memory;
 mod observe;
 mod params;
 
 pub use guards::{GuardKind, GuardWarning, Guards, WARNINGS_PER_KIND};
+pub use memory::MemoryEstimate;
 pub use observe::{Observables, SimState, TopologyEvent};
-pub use params::{SimError, SimulationParams};
+pub use params::{show, SimError, SimulationParams};
 
 use crate::forces::{BondStats, BrokenTuple, Force};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
@@ -90,23 +92,32 @@ impl Simulation {
         // the positions as given are the unwrapped origin: a structure given whole stays
         // whole in the unwrapped positions, whichever faces it straddles
         let origin = std::mem::take(&mut particles.positions);
-        let positions: Vec<Vec3> = origin.iter().map(|p| cell.wrap(*p)).collect();
-        let m = positions.len();
+        let m = origin.len();
+        let mut positions = memory::filled(0, [0.0; 3], "the particles' positions")?;
+        positions
+            .try_reserve_exact(m)
+            .map_err(|_| SimError::OutOfMemory {
+                what: "the particles' positions",
+                bytes: 24 * m as u64,
+            })?;
+        positions.extend(origin.iter().map(|p| cell.wrap(*p)));
+        let mut hydro = params
+            .regime
+            .bind(params.kernel, params.grid, &params.fluid)?;
+        hydro.reserve(m)?;
         let mut sim = Simulation {
             params,
             cell,
             frame,
-            hydro: params
-                .regime
-                .bind(params.kernel, params.grid, &params.fluid),
+            hydro,
             scheme: params.scheme.make(),
             streams: Streams::new(params.seed),
             particles,
             origin,
             positions,
-            displacement: vec![[0.0; 3]; m],
-            forces: vec![[0.0; 3]; m],
-            delta: vec![[0.0; 3]; m],
+            displacement: memory::filled(m, [0.0; 3], "the particles' displacements")?,
+            forces: memory::filled(m, [0.0; 3], "the particles' forces")?,
+            delta: memory::filled(m, [0.0; 3], "the particles' step displacements")?,
             terms,
             step: 0,
             energy: 0.0,
@@ -223,6 +234,17 @@ impl Simulation {
                 evaluate_forces(terms, positions, cell, forces)
             })
             .map_err(|source| SimError::Force { step, time, source })?;
+        if !energy.is_finite() {
+            return Err(SimError::NonFiniteOutput {
+                step,
+                time,
+                quantity: "the potential energy".into(),
+                value: *energy,
+                hint: "the stiffnesses and lengths of [bonds] and [angles], or particles \
+                       placed on top of each other"
+                    .into(),
+            });
+        }
         Ok(())
     }
 
@@ -530,6 +552,40 @@ impl Simulation {
                 source,
             }
         })
+    }
+
+    /// [`Simulation::observables`], refused where one is not finite (with what it is and
+    /// the inputs that set its scale).
+    pub fn finite_observables(&self) -> Result<Observables, SimError> {
+        let o = self.observables();
+        match o.first_non_finite() {
+            None => Ok(o),
+            Some((q, v, hint)) => Err(self.non_finite_output(q, v, hint)),
+        }
+    }
+
+    /// [`Simulation::stress`], refused where a component is not finite.
+    pub fn finite_stress(&self) -> Result<Stress, SimError> {
+        let s = self.stress()?;
+        match s.first_non_finite() {
+            None => Ok(s),
+            Some((q, v)) => Err(self.non_finite_output(
+                &format!("the stress {q}"),
+                v,
+                "the stiffnesses and lengths of [bonds] and [angles]",
+            )),
+        }
+    }
+
+    /// The error of a non-finite output at this step.
+    pub fn non_finite_output(&self, quantity: &str, value: f64, hint: &str) -> SimError {
+        SimError::NonFiniteOutput {
+            step: self.step,
+            time: self.time(),
+            quantity: quantity.to_string(),
+            value,
+            hint: hint.to_string(),
+        }
     }
 
     /// Observables of the current state.

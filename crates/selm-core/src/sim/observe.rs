@@ -34,6 +34,46 @@ pub struct Observables {
     pub fluid_kinetic_energy: f64,
 }
 
+impl Observables {
+    /// The first observable that is not finite: (name, value, the inputs that set its
+    /// scale). A run stops on it rather than write it.
+    pub fn first_non_finite(&self) -> Option<(&'static str, f64, &'static str)> {
+        const SHEAR: &str = "the [shear] table (rate, amplitude, omega)";
+        const BONDS: &str = "the stiffnesses and lengths of [bonds] and [angles], or \
+                             particles placed on top of each other";
+        let e = &self.extension;
+        [
+            ("strain", self.strain, SHEAR),
+            ("frame_strain", self.frame_strain, SHEAR),
+            ("shear_rate", self.shear_rate, SHEAR),
+            ("potential_energy", self.potential_energy, BONDS),
+            (
+                "energy_per_particle_kT",
+                self.energy_per_particle_kt,
+                "fluid.temperature against the bond energies",
+            ),
+            ("mean_bond_length_sq", self.bonds.mean_length_sq, BONDS),
+            ("max_bond_ratio", self.bonds.max_ratio, BONDS),
+            (
+                "msd",
+                self.msd,
+                "integrator.dt and the forces (the particles ran away)",
+            ),
+            ("extension_xx", e[0][0], BONDS),
+            ("extension_yy", e[1][1], BONDS),
+            ("extension_zz", e[2][2], BONDS),
+            ("extension_xz", e[0][2], BONDS),
+            (
+                "fluid_kinetic_energy",
+                self.fluid_kinetic_energy,
+                "fluid.density and fluid.temperature (Regime I)",
+            ),
+        ]
+        .into_iter()
+        .find(|x| !x.1.is_finite())
+    }
+}
+
 /// Everything the dynamical state holds besides what the parameters and the initial
 /// structure determine: with it a run continues bit for bit (the random streams are
 /// counter-based, keyed by the step, so the step number is their position).

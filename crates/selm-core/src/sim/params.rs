@@ -41,6 +41,12 @@ pub enum SimError {
         value: String,
         reason: String,
     },
+    #[error(
+        "cannot allocate {what} ({}): the machine or the process's limit has no more \
+         memory; use a coarser mesh or fewer particles, or run where more is available",
+        super::memory::bytes(*bytes)
+    )]
+    OutOfMemory { what: &'static str, bytes: u64 },
     #[error("step {step} (t = {time} ns): {source}")]
     Force {
         step: u64,
@@ -61,6 +67,17 @@ pub enum SimError {
         limit: f64,
     },
     #[error(
+        "step {step} (t = {time} ns): {quantity} is not finite ({value}); the run stops \
+         before writing it. Check {hint}"
+    )]
+    NonFiniteOutput {
+        step: u64,
+        time: f64,
+        quantity: String,
+        value: f64,
+        hint: String,
+    },
+    #[error(
         "step {step} (t = {time} ns): particle {particle} has a non-finite {what} {value:?}; \
          the run is unstable (reduce dt, or check forces and parameters)"
     )]
@@ -77,9 +94,22 @@ impl SimError {
     pub(crate) fn param(path: &str, value: impl ToString, reason: impl Into<String>) -> Self {
         SimError::Param {
             path: path.to_string(),
-            value: value.to_string(),
+            value: compact(value.to_string()),
             reason: reason.into(),
         }
+    }
+}
+
+/// A number as a message shows it: as written when short, else in exponent form (1e308
+/// is not three hundred digits).
+pub fn show(v: f64) -> String {
+    compact(v.to_string())
+}
+
+fn compact(s: String) -> String {
+    match s.parse::<f64>() {
+        Ok(v) if s.len() > 16 => format!("{v:e}"),
+        _ => s,
     }
 }
 
@@ -148,6 +178,7 @@ impl SimulationParams {
                 ));
             }
         }
+        self.check_derived()?;
         if let Err((field, v, reason)) = self.shear.validate() {
             let fix = match field {
                 "shear.rate" => {
@@ -192,6 +223,160 @@ impl SimulationParams {
         }
         if let Err((field, v, reason)) = self.guards.check() {
             return Err(SimError::param(field, v, reason));
+        }
+        Ok(())
+    }
+
+    /// Every quantity the run derives from the inputs, finite and in the normal range (not
+    /// overflowing to inf, not underflowing to 0 or a subnormal): cell lengths and volume,
+    /// the mass of a mesh cell rho dx^3, the velocity variance of a node k_B T/(rho dx^3),
+    /// mu lam at the slowest and fastest mode, the noise amplitudes and the forced response
+    /// there, the face displacement per step. The error names the input, its value, the
+    /// derived quantity and the fix.
+    fn check_derived(&self) -> Result<(), SimError> {
+        let g = self.grid;
+        let (dx, dt, mu, rho) = (g.dx, self.dt, self.fluid.viscosity, self.fluid.density);
+        let kt = self.fluid.kt();
+        let n = g.len() as f64;
+        let longest = *g.n.iter().max().expect("three axes") as f64;
+        // mu lam at the slowest mode (4 sin^2(pi/N) / dx^2 along the longest axis) and at the
+        // fastest (12 / dx^2)
+        let lam_min = 4.0 * (std::f64::consts::PI / longest).sin().powi(2) / (dx * dx);
+        let lam_max = 12.0 / (dx * dx);
+        let scale_fix = "the inputs are out of the range a double-precision run can hold; \
+                         use units where the mesh spacing, viscosity, density and time step \
+                         are within a few hundred orders of magnitude of 1";
+        let lengths = g.lengths();
+        let mut checks: Vec<(&'static str, f64, &'static str, f64)> = vec![
+            ("mesh.spacing", dx, "the cell length L1 = N1 dx", lengths[0]),
+            ("mesh.spacing", dx, "the cell length L3 = N3 dx", lengths[2]),
+            (
+                "mesh.spacing",
+                dx,
+                "the cell volume L1 L2 L3",
+                lengths[0] * lengths[1] * lengths[2],
+            ),
+            (
+                "mesh.spacing",
+                dx,
+                "the mesh cell volume dx^3",
+                g.cell_volume(),
+            ),
+            (
+                "mesh.spacing",
+                dx,
+                "the fastest mode's lam = 12/dx^2",
+                lam_max,
+            ),
+            ("mesh.spacing", dx, "the slowest mode's lam", lam_min),
+            (
+                "fluid.viscosity",
+                mu,
+                "mu lam at the fastest mode",
+                mu * lam_max,
+            ),
+            (
+                "fluid.viscosity",
+                mu,
+                "mu lam at the slowest mode",
+                mu * lam_min,
+            ),
+            (
+                "integrator.dt",
+                dt,
+                "the forced response dt/(N mu lam) at the slowest mode",
+                dt / (n * mu * lam_min),
+            ),
+            (
+                "integrator.dt",
+                dt,
+                "the forced response dt/(N mu lam) at the fastest mode",
+                dt / (n * mu * lam_max),
+            ),
+        ];
+        if !matches!(self.regime, crate::hydro::Regime::QuasiSteady) {
+            let cell_mass = rho * g.cell_volume();
+            checks.push((
+                "fluid.density",
+                rho,
+                "the mass of a mesh cell rho dx^3",
+                cell_mass,
+            ));
+            checks.push((
+                "fluid.density",
+                rho,
+                "the viscous rate mu lam / rho at the fastest mode",
+                mu * lam_max / rho,
+            ));
+            if self.fluid.fluctuations {
+                checks.push((
+                    "fluid.density",
+                    rho,
+                    "the velocity variance of a node k_B T/(rho dx^3)",
+                    kt / cell_mass,
+                ));
+                checks.push((
+                    "fluid.density",
+                    rho,
+                    "the kinetic energy scale N k_B T of the fluid",
+                    n * kt,
+                ));
+                // the velocity state is kept as unnormalised transforms: N modes of variance
+                // N k_B T/(rho dx^3) each, summed for the kinetic energy
+                checks.push((
+                    "fluid.density",
+                    rho,
+                    "the velocity state's sum of squares N^2 k_B T/(rho dx^3)",
+                    n * n * (kt / cell_mass),
+                ));
+            }
+        }
+        if self.fluid.fluctuations {
+            let b2 = 2.0 * kt * dt / (g.cell_volume() * n);
+            checks.push((
+                "fluid.temperature",
+                self.fluid.temperature,
+                "the noise variance 2 k_B T dt/(dx^3 N) of a mode",
+                b2,
+            ));
+            checks.push((
+                "fluid.temperature",
+                self.fluid.temperature,
+                "the noise variance of the slowest mode's displacement",
+                b2 / (mu * lam_min),
+            ));
+            checks.push((
+                "fluid.temperature",
+                self.fluid.temperature,
+                "the noise variance of the fastest mode's displacement",
+                b2 / (mu * lam_max),
+            ));
+        }
+        for (path, value, what, q) in checks {
+            if !q.is_normal() {
+                let how = if q.is_nan() {
+                    "is not a number"
+                } else if q.is_infinite() {
+                    "overflows"
+                } else {
+                    "underflows"
+                };
+                return Err(SimError::param(
+                    path,
+                    value,
+                    format!("{what} {how} ({q:e}); {scale_fix}"),
+                ));
+            }
+        }
+        let face = self.face_cells_per_step();
+        if !face.is_finite() {
+            return Err(SimError::param(
+                "integrator.dt",
+                dt,
+                format!(
+                    "the sheared face's displacement per step (max rate x N3 x dt) overflows                      ({face:e}); give a smaller dt or shear rate"
+                ),
+            ));
         }
         Ok(())
     }

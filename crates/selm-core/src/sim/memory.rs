@@ -1,0 +1,126 @@
+//! What a run holds in memory, estimated before anything large is allocated, and the
+//! fallible allocation of the large buffers (an allocation that fails is an error, not an
+//! abort).
+
+use super::SimError;
+use crate::hydro::Regime;
+use crate::mesh::Grid;
+
+/// Bytes a run needs, by part.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MemoryEstimate {
+    /// The mesh fields and spectra of the pipeline: three real fields and three half
+    /// spectra, 48 bytes per node (measured: `selm bench --memory`).
+    pub mesh: u64,
+    /// Regime I's velocity state, its two noise draws and a remap scratch (80 bytes per
+    /// node); 0 in Regime II.
+    pub fluid_state: u64,
+    /// The per-thread FFT scratch (a block of columns per axis and the plans' own).
+    pub fft_scratch: u64,
+    /// Positions, forces, stencils and the row index: 361 bytes per particle measured, 1.7
+    /// kB more while the rows are indexed.
+    pub particles: u64,
+    /// What the front end's outputs add on the steps they write (a velocity snapshot, the
+    /// checkpoint's payload): set by the front end, which knows them.
+    pub outputs: u64,
+}
+
+impl MemoryEstimate {
+    /// The estimate for a mesh, a regime, a particle count and a thread count.
+    pub fn of(grid: Grid, regime: Regime, particles: u64, threads: usize) -> Self {
+        let n = grid.len() as u64;
+        let [_, n2, n3] = grid.n;
+        let longest = *grid.n.iter().max().expect("three axes") as u64;
+        let indexed = 16 * particles <= 4 * (n2 * n3) as u64;
+        let unsteady = !matches!(regime, Regime::QuasiSteady);
+        MemoryEstimate {
+            mesh: 48 * n,
+            fluid_state: if unsteady { 80 * n } else { 0 },
+            // 16 bytes a complex value: BLOCK (8) columns per axis plus the plan's scratch,
+            // and three real rows, per thread
+            fft_scratch: threads.max(1) as u64 * (16 * 16 * longest + 24 * longest),
+            particles: particles * (361 + if indexed { 1700 } else { 0 }),
+            outputs: 0,
+        }
+    }
+
+    /// With the outputs' share.
+    pub fn with_outputs(mut self, bytes: u64) -> Self {
+        self.outputs = bytes;
+        self
+    }
+
+    pub fn total(&self) -> u64 {
+        self.mesh + self.fluid_state + self.fft_scratch + self.particles + self.outputs
+    }
+
+    /// "3.2 GiB (mesh 2.1 GiB, fluid state 0.9 GiB, ...)".
+    pub fn describe(&self) -> String {
+        let mut parts = vec![format!("mesh {}", bytes(self.mesh))];
+        if self.fluid_state > 0 {
+            parts.push(format!("fluid state {}", bytes(self.fluid_state)));
+        }
+        parts.push(format!("particles {}", bytes(self.particles)));
+        parts.push(format!("FFT scratch {}", bytes(self.fft_scratch)));
+        parts.push(format!("outputs {}", bytes(self.outputs)));
+        format!("{} ({})", bytes(self.total()), parts.join(", "))
+    }
+}
+
+/// A byte count for people.
+pub fn bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= 1024f64.powi(3) {
+        format!("{:.2} GiB", b / 1024f64.powi(3))
+    } else if b >= 1024f64.powi(2) {
+        format!("{:.1} MiB", b / 1024f64.powi(2))
+    } else {
+        format!("{:.0} kiB", (b / 1024.0).max(1.0))
+    }
+}
+
+/// `n` copies of `v`, or an error naming `what` if the memory cannot be had.
+pub fn filled<T: Clone>(n: usize, v: T, what: &'static str) -> Result<Vec<T>, SimError> {
+    let mut out = Vec::new();
+    out.try_reserve_exact(n)
+        .map_err(|_| SimError::OutOfMemory {
+            what,
+            bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
+        })?;
+    out.resize(n, v);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_allocation_that_cannot_be_had_is_an_error_not_an_abort() {
+        let e = filled(usize::MAX / 64, [0.0f64; 3], "a test buffer").unwrap_err();
+        match e {
+            SimError::OutOfMemory { what, bytes } => {
+                assert_eq!(what, "a test buffer");
+                assert!(bytes > 1 << 60);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(e.to_string().contains("cannot allocate a test buffer"));
+        assert_eq!(filled(3, 1u8, "small").unwrap(), vec![1, 1, 1]);
+    }
+
+    #[test]
+    fn the_estimate_follows_the_mesh_the_regime_and_the_particles() {
+        let g = Grid::new([36, 36, 36], 1.0);
+        let two = MemoryEstimate::of(g, Regime::QuasiSteady, 100, 2);
+        assert_eq!(two.mesh, 48 * 46656);
+        assert_eq!(two.fluid_state, 0);
+        // 100 particles are indexed (at most N2 N3 / 4 = 324)
+        assert_eq!(two.particles, 100 * (361 + 1700));
+        let one = MemoryEstimate::of(g, Regime::TimeDependent { keep_mean: false }, 1000, 2);
+        assert_eq!(one.fluid_state, 80 * 46656);
+        assert_eq!(one.particles, 1000 * 361);
+        assert!(one.total() > two.total());
+        assert!(one.with_outputs(7).total() == one.total() + 7);
+    }
+}
