@@ -48,6 +48,18 @@ pub struct Args {
     /// One JSON object with key "mobility" instead of a table.
     #[arg(long)]
     json: bool,
+    /// The immersed-boundary kernel (peskin4, peskin3, bkp6; a study's mesh.kernel
+    /// otherwise, peskin4 by default).
+    #[arg(long, value_name = "NAME")]
+    kernel: Option<String>,
+}
+
+/// The kernel a name gives, or an error listing the registered ones.
+fn kernel_named(name: &str) -> Result<KernelKind> {
+    KernelKind::from_name(name).with_context(|| {
+        let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
+        format!("--kernel {name}: not known; use one of {names:?}")
+    })
 }
 
 fn floats(s: &str, what: &str) -> Result<Vec<f64>> {
@@ -62,7 +74,8 @@ fn floats(s: &str, what: &str) -> Result<Vec<f64>> {
 
 pub fn run(a: &Args) -> Result<ExitCode> {
     if let Some(study) = &a.study {
-        return pair_study(study, &a.out, a.quick);
+        let kernel = a.kernel.as_deref().map(kernel_named).transpose()?;
+        return pair_study(study, &a.out, a.quick, kernel);
     }
     let (Some(cells_arg), Some(dx), Some(viscosity)) = (&a.cells, a.dx, a.viscosity) else {
         bail!("give a study file, or --cells, --dx, --viscosity and --at");
@@ -113,7 +126,19 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         frame_strain = frame.frame_strain(a.strain);
     }
     let cell = Cell::new(grid.lengths(), frame_strain);
-    let mut qs = mobility::quasi_steady(KernelKind::Peskin4, grid, viscosity);
+    let kernel = match &a.kernel {
+        Some(k) => kernel_named(k)?,
+        None => KernelKind::default(),
+    };
+    if cells.iter().any(|&c| c < kernel.width()) {
+        bail!(
+            "--cells {cells_arg}: the {}-point kernel \"{}\" needs at least {} nodes per axis",
+            kernel.width(),
+            kernel.name(),
+            kernel.width()
+        );
+    }
+    let mut qs = mobility::quasi_steady(kernel, grid, viscosity);
     let h = mobility::mobility_matrix(qs.as_mut(), &pos, &cell);
     if a.json {
         let v = serde_json::json!({
@@ -158,6 +183,9 @@ struct Study {
 struct StudyMesh {
     /// Nodes per axis of the cubic periodic mesh.
     cells: usize,
+    /// The kernel (default peskin4).
+    #[serde(default)]
+    kernel: KernelKind,
 }
 
 #[derive(serde::Deserialize, Debug, Clone)]
@@ -226,7 +254,12 @@ fn check_study(s: &Study) -> Result<()> {
     Ok(())
 }
 
-fn pair_study(path: &Path, out: &Path, quick: bool) -> Result<ExitCode> {
+fn pair_study(
+    path: &Path,
+    out: &Path,
+    quick: bool,
+    kernel: Option<KernelKind>,
+) -> Result<ExitCode> {
     use selm_core::theory::{pair_tensor, PairModel};
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read study file {}", path.display()))?;
@@ -240,6 +273,9 @@ fn pair_study(path: &Path, out: &Path, quick: bool) -> Result<ExitCode> {
         s.pair_mobility.r_max = q.r_max.unwrap_or(s.pair_mobility.r_max);
         s.pair_mobility.points = q.points.unwrap_or(s.pair_mobility.points);
         s.pair_mobility.samples = q.samples.unwrap_or(s.pair_mobility.samples);
+    }
+    if let Some(k) = kernel {
+        s.mesh.kernel = k;
     }
     check_study(&s)
         .map_err(|e| anyhow::anyhow!("{src}{}: {e}", if quick { " (--quick)" } else { "" }))?;
@@ -257,7 +293,7 @@ fn pair_study(path: &Path, out: &Path, quick: bool) -> Result<ExitCode> {
             .enumerate()
             .map(|(k, &r)| {
                 let e = mobility::pair_relative_tensor(
-                    KernelKind::Peskin4,
+                    s.mesh.kernel,
                     n,
                     r,
                     p.samples,

@@ -37,11 +37,30 @@ fn probe_tracers(l: f64) -> Vec<Vec3> {
 
 /// Runs tracers at T = 0 and checks every step: the position is the start advected by
 /// u_inf (x1 + (s(t) - s(0)) x3), modulo the sheared lattice, and the step's mean velocity
-/// is (s(t+dt) - s(t))/dt x3, both to 1e-10 relative.
+/// is (s(t+dt) - s(t))/dt x3, both to 1e-10 relative; with every kernel (the stencils
+/// near and across the sheared face differ in width).
 fn check_tracers(shear: ShearProtocol, steps: usize) -> u64 {
+    let mut remaps = None;
+    for kernel in selm_core::KernelKind::ALL {
+        let r = check_tracers_with(*kernel, shear, steps);
+        assert!(
+            remaps.is_none_or(|m| m == r),
+            "{}: {r} remaps",
+            kernel.name()
+        );
+        remaps = Some(r);
+    }
+    remaps.expect("a kernel")
+}
+
+fn check_tracers_with(kernel: selm_core::KernelKind, shear: ShearProtocol, steps: usize) -> u64 {
     let n = 8;
     let dt = 0.1;
-    let p = params(n, dt, shear, false);
+    let p = SimulationParams {
+        kernel,
+        guards: selm_core::Guards::for_kernel(kernel),
+        ..params(n, dt, shear, false)
+    };
     let l = n as f64;
     let given = probe_tracers(l);
     let mut sim = Simulation::new(System::new(p, given.clone(), Vec::new())).expect("valid");
@@ -79,8 +98,16 @@ fn check_tracers(shear: ShearProtocol, steps: usize) -> u64 {
         }
         prev.copy_from_slice(sim.positions());
     }
-    assert!(worst_pos < 1e-10, "position error {worst_pos:e}");
-    assert!(worst_vel < 1e-10, "velocity error {worst_vel:e}");
+    assert!(
+        worst_pos < 1e-10,
+        "{}: position error {worst_pos:e}",
+        kernel.name()
+    );
+    assert!(
+        worst_vel < 1e-10,
+        "{}: velocity error {worst_vel:e}",
+        kernel.name()
+    );
     sim.observables().remaps
 }
 

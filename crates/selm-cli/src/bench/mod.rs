@@ -24,6 +24,9 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
+    /// The immersed-boundary kernel (peskin4, peskin3, bkp6).
+    #[arg(long, default_value = "peskin4")]
+    pub kernel: String,
     /// Mesh nodes per axis (cubic mesh).
     #[arg(long, default_value_t = 36)]
     cells: usize,
@@ -308,6 +311,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         bail!("--dx and --dt must be > 0");
     }
     let mut sys = BenchSystem::new(a.cells, a.particles, a.dx, a.dt);
+    sys.params.kernel = selm_core::KernelKind::from_name(&a.kernel).ok_or_else(|| {
+        let names: Vec<&str> = selm_core::KernelKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .collect();
+        anyhow::anyhow!("--kernel {}: not known; use one of {names:?}", a.kernel)
+    })?;
+    sys.params.guards = selm_core::Guards::for_kernel(sys.params.kernel);
     sys.whole_fields = a.whole_fields;
     let params = sys.params;
     let grid = params.grid;

@@ -11,8 +11,12 @@
 //! Adding a kernel: a file beside `peskin4.rs` with a type implementing [`Kernel`], and one
 //! line in the `kernels!` registry below (its case name and type).
 
+mod bkp6;
+mod peskin3;
 mod peskin4;
 
+pub use bkp6::Bkp6;
+pub use peskin3::Peskin3;
 pub use peskin4::Peskin4;
 
 /// A condition sum over the W nodes of a kernel's weights that holds at every offset.
@@ -24,6 +28,8 @@ pub enum Moment {
     First,
     /// sum_j (r - j)^2 phi(r - j) = c.
     Second(f64),
+    /// sum_j (r - j)^3 phi(r - j) = 0.
+    Third,
     /// sum_j phi(r - j)^2 = c (the self-interaction does not depend on the offset).
     SquareSum(f64),
     /// the sums over even and over odd j are equal (1/2 each: no odd-even decoupling).
@@ -36,6 +42,7 @@ impl Moment {
             Moment::Sum => "sum phi = 1".into(),
             Moment::First => "sum r phi = 0".into(),
             Moment::Second(c) => format!("sum r^2 phi = {c}"),
+            Moment::Third => "sum r^3 phi = 0".into(),
             Moment::SquareSum(c) => format!("sum phi^2 = {c}"),
             Moment::EvenOdd => "even sum = odd sum".into(),
         }
@@ -92,6 +99,7 @@ pub fn moment_errors<K: Kernel<W>, const W: usize>(samples: usize) -> Vec<(Momen
                     Moment::Sum => w.iter().sum::<f64>() - 1.0,
                     Moment::First => (0..W).map(|k| r(k) * w[k]).sum(),
                     Moment::Second(c) => (0..W).map(|k| r(k) * r(k) * w[k]).sum::<f64>() - c,
+                    Moment::Third => (0..W).map(|k| r(k) * r(k) * r(k) * w[k]).sum(),
                     Moment::SquareSum(c) => w.iter().map(|x| x * x).sum::<f64>() - c,
                     Moment::EvenOdd => (0..W)
                         .map(|k| {
@@ -145,6 +153,10 @@ kernels! {
     /// Peskin's 4-point function (the default).
     #[default]
     Peskin4 = "peskin4" => Peskin4,
+    /// Roma, Peskin and Berger's 3-point function.
+    Peskin3 = "peskin3" => Peskin3,
+    /// Bao, Kaye and Peskin's C^3 6-point function.
+    Bkp6 = "bkp6" => Bkp6,
 }
 
 impl KernelKind {

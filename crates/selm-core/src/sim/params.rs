@@ -178,7 +178,6 @@ impl SimulationParams {
                 ));
             }
         }
-        self.check_derived()?;
         if let Err((field, v, reason)) = self.shear.validate() {
             let fix = match field {
                 "shear.rate" => {
@@ -191,6 +190,7 @@ impl SimulationParams {
             };
             return Err(SimError::param(field, v, format!("{reason}; {fix}")));
         }
+        self.check_derived()?;
         if self.shear.is_sheared() {
             let [n1, _, n3] = self.grid.n;
             if n1 % n3 != 0 {

@@ -18,7 +18,7 @@ pub use coupling::{coupling_identities, divergence_free, kernel_moments};
 pub use dynamics::{
     fene_dimer_boltzmann, free_particle_msd, hookean_dumbbell_rheology, tracer_in_steady_shear,
 };
-pub use mobility::{mobility_symmetric_psd, self_mobility_hasimoto};
+pub use mobility::{kernel_checks, mobility_symmetric_psd, self_mobility_hasimoto};
 pub use noise::noise_covariance;
 
 use crate::geom::{Cell, Vec3};
@@ -152,6 +152,7 @@ pub fn run_all(size: Size) -> Vec<Check> {
     out.extend(divergence_free());
     out.extend(mobility_symmetric_psd(size));
     out.extend(self_mobility_hasimoto(size));
+    out.extend(kernel_checks(size));
     out.extend(noise_covariance(size));
     out.extend(fene_dimer_boltzmann(size));
     out.push(free_particle_msd(size));
@@ -218,6 +219,20 @@ mod tests {
     #[ignore = "tier 2 (.ci/tier2): 64 dimers x 100k steps, a minute and a half"]
     fn fene_dimers_sample_boltzmann() {
         assert_pass(&fene_dimer_boltzmann(Size::Quick));
+    }
+
+    #[test]
+    fn every_kernel_follows_hasimoto_and_rpy_and_keeps_its_invariance() {
+        assert_pass(&kernel_checks(Size::Quick));
+    }
+
+    /// Prints the kernel table of docs/physics.md (tier 2: minutes).
+    #[test]
+    #[ignore = "tier 2 (.ci/tier2): the kernel table, minutes"]
+    fn kernel_table() {
+        for k in crate::KernelKind::ALL {
+            eprintln!("{}", mobility::kernel_properties(*k, Size::Full));
+        }
     }
 
     #[test]
