@@ -3,7 +3,7 @@
 //! so no system font library is needed. Labelled axes with units, log axes on request, error
 //! bars, legends.
 
-use anyhow::{anyhow, Result};
+use anyhow::{anyhow, Context, Result};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -292,19 +292,29 @@ fn compact(v: f64) -> String {
 /// Writes `stem.png` and `stem.svg`.
 pub fn write(stem: &Path, fig: &Figure, series: &[Series]) -> Result<()> {
     register_font();
+    // each drawn under a temporary name and renamed, so that two processes drawing the
+    // same figure (sweep shards collecting at once) leave one whole file
     let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
+    let tmp = crate::output::temporary_beside(&png, "png");
+    let drawn = draw(
+        BitMapBackend::new(&tmp, (900, 620)).into_drawing_area(),
+        fig,
+        series,
+    )
+    .and_then(|()| {
+        std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))
+    });
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    drawn?;
+    let mut svg = String::new();
     draw(
-        BitMapBackend::new(&png, (900, 620)).into_drawing_area(),
+        SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area(),
         fig,
         series,
     )?;
-    draw(
-        SVGBackend::new(&svg, (900, 620)).into_drawing_area(),
-        fig,
-        series,
-    )?;
-    Ok(())
+    crate::output::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
 }
 
 /// Whether values call for a log axis: all positive and spanning more than a decade.

@@ -15,7 +15,9 @@ use selm_core::stress::{voigt, Stress};
 use selm_core::{GuardKind, Simulation};
 use std::path::Path;
 use std::process::ExitCode;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 /// The embedded default case (examples/dimers.toml).
 pub const DEFAULT_CASE: &str = include_str!("../../../examples/dimers.toml");
@@ -35,8 +37,54 @@ pub fn read_case(path: Option<&Path>) -> Result<(String, String)> {
     })
 }
 
+/// Shared between a run and whoever oversees it (a sweep's claim on the run, see
+/// `sweep::claim`): the run publishes its step, and stops at the next step boundary,
+/// writing nothing more, once the watch is lost or has gone unconfirmed for its grace
+/// time (the overseer can no longer vouch that the run is still this process's to write).
+#[derive(Debug)]
+pub struct Watch {
+    pub step: AtomicU64,
+    lost: AtomicBool,
+    born: Instant,
+    /// Milliseconds after `born` of the last confirmation.
+    confirmed: AtomicU64,
+    grace: Duration,
+}
+
+impl Watch {
+    pub fn new(grace: Duration) -> Watch {
+        Watch {
+            step: AtomicU64::new(0),
+            lost: AtomicBool::new(false),
+            born: Instant::now(),
+            confirmed: AtomicU64::new(0),
+            grace,
+        }
+    }
+
+    pub fn confirm(&self) {
+        let ms = self.born.elapsed().as_millis() as u64;
+        self.confirmed.store(ms, Ordering::Relaxed);
+    }
+
+    pub fn lose(&self) {
+        self.lost.store(true, Ordering::Relaxed);
+    }
+
+    pub fn is_lost(&self) -> bool {
+        self.lost.load(Ordering::Relaxed)
+    }
+
+    /// Whether the run may go on writing.
+    pub fn holds(&self) -> bool {
+        let since = (self.born.elapsed().as_millis() as u64)
+            .saturating_sub(self.confirmed.load(Ordering::Relaxed));
+        !self.is_lost() && Duration::from_millis(since) < self.grace
+    }
+}
+
 /// How a run is started.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct RunControl {
     /// Continue from `DIR/checkpoint.selm` instead of starting.
     pub resume: bool,
@@ -47,6 +95,8 @@ pub struct RunControl {
     pub quiet: bool,
     /// Keep the total stress's time series in memory (what the replica average reads).
     pub keep_stress: bool,
+    /// Publish the step here, and stop without writing more when it no longer holds.
+    pub watch: Option<Arc<Watch>>,
 }
 
 /// What a finished invocation reports besides its files.
@@ -508,6 +558,18 @@ pub fn run_built(
     };
     let mut warnings: Vec<selm_core::GuardWarning> = Vec::new();
     while failure.is_none() && sim.step_count() < last {
+        if let Some(w) = &control.watch {
+            w.step.store(sim.step_count(), Ordering::Relaxed);
+            if !w.holds() {
+                anyhow::bail!(
+                    "{}: this task's claim on the run was lost (taken over, or not confirmed \
+                     for {:.0} s); it stopped at step {} and wrote nothing more",
+                    out.display(),
+                    w.grace.as_secs_f64(),
+                    sim.step_count()
+                );
+            }
+        }
         if let Err(e) = sim.step() {
             failure = Some(Stop::Sim(e));
             break;
@@ -703,7 +765,7 @@ pub fn run_built(
 }
 
 /// The machine's name, for the record (Linux; "unknown" elsewhere).
-fn host_name() -> String {
+pub fn host_name() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| std::fs::read_to_string("/etc/hostname"))
         .map(|s| s.trim().to_string())

@@ -243,6 +243,17 @@ impl RecordFile {
     }
 }
 
+/// A temporary name beside `path`, unique to this process and call: two processes (the
+/// shards of a sweep collecting at once) never write the same temporary file.
+pub fn temporary_beside(path: &Path, extension: &str) -> PathBuf {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map_or("file".into(), |f| f.to_string_lossy());
+    path.with_file_name(format!(".{name}.{}-{n}.{extension}", std::process::id()))
+}
+
 /// Writes a file atomically: a temporary file, synced, then renamed over the target.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes).map_err(Into::into))
@@ -253,9 +264,7 @@ pub fn write_atomic_with(
     path: &Path,
     fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
 ) -> Result<()> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
+    let tmp = temporary_beside(path, "tmp");
     {
         let f = File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         let mut w = BufWriter::new(f);
