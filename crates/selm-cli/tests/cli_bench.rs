@@ -126,3 +126,52 @@ fn bench_studies_write_scaling_cholesky_and_memory() {
         assert!(d.join(f).exists(), "{f}");
     }
 }
+
+/// The shard benchmark (scripts/sweep_shards_bench.py, docs/performance.md) on a small sweep
+/// of runs of unequal cost: it times 1 and 2 shards with both balances and says each
+/// shard's runs and share of the cost; the cost balance never gives a larger share than
+/// round-robin (times are reported, not asserted).
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn shard_benchmark_times_the_balances() {
+    let d = tmpdir("shard-bench");
+    let case = repo().join("examples/fene-shear.toml");
+    let json = d.join("bench.json");
+    let o = std::process::Command::new("python3")
+        .arg(repo().join("scripts/sweep_shards_bench.py"))
+        .arg("--selm")
+        .arg(env!("CARGO_BIN_EXE_selm"))
+        .arg("--case")
+        .arg(&case)
+        .args(["--quick", "--replicas", "2", "--shards", "1,2"])
+        .args(["--steps-profile", "400,400,2000", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let v = read_json(&json);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "{v}");
+    for r in rows {
+        assert!(r["makespan_seconds"].as_f64().unwrap() > 0.0, "{r}");
+        let runs: u64 = r["shard_runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .sum();
+        assert_eq!(runs, 6, "{r}");
+    }
+    let largest = |r: &serde_json::Value| {
+        r["shard_cost_percent"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .max()
+            .unwrap()
+    };
+    // costs 1,1,1,1,5,5 on two shards: by cost 7/7 (50 %), round-robin 7/7 too (plan order
+    // alternates the replicas); the balance is never worse
+    assert!(largest(&rows[1]) <= largest(&rows[2]), "{v}");
+}

@@ -425,11 +425,11 @@ fn a_stale_claim_is_taken_over_and_a_live_one_left_alone() {
         "{status}"
     );
     assert!(status.contains("estimated time left"), "{status}");
-    std::thread::sleep(Duration::from_millis(600));
+    std::thread::sleep(Duration::from_millis(2100));
     let said = ok(&mut sweep(
         &case,
         &out,
-        &["--jobs", "1", "--stale-after", "0.5"],
+        &["--jobs", "1", "--stale-after", "2"],
     ));
     assert!(
         said.contains(&format!(
@@ -442,6 +442,49 @@ fn a_stale_claim_is_taken_over_and_a_live_one_left_alone() {
     let single = d.join("single");
     ok(&mut sweep(&case, &single, &[]));
     assert_same_tree(&single, &out);
+}
+
+/// A holder whose claim is taken over while it runs (a higher claim appears: another task
+/// judged it stale) stops that run at the next step boundary, writes nothing more for it
+/// (no summary, the new holder's claim untouched) and says so.
+#[test]
+fn a_holder_that_loses_its_claim_stops_writing() {
+    let d = tmpdir("shard-lost");
+    let case = write_case(&d, &long_case());
+    let out = d.join("out");
+    let mut child = sweep(
+        &case,
+        &out,
+        &["--jobs", "1", "--shard", "1/4", "--stale-after", "2"],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    assert!(
+        wait_mid_run(&out, &mut child),
+        "never seen part-way through its run"
+    );
+    let run = (0..2)
+        .flat_map(|p| (0..2).map(move |r| format!("point-{p:03}/replica-{r}")))
+        .map(|rel| out.join(rel))
+        .find(|r| r.join("claim.0").exists())
+        .expect("the running run's claim");
+    let taker = r#"{"host": "elsewhere", "boot": "", "pid": 7, "label": "shard 1/4",
+        "claimed": 0, "heartbeat": 1e12, "step": 0, "steps": 20000}"#;
+    std::fs::write(run.join("claim.1"), taker).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("claim on the run was lost"),
+        "{}",
+        text(&o)
+    );
+    assert!(
+        !run.join("summary.json").exists(),
+        "the lost run wrote its summary"
+    );
+    assert_eq!(std::fs::read_to_string(run.join("claim.1")).unwrap(), taker);
 }
 
 /// `mpirun -n 3 --oversubscribe selm sweep ... --mpi` (a selm built with the feature

@@ -9,7 +9,7 @@
 //! time, at most 10 s). A claim is taken over, by creating G + 1, when its holder is known
 //! dead (same host and boot, no such process) or has not beaten for `stale_after`
 //! seconds; the holder that finds a higher claim, or finds it has not confirmed its own
-//! for half the stale time (it was frozen, or the filesystem is gone), stops its run at the
+//! for 3/4 of the stale time (it was frozen, or the filesystem is gone), stops its run at the
 //! next step boundary without writing more ([`Watch`]). Clocks of the hosts must agree to
 //! well within the stale time (NTP does). A finished run (summary.json completed, or
 //! failed.json) has no claim: its files are removed once the outcome is on disk.
@@ -216,7 +216,7 @@ pub fn acquire(dir: &Path, me: &Holder, steps: u64, stale_after: f64) -> Result<
                     dir: dir.to_path_buf(),
                     gen,
                     info: Mutex::new(info),
-                    watch: Arc::new(Watch::new(Duration::from_secs_f64(stale_after / 2.0))),
+                    watch: Arc::new(Watch::new(Duration::from_secs_f64(0.75 * stale_after))),
                 });
                 return Ok(Acquired::Lease { lease, took_over });
             }

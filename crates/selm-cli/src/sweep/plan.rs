@@ -201,13 +201,16 @@ pub fn shares(costs: &[f64], shards: usize, balance: Balance) -> Vec<usize> {
 fn record_plan(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result<()> {
     let fingerprint = format!("{:016x}", checkpoint::fnv1a(hashes.join(",").as_bytes()));
     let plan = out.join(PLAN);
-    let held = std::fs::read_to_string(&plan)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
+    // the listing before the plan: a shard that started at the same moment writes its plan
+    // before its first run directory, so point directories seen here mean a plan readable
+    // below (read the other way round, a fresh sweep could look like an unknown one)
     let has_points = std::fs::read_dir(out).is_ok_and(|d| {
         d.flatten()
             .any(|e| e.file_name().to_string_lossy().starts_with("point-"))
     });
+    let held = std::fs::read_to_string(&plan)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok());
     let shared = held.as_ref().map_or(0, |v| {
         let old: Vec<&str> = v["runs"]
             .as_array()
