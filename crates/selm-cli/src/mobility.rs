@@ -9,7 +9,7 @@
 
 use anyhow::{bail, Context, Result};
 use selm_core::hydro::mobility;
-use selm_core::{Cell, Grid, KernelKind, ShearFrame};
+use selm_core::KernelKind;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -91,18 +91,6 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if cells.len() != 3 {
         bail!("--cells: give three sizes N1,N2,N3, not {cells_arg}");
     }
-    if let Some(n) = cells.iter().find(|&&n| n < 4) {
-        bail!("--cells: {n} is too small; the 4-point kernel needs at least 4 nodes per axis");
-    }
-    if !(dx.is_finite() && dx > 0.0) {
-        bail!("--dx: {dx} must be a finite number > 0");
-    }
-    if !(viscosity.is_finite() && viscosity > 0.0) {
-        bail!("--viscosity: {viscosity} must be a finite number > 0");
-    }
-    if !a.strain.is_finite() {
-        bail!("--strain: {} must be a finite number", a.strain);
-    }
     let mut pos = Vec::new();
     for s in &a.at {
         let v = floats(s, "--at")?;
@@ -111,35 +99,21 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         }
         pos.push([v[0], v[1], v[2]]);
     }
-    let grid = Grid::new([cells[0], cells[1], cells[2]], dx);
-    let mut frame_strain = a.strain;
-    if a.strain.abs() > 0.5 {
-        let Some(mut frame) = ShearFrame::new(grid) else {
-            bail!(
-                "--strain: {} needs a remap, which needs N1 a multiple of N3 (got --cells {}); \
-                 give |strain| <= 1/2 or such a mesh",
-                a.strain,
-                cells_arg
-            );
-        };
-        frame.update(a.strain);
-        frame_strain = frame.frame_strain(a.strain);
-    }
-    let cell = Cell::new(grid.lengths(), frame_strain);
     let kernel = match &a.kernel {
         Some(k) => kernel_named(k)?,
         None => KernelKind::default(),
     };
-    if cells.iter().any(|&c| c < kernel.width()) {
-        bail!(
-            "--cells {cells_arg}: the {}-point kernel \"{}\" needs at least {} nodes per axis",
-            kernel.width(),
-            kernel.name(),
-            kernel.width()
-        );
-    }
-    let mut qs = mobility::quasi_steady(kernel, grid, viscosity);
-    let h = mobility::mobility_matrix(qs.as_mut(), &pos, &cell);
+    // the operator checks the mesh, the fluid and the strain (the Python package's too)
+    let mut op = mobility::MobilityOperator::new(
+        kernel,
+        [cells[0], cells[1], cells[2]],
+        dx,
+        viscosity,
+        a.strain,
+    )
+    .map_err(|e| anyhow::anyhow!("--{}: {}", e.param, e.message))?;
+    let frame_strain = op.frame_strain();
+    let h = op.matrix(&pos);
     if a.json {
         let v = serde_json::json!({
             "mobility": h,

@@ -180,6 +180,20 @@ impl KernelKind {
         self.visit(Name)
     }
 
+    /// R_h / dx: the hydrodynamic radius of the kernel's cell-averaged self mobility on the
+    /// infinite domain, from the Hasimoto fit over N = 16..64 of docs/physics.md's kernel
+    /// table (`kernel_table`, tier 2, checks these against the fit to 5e-4).
+    pub fn hydrodynamic_radius(self) -> f64 {
+        match self {
+            KernelKind::Peskin4 => 1.2546,
+            KernelKind::Peskin3 => 0.9068,
+            KernelKind::Bkp6 => 1.4685,
+            KernelKind::Es4 => 1.1393,
+            KernelKind::Es5 => 1.2842,
+            KernelKind::Es6 => 1.5024,
+        }
+    }
+
     /// The kernel of a case-file name.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.iter().copied().find(|k| k.name() == name)

@@ -289,7 +289,16 @@ mod tests {
     #[ignore = "tier 2 (.ci/tier2): the kernel table, minutes"]
     fn kernel_table() {
         for k in crate::KernelKind::ALL {
-            eprintln!("{}", mobility::kernel_properties(*k, Size::Full));
+            let p = mobility::kernel_properties(*k, Size::Full);
+            eprintln!("{p}");
+            // the radius the mobility operator reports is this fit's
+            assert!(
+                (p.radius - k.hydrodynamic_radius()).abs() < 5e-4,
+                "{}: fit {} against the table's {}",
+                k.name(),
+                p.radius,
+                k.hydrodynamic_radius()
+            );
         }
     }
 
