@@ -549,6 +549,36 @@ impl Simulation {
         self.compute_forces()
     }
 
+    /// Places the particles at `positions` between steps (wrapped into the current frame's
+    /// cell), as a new start of their unwrapped trajectories (the msd counts from here), and
+    /// evaluates the forces there. Refused (nothing changed) for a wrong count or a
+    /// non-finite coordinate.
+    pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), SimError> {
+        let m = self.positions.len();
+        if positions.len() != m {
+            return Err(SimError::Param {
+                path: "positions".into(),
+                value: format!("{} particles", positions.len()),
+                reason: format!("this system has {m}; give one position per particle"),
+            });
+        }
+        if let Some((i, p)) = positions
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !p.iter().all(|x| x.is_finite()))
+        {
+            return Err(SimError::Param {
+                path: format!("positions[{i}]"),
+                value: format!("{p:?}"),
+                reason: "must be finite".into(),
+            });
+        }
+        self.positions = positions.iter().map(|&p| self.cell.wrap(p)).collect();
+        self.origin = positions.to_vec();
+        self.displacement.iter_mut().for_each(|d| *d = [0.0; 3]);
+        self.compute_forces()
+    }
+
     /// The breakings since the last call (the event log's new records).
     pub fn take_events(&mut self) -> Vec<TopologyEvent> {
         std::mem::take(&mut self.events)

@@ -1,0 +1,503 @@
+//! The Python module `selm._selm` (re-exported by the package `selm`, python/selm): the
+//! mobility operators of the method ([`Mobility`], libMobility-shaped) and the simulation
+//! of a case ([`Simulation`]), with numpy arrays in and out. Cases are read by the same
+//! code as `selm run` (selm-cli's `case`: parse, typed overrides, validate, build), so the
+//! same case and seed give the same numbers; errors raise `selm.CaseError` (the CLI's text)
+//! and `selm.RunStopped` (the diagnosis of a stopped run). Long calls release the GIL.
+
+use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use selm_cli::case;
+use selm_core::hydro::mobility::MobilityOperator;
+use selm_core::{KernelKind, SimError, Simulation as CoreSimulation, Vec3};
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+pyo3::create_exception!(
+    selm,
+    CaseError,
+    PyValueError,
+    "A case (file, overrides or parameters) that cannot be run: the message names the key \
+     path, the value and the fix, in the words of the selm command."
+);
+pyo3::create_exception!(
+    selm,
+    RunStopped,
+    PyRuntimeError,
+    "A run that stopped on an error of its physics (a FENE bond past r0, a step that ran \
+     away, a non-finite value): the message is the diagnosis and what to change."
+);
+
+/// (N, 3) float64 array -> positions, naming the argument in the error.
+fn vec3s(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Vec3>> {
+    let shape = a.shape();
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name}: an array of shape (N, 3) is needed, not {shape:?}"
+        )));
+    }
+    let view = a.as_array();
+    let mut out = Vec::with_capacity(shape[0]);
+    for (i, row) in view.outer_iter().enumerate() {
+        let p = [row[0], row[1], row[2]];
+        if !p.iter().all(|x| x.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "{name}[{i}]: {p:?} is not finite"
+            )));
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
+fn array<'py>(py: Python<'py>, v: &[Vec3]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = v.iter().flatten().copied().collect();
+    numpy::PyArray1::from_vec(py, flat)
+        .reshape([v.len(), 3])
+        .expect("3 columns")
+}
+
+fn matrix<'py>(py: Python<'py>, m: &[[f64; 3]; 3]) -> Bound<'py, PyArray2<f64>> {
+    array(py, m)
+}
+
+fn kernel_named(name: &str) -> PyResult<KernelKind> {
+    KernelKind::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
+        PyValueError::new_err(format!(
+            "kernel: \"{name}\" is not known; use one of {names:?}"
+        ))
+    })
+}
+
+/// The mobility H of the method on a periodic mesh, as operators on particle positions.
+///
+/// Mobility(cells, dx, viscosity, kernel="peskin4", strain=0.0): `cells` nodes per axis
+/// (N1, N2, N3) of spacing `dx` [nm], fluid viscosity [amu nm^-1 ns^-1], the
+/// immersed-boundary kernel (peskin4, peskin3, bkp6, es4, es5, es6) and the Lees-Edwards
+/// strain of the frame (|strain| > 1/2 is remapped as a run would). Positions and forces are
+/// (N, 3) float64 arrays; results are new arrays. The same numbers as `selm mobility`.
+#[pyclass(module = "selm", name = "Mobility")]
+struct Mobility {
+    op: Mutex<MobilityOperator>,
+}
+
+impl Mobility {
+    fn op(&self) -> PyResult<MutexGuard<'_, MobilityOperator>> {
+        self.op
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("the operator is unusable after a panic"))
+    }
+}
+
+#[pymethods]
+impl Mobility {
+    #[new]
+    #[pyo3(signature = (cells, dx, viscosity, kernel = "peskin4", strain = 0.0))]
+    fn new(
+        cells: (usize, usize, usize),
+        dx: f64,
+        viscosity: f64,
+        kernel: &str,
+        strain: f64,
+    ) -> PyResult<Self> {
+        let op = MobilityOperator::new(
+            kernel_named(kernel)?,
+            [cells.0, cells.1, cells.2],
+            dx,
+            viscosity,
+            strain,
+        )
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Mobility { op: Mutex::new(op) })
+    }
+
+    /// H F: the velocity [nm/ns] of each particle under `forces` [amu nm ns^-2].
+    fn mdot<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+        forces: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let x = vec3s("positions", &positions)?;
+        let f = vec3s("forces", &forces)?;
+        if f.len() != x.len() {
+            return Err(PyValueError::new_err(format!(
+                "forces: {} rows for {} positions; give one force per particle",
+                f.len(),
+                x.len()
+            )));
+        }
+        let mut v = vec![[0.0; 3]; x.len()];
+        py.detach(|| self.op().map(|mut op| op.mdot(&x, &f, &mut v)))?;
+        Ok(array(py, &v))
+    }
+
+    /// H^(1/2) W: a Gaussian sample of covariance H (the method's Fourier-space draw),
+    /// keyed by `seed` and `step`: the same pair gives the same sample.
+    fn sqrt_mdot_w<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+        seed: u64,
+        step: u64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let x = vec3s("positions", &positions)?;
+        let mut v = vec![[0.0; 3]; x.len()];
+        py.detach(|| {
+            self.op()
+                .map(|mut op| op.sqrt_mdot_w(&x, seed, step, &mut v))
+        })?;
+        Ok(array(py, &v))
+    }
+
+    /// div_X H (what k_B T times adds to the drift), by central differences: 6N
+    /// applications of H.
+    fn div_m<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let x = vec3s("positions", &positions)?;
+        let mut v = vec![[0.0; 3]; x.len()];
+        py.detach(|| self.op().map(|mut op| op.div_m(&x, &mut v)))?;
+        Ok(array(py, &v))
+    }
+
+    /// The dense (3N, 3N) matrix H (row 3i+a: particle i, component a): for small systems.
+    fn matrix<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let x = vec3s("positions", &positions)?;
+        let h = py.detach(|| self.op().map(|mut op| op.matrix(&x)))?;
+        let n = h.len();
+        let flat: Vec<f64> = h.into_iter().flatten().collect();
+        Ok(numpy::PyArray1::from_vec(py, flat)
+            .reshape([n, n])
+            .expect("square"))
+    }
+
+    /// The kernel's hydrodynamic radius [nm].
+    fn hydrodynamic_radius(&self) -> PyResult<f64> {
+        Ok(self.op()?.hydrodynamic_radius())
+    }
+
+    /// The strain of the frame the operator works in (remapped into [-c/2, c/2]).
+    #[getter]
+    fn frame_strain(&self) -> PyResult<f64> {
+        Ok(self.op()?.frame_strain())
+    }
+
+    #[getter]
+    fn kernel(&self) -> PyResult<&'static str> {
+        Ok(self.op()?.kernel().name())
+    }
+
+    #[getter]
+    fn cells(&self) -> PyResult<(usize, usize, usize)> {
+        let n = self.op()?.grid().n;
+        Ok((n[0], n[1], n[2]))
+    }
+
+    #[getter]
+    fn dx(&self) -> PyResult<f64> {
+        Ok(self.op()?.grid().dx)
+    }
+
+    #[getter]
+    fn viscosity(&self) -> PyResult<f64> {
+        Ok(self.op()?.viscosity())
+    }
+}
+
+/// A Python value as the TOML value a case file would hold there.
+fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    let bad = || {
+        CaseError::new_err(format!(
+            "overrides[\"{key}\"]: {} is not a value a case holds; give a bool, int, float, \
+             str, or a list or dict of those",
+            v.repr().map_or("?".into(), |r| r.to_string())
+        ))
+    };
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return v
+            .extract::<i64>()
+            .map(toml::Value::Integer)
+            .map_err(|_| bad());
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let items: PyResult<Vec<toml::Value>> = v.try_iter()?.map(|x| to_toml(key, &x?)).collect();
+        return Ok(toml::Value::Array(items?));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::map::Map::new();
+        for (k, x) in d.iter() {
+            let k: String = k.extract().map_err(|_| bad())?;
+            t.insert(k.clone(), to_toml(&format!("{key}.{k}"), &x)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    // numpy scalars and other numbers
+    if let Ok(x) = v.extract::<i64>() {
+        return Ok(toml::Value::Integer(x));
+    }
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(x));
+    }
+    Err(bad())
+}
+
+fn stopped(e: SimError) -> PyErr {
+    RunStopped::new_err(e.to_string())
+}
+
+/// A simulation of a case: the same validated system `selm run` builds, stepped from
+/// Python. Make one with `Simulation.from_case`.
+#[pyclass(module = "selm", name = "Simulation")]
+struct Simulation {
+    sim: Mutex<CoreSimulation>,
+    /// integrator.steps of the case (what `selm run` runs).
+    case_steps: u64,
+    source: String,
+    seed: u64,
+    hash: String,
+}
+
+impl Simulation {
+    fn sim(&self) -> PyResult<MutexGuard<'_, CoreSimulation>> {
+        self.sim
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("the simulation is unusable after a panic"))
+    }
+}
+
+#[pymethods]
+impl Simulation {
+    /// Simulation.from_case(path, overrides=None, *, seed): reads a TOML case, puts the
+    /// overrides ({"key.path": value}, as `selm run --set`) into it, validates and builds
+    /// it. `seed` is required: an int, or None for the seed the case file gives (a case
+    /// without one is refused: no hidden seed).
+    #[staticmethod]
+    #[pyo3(signature = (path, overrides = None, *, seed))]
+    fn from_case(
+        path: std::path::PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+        seed: Option<u64>,
+    ) -> PyResult<Self> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| CaseError::new_err(format!("cannot read case file {source}: {e}")))?;
+        let fail = |e: case::CaseError| CaseError::new_err(format!("{source}: {e}"));
+        let mut tree = case::parse_tree(&text, &[]).map_err(fail)?;
+        if let Some(o) = overrides {
+            for (k, v) in o.iter() {
+                let k: String = k
+                    .extract()
+                    .map_err(|_| CaseError::new_err("overrides: the keys are key paths (str)"))?;
+                let value = to_toml(&k, &v)?;
+                case::apply_value(&mut tree, &k, value).map_err(fail)?;
+            }
+        }
+        let has_seed = tree.get("seed").is_some();
+        let mut c = case::from_tree(tree).map_err(fail)?;
+        match seed {
+            Some(s) => c.seed = s,
+            None if has_seed => {}
+            None => {
+                return Err(CaseError::new_err(format!(
+                    "{source}: seed: the case gives none; pass seed=N (selm has no hidden seed)"
+                )))
+            }
+        }
+        let built = case::build(&c).map_err(fail)?;
+        let hash = c.hash().map_err(fail)?;
+        let sim = CoreSimulation::new(built.system)
+            .map_err(|e| CaseError::new_err(format!("{source}: {e}")))?;
+        Ok(Simulation {
+            sim: Mutex::new(sim),
+            case_steps: built.steps,
+            source,
+            seed: c.seed,
+            hash,
+        })
+    }
+
+    /// Advances `steps` steps with the GIL released (other Python threads run meanwhile).
+    /// Ctrl-C (KeyboardInterrupt) stops it at a step boundary; a run that goes unstable
+    /// raises RunStopped with the diagnosis, at the last valid step.
+    fn run(&self, py: Python<'_>, steps: u64) -> PyResult<()> {
+        let mut done = 0u64;
+        while done < steps {
+            // chunks of about 50 ms between looks at Python's signals
+            let chunk = py.detach(|| -> PyResult<Result<u64, SimError>> {
+                let mut sim = self.sim()?;
+                let t0 = Instant::now();
+                let mut n = 0;
+                while done + n < steps {
+                    if let Err(e) = sim.step() {
+                        return Ok(Err(e));
+                    }
+                    n += 1;
+                    if t0.elapsed() > Duration::from_millis(50) {
+                        break;
+                    }
+                }
+                Ok(Ok(n))
+            })?;
+            done += chunk.map_err(stopped)?;
+            py.check_signals()?;
+        }
+        Ok(())
+    }
+
+    /// Positions wrapped into the current frame's cell [nm], (N, 3) (a copy). Setting them
+    /// (between steps) places the particles there, starts their unwrapped trajectories
+    /// anew and evaluates the forces.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(array(py, self.sim()?.positions()))
+    }
+
+    #[setter]
+    fn set_positions(&self, value: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let x = vec3s("positions", &value)?;
+        self.sim()?.set_positions(&x).map_err(|e| match e {
+            SimError::Param { .. } => PyValueError::new_err(e.to_string()),
+            e => stopped(e),
+        })
+    }
+
+    /// Unwrapped positions [nm], (N, 3) (a copy).
+    #[getter]
+    fn unwrapped_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let u: Vec<Vec3> = self.sim()?.unwrapped_positions().collect();
+        Ok(array(py, &u))
+    }
+
+    /// Forces at the current positions [amu nm ns^-2], (N, 3) (a copy).
+    #[getter]
+    fn forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(array(py, self.sim()?.forces()))
+    }
+
+    /// Steps taken.
+    #[getter]
+    fn step(&self) -> PyResult<u64> {
+        Ok(self.sim()?.step_count())
+    }
+
+    /// Simulated time [ns].
+    #[getter]
+    fn time(&self) -> PyResult<f64> {
+        Ok(self.sim()?.time())
+    }
+
+    /// The time step [ns].
+    #[getter]
+    fn dt(&self) -> PyResult<f64> {
+        Ok(self.sim()?.params().dt)
+    }
+
+    /// integrator.steps of the case (what `selm run` runs).
+    #[getter]
+    fn case_steps(&self) -> u64 {
+        self.case_steps
+    }
+
+    /// The seed the simulation draws with.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The case's identity (as summary.json's case_hash).
+    #[getter]
+    fn case_hash(&self) -> String {
+        self.hash.clone()
+    }
+
+    /// The case file read.
+    #[getter]
+    fn source(&self) -> String {
+        self.source.clone()
+    }
+
+    /// The observables now: step, time, strain, frame_strain, shear_rate, remaps,
+    /// potential_energy, energy_per_particle_kT, bonds, mean_bond_length_sq,
+    /// max_bond_ratio, msd, broken_tuples, fluid_kinetic_energy (floats and ints) and
+    /// extension_moments (3x3).
+    fn observables<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = self.sim()?.observables();
+        let d = PyDict::new(py);
+        d.set_item("step", o.step)?;
+        d.set_item("time", o.time)?;
+        d.set_item("strain", o.strain)?;
+        d.set_item("frame_strain", o.frame_strain)?;
+        d.set_item("shear_rate", o.shear_rate)?;
+        d.set_item("remaps", o.remaps)?;
+        d.set_item("potential_energy", o.potential_energy)?;
+        d.set_item("energy_per_particle_kT", o.energy_per_particle_kt)?;
+        d.set_item("bonds", o.bonds.count)?;
+        d.set_item("mean_bond_length_sq", o.bonds.mean_length_sq)?;
+        d.set_item("max_bond_ratio", o.bonds.max_ratio)?;
+        d.set_item("msd", o.msd)?;
+        d.set_item("broken_tuples", o.broken)?;
+        d.set_item("fluid_kinetic_energy", o.fluid_kinetic_energy)?;
+        d.set_item("extension_moments", matrix(py, &o.extension))?;
+        Ok(d)
+    }
+
+    /// The microstructure stress now [amu nm^-1 ns^-2] (paper eq. 8.6, the virial with
+    /// Lees-Edwards images): {term name: 3x3, ..., "total": 3x3}.
+    fn stress<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.sim()?.stress().map_err(stopped)?;
+        let d = PyDict::new(py);
+        for (name, m) in &s.parts {
+            d.set_item(name, matrix(py, m))?;
+        }
+        d.set_item("total", matrix(py, &s.total))?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        let sim = self.sim()?;
+        let g = sim.params().grid;
+        Ok(format!(
+            "selm.Simulation({}: {} particles, mesh {}x{}x{}, step {}, seed {})",
+            self.source,
+            sim.positions().len(),
+            g.n[0],
+            g.n[1],
+            g.n[2],
+            sim.step_count(),
+            self.seed
+        ))
+    }
+}
+
+#[pymodule]
+fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Mobility>()?;
+    m.add_class::<Simulation>()?;
+    m.add("CaseError", m.py().get_type::<CaseError>())?;
+    m.add("RunStopped", m.py().get_type::<RunStopped>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "KERNELS",
+        KernelKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>(),
+    )?;
+    Ok(())
+}

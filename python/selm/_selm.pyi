@@ -1,0 +1,98 @@
+"""Type stubs of the compiled module selm._selm (crates/selm-py)."""
+
+from os import PathLike
+from typing import Any, Mapping, Optional, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+KERNELS: list[str]
+
+Array = npt.NDArray[np.float64]
+
+class CaseError(ValueError):
+    """A case that cannot be run: names the key path, the value and the fix."""
+
+class RunStopped(RuntimeError):
+    """A run stopped by its physics (a FENE bond past r0, a runaway step): the diagnosis."""
+
+class Mobility:
+    """The mobility H of the method on a periodic mesh, as operators on positions.
+
+    Positions and forces are (N, 3) float64 arrays [nm], [amu nm ns^-2]; results are new
+    (N, 3) arrays. The same numbers as ``selm mobility``.
+    """
+
+    def __init__(
+        self,
+        cells: Tuple[int, int, int],
+        dx: float,
+        viscosity: float,
+        kernel: str = "peskin4",
+        strain: float = 0.0,
+    ) -> None: ...
+    def mdot(self, positions: npt.ArrayLike, forces: npt.ArrayLike) -> Array:
+        """H F: the velocity of each particle under the forces [nm/ns]."""
+    def sqrt_mdot_w(self, positions: npt.ArrayLike, seed: int, step: int) -> Array:
+        """A Gaussian sample of covariance H, keyed by (seed, step)."""
+    def div_m(self, positions: npt.ArrayLike) -> Array:
+        """div_X H by central differences (6N applications of H)."""
+    def matrix(self, positions: npt.ArrayLike) -> Array:
+        """The dense (3N, 3N) matrix H (row 3i+a: particle i, component a)."""
+    def hydrodynamic_radius(self) -> float:
+        """The kernel's hydrodynamic radius [nm]."""
+    @property
+    def frame_strain(self) -> float: ...
+    @property
+    def kernel(self) -> str: ...
+    @property
+    def cells(self) -> Tuple[int, int, int]: ...
+    @property
+    def dx(self) -> float: ...
+    @property
+    def viscosity(self) -> float: ...
+
+class Simulation:
+    """A simulation of a case, built by the same code as ``selm run``."""
+
+    @staticmethod
+    def from_case(
+        path: Union[str, PathLike[str]],
+        overrides: Optional[Mapping[str, Any]] = None,
+        *,
+        seed: Optional[int],
+    ) -> "Simulation":
+        """Reads, overrides ({"key.path": value}), validates and builds a TOML case.
+
+        ``seed`` is required: an int, or None for the case file's own seed.
+        """
+    def run(self, steps: int) -> None:
+        """Advances ``steps`` steps with the GIL released; Ctrl-C stops at a step boundary."""
+    @property
+    def positions(self) -> Array:
+        """Wrapped positions (N, 3) [nm], a copy; settable between steps."""
+    @positions.setter
+    def positions(self, value: npt.ArrayLike) -> None: ...
+    @property
+    def unwrapped_positions(self) -> Array: ...
+    @property
+    def forces(self) -> Array: ...
+    @property
+    def step(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def case_steps(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def case_hash(self) -> str: ...
+    @property
+    def source(self) -> str: ...
+    def observables(self) -> dict[str, Any]:
+        """step, time, strain, frame_strain, shear_rate, remaps, energies, bonds, msd, ..."""
+    def stress(self) -> dict[str, Array]:
+        """The stress per term and "total", each 3x3 [amu nm^-1 ns^-2]."""

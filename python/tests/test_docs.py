@@ -1,0 +1,21 @@
+"""Every Python example of docs/python.md runs (from the repository root, as written)."""
+
+import os
+import re
+
+import pytest
+
+from conftest import REPO
+
+DOC = (REPO / "docs" / "python.md").read_text()
+EXAMPLES = re.findall(r"```python\n(.*?)```", DOC, flags=re.S)
+
+
+def test_the_doc_has_examples():
+    assert len(EXAMPLES) >= 3
+
+
+@pytest.mark.parametrize("index", range(len(EXAMPLES)))
+def test_example_runs(index, monkeypatch):
+    monkeypatch.chdir(REPO)
+    exec(compile(EXAMPLES[index], f"docs/python.md example {index}", "exec"), {})

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# The correctness suite (the README's test command): the Rust tests, then the Python
+# package's, installed (pip install .) into a virtual environment of its own under
+# target/ with numpy and pytest. Needs only the Rust toolchain and Python 3.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo test --release
+venv="${SELM_TEST_VENV:-target/py-venv}"
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check ".[test]"
+SELM_BIN="$(pwd)/target/release/selm" "$venv/bin/python" -m pytest -q python/tests
