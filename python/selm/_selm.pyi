@@ -1,7 +1,7 @@
 """Type stubs of the compiled module selm._selm (crates/selm-py)."""
 
 from os import PathLike
-from typing import Any, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Mapping, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -67,6 +67,9 @@ class Simulation:
 
         ``seed`` is required: an int, or None for the case file's own seed.
         """
+    def add_force(self, f: Callable[[Array], Any], name: str = "python") -> None:
+        """Adds f(positions) -> forces, or -> (forces, energy), called whenever the scheme
+        evaluates forces (once a step for Euler-Maruyama); not in stress()."""
     def run(self, steps: int) -> None:
         """Advances ``steps`` steps with the GIL released; Ctrl-C stops at a step boundary."""
     @property

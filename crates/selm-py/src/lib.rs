@@ -10,9 +10,10 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use selm_cli::case;
+use selm_core::forces::{Force, ForceError};
 use selm_core::hydro::mobility::MobilityOperator;
-use selm_core::{KernelKind, SimError, Simulation as CoreSimulation, Vec3};
-use std::sync::{Mutex, MutexGuard};
+use selm_core::{Cell, KernelKind, SimError, Simulation as CoreSimulation, Vec3};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 pyo3::create_exception!(
@@ -264,6 +265,88 @@ fn stopped(e: SimError) -> PyErr {
     RunStopped::new_err(e.to_string())
 }
 
+/// A force written in Python: `f(positions) -> forces` or `-> (forces, energy)`, called
+/// with the wrapped (N, 3) positions each time the scheme evaluates forces (once a step
+/// for Euler-Maruyama, twice for the midpoint scheme). The exception it raises is kept and
+/// raised again by `run`.
+struct PythonForce {
+    name: String,
+    callable: Py<PyAny>,
+    raised: Arc<Mutex<Option<PyErr>>>,
+}
+
+impl PythonForce {
+    fn call(&self, py: Python<'_>, positions: &[Vec3], forces: &mut [Vec3]) -> PyResult<f64> {
+        let r = self.callable.bind(py).call1((array(py, positions),))?;
+        let (f, energy) = match r.cast::<PyTuple>() {
+            Ok(t) if t.len() == 2 => (t.get_item(0)?, t.get_item(1)?.extract::<f64>()?),
+            Ok(t) => {
+                return Err(PyValueError::new_err(format!(
+                    "force \"{}\": returned a tuple of {}; return forces, or (forces, energy)",
+                    self.name,
+                    t.len()
+                )))
+            }
+            Err(_) => (r, 0.0),
+        };
+        let f: PyReadonlyArray2<'_, f64> = f.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "force \"{}\": returned {}; return an (N, 3) float64 array of forces",
+                self.name,
+                f.repr().map_or("?".into(), |r| r.to_string())
+            ))
+        })?;
+        let f = vec3s(&format!("force \"{}\"", self.name), &f)?;
+        if f.len() != forces.len() {
+            return Err(PyValueError::new_err(format!(
+                "force \"{}\": {} rows for {} particles",
+                self.name,
+                f.len(),
+                forces.len()
+            )));
+        }
+        for (a, b) in forces.iter_mut().zip(&f) {
+            for k in 0..3 {
+                a[k] += b[k];
+            }
+        }
+        Ok(energy)
+    }
+}
+
+impl Force for PythonForce {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn accumulate(
+        &self,
+        positions: &[Vec3],
+        _cell: &Cell,
+        forces: &mut [Vec3],
+    ) -> Result<f64, ForceError> {
+        Python::attach(|py| self.call(py, positions, forces)).map_err(|e| {
+            let message = e.to_string();
+            if let Ok(mut slot) = self.raised.lock() {
+                *slot = Some(e);
+            }
+            ForceError::External {
+                term: self.name.clone(),
+                message,
+            }
+        })
+    }
+}
+
+/// Clears [`STEPPING`] when a chunk of steps ends, also by an early return.
+struct Stepping;
+
+impl Drop for Stepping {
+    fn drop(&mut self) {
+        STEPPING.with(|s| s.set(false));
+    }
+}
+
 /// A simulation of a case: the same validated system `selm run` builds, stepped from
 /// Python. Make one with `Simulation.from_case`.
 #[pyclass(module = "selm", name = "Simulation")]
@@ -274,14 +357,67 @@ struct Simulation {
     source: String,
     seed: u64,
     hash: String,
+    /// The exception a Python force raised last, per Python force.
+    raised: Mutex<Vec<Arc<Mutex<Option<PyErr>>>>>,
 }
 
 impl Simulation {
+    /// A SimError as the exception to raise: a Python force's own exception where one
+    /// raised it, RunStopped otherwise.
+    fn error(&self, e: SimError) -> PyErr {
+        if let SimError::Force {
+            source: ForceError::External { .. },
+            ..
+        } = &e
+        {
+            if let Ok(slots) = self.raised.lock() {
+                for slot in slots.iter() {
+                    if let Some(err) = slot.lock().ok().and_then(|mut s| s.take()) {
+                        return err;
+                    }
+                }
+            }
+        }
+        stopped(e)
+    }
+
+    /// The simulation, waited for without the GIL (only where the GIL is released).
     fn sim(&self) -> PyResult<MutexGuard<'_, CoreSimulation>> {
         self.sim
             .lock()
             .map_err(|_| PyRuntimeError::new_err("the simulation is unusable after a panic"))
     }
+
+    /// The simulation, from code that holds the GIL: while another thread steps it, waits
+    /// with the GIL released (so that the stepping thread's Python forces can run); from
+    /// inside a force of its own, an error instead of a deadlock.
+    fn held(&self, py: Python<'_>) -> PyResult<MutexGuard<'_, CoreSimulation>> {
+        loop {
+            match self.sim.try_lock() {
+                Ok(g) => return Ok(g),
+                Err(std::sync::TryLockError::Poisoned(_)) => {
+                    return Err(PyRuntimeError::new_err(
+                        "the simulation is unusable after a panic",
+                    ))
+                }
+                Err(std::sync::TryLockError::WouldBlock) => {
+                    if STEPPING.with(|s| s.get()) {
+                        return Err(PyRuntimeError::new_err(
+                            "the simulation is stepping: a force written in Python gets the \
+                             positions as its argument and cannot use the simulation it \
+                             belongs to",
+                        ));
+                    }
+                    py.detach(|| std::thread::sleep(Duration::from_micros(200)));
+                }
+            }
+        }
+    }
+}
+
+thread_local! {
+    /// Whether this thread is stepping a simulation (its Python forces run on it).
+    static STEPPING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 #[pymethods]
@@ -332,7 +468,37 @@ impl Simulation {
             source,
             seed: c.seed,
             hash,
+            raised: Mutex::new(Vec::new()),
         })
+    }
+
+    /// Adds a force written in Python: `f(positions)` gets the wrapped (N, 3) positions
+    /// [nm] and returns the (N, 3) forces [amu nm ns^-2], or (forces, energy [amu nm^2
+    /// ns^-2]). It is called whenever the scheme evaluates forces (now, and once a step for
+    /// Euler-Maruyama); it has no virial, so it stays out of `stress()`.
+    #[pyo3(signature = (f, name = "python"))]
+    fn add_force(&self, py: Python<'_>, f: Py<PyAny>, name: &str) -> PyResult<()> {
+        if !f.bind(py).is_callable() {
+            return Err(PyValueError::new_err(format!(
+                "add_force: {} is not callable; give f(positions) -> forces",
+                f.bind(py).repr().map_or("?".into(), |r| r.to_string())
+            )));
+        }
+        let raised = Arc::new(Mutex::new(None));
+        let term = PythonForce {
+            name: name.to_string(),
+            callable: f,
+            raised: raised.clone(),
+        };
+        self.raised
+            .lock()
+            .map_err(|_| PyRuntimeError::new_err("unusable after a panic"))?
+            .push(raised);
+        let mut sim = self.held(py)?;
+        STEPPING.with(|s| s.set(true));
+        let _stepping = Stepping;
+        let r = sim.add_term(Box::new(term));
+        r.map_err(|e| self.error(e))
     }
 
     /// Advances `steps` steps with the GIL released (other Python threads run meanwhile).
@@ -344,6 +510,8 @@ impl Simulation {
             // chunks of about 50 ms between looks at Python's signals
             let chunk = py.detach(|| -> PyResult<Result<u64, SimError>> {
                 let mut sim = self.sim()?;
+                STEPPING.with(|s| s.set(true));
+                let _stepping = Stepping;
                 let t0 = Instant::now();
                 let mut n = 0;
                 while done + n < steps {
@@ -357,7 +525,7 @@ impl Simulation {
                 }
                 Ok(Ok(n))
             })?;
-            done += chunk.map_err(stopped)?;
+            done += chunk.map_err(|e| self.error(e))?;
             py.check_signals()?;
         }
         Ok(())
@@ -368,47 +536,50 @@ impl Simulation {
     /// anew and evaluates the forces.
     #[getter]
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(array(py, self.sim()?.positions()))
+        Ok(array(py, self.held(py)?.positions()))
     }
 
     #[setter]
-    fn set_positions(&self, value: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+    fn set_positions(&self, py: Python<'_>, value: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
         let x = vec3s("positions", &value)?;
-        self.sim()?.set_positions(&x).map_err(|e| match e {
+        let mut sim = self.held(py)?;
+        STEPPING.with(|s| s.set(true));
+        let _stepping = Stepping;
+        sim.set_positions(&x).map_err(|e| match e {
             SimError::Param { .. } => PyValueError::new_err(e.to_string()),
-            e => stopped(e),
+            e => self.error(e),
         })
     }
 
     /// Unwrapped positions [nm], (N, 3) (a copy).
     #[getter]
     fn unwrapped_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let u: Vec<Vec3> = self.sim()?.unwrapped_positions().collect();
+        let u: Vec<Vec3> = self.held(py)?.unwrapped_positions().collect();
         Ok(array(py, &u))
     }
 
     /// Forces at the current positions [amu nm ns^-2], (N, 3) (a copy).
     #[getter]
     fn forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(array(py, self.sim()?.forces()))
+        Ok(array(py, self.held(py)?.forces()))
     }
 
     /// Steps taken.
     #[getter]
-    fn step(&self) -> PyResult<u64> {
-        Ok(self.sim()?.step_count())
+    fn step(&self, py: Python<'_>) -> PyResult<u64> {
+        Ok(self.held(py)?.step_count())
     }
 
     /// Simulated time [ns].
     #[getter]
-    fn time(&self) -> PyResult<f64> {
-        Ok(self.sim()?.time())
+    fn time(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.held(py)?.time())
     }
 
     /// The time step [ns].
     #[getter]
-    fn dt(&self) -> PyResult<f64> {
-        Ok(self.sim()?.params().dt)
+    fn dt(&self, py: Python<'_>) -> PyResult<f64> {
+        Ok(self.held(py)?.params().dt)
     }
 
     /// integrator.steps of the case (what `selm run` runs).
@@ -440,7 +611,7 @@ impl Simulation {
     /// max_bond_ratio, msd, broken_tuples, fluid_kinetic_energy (floats and ints) and
     /// extension_moments (3x3).
     fn observables<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = self.sim()?.observables();
+        let o = self.held(py)?.observables();
         let d = PyDict::new(py);
         d.set_item("step", o.step)?;
         d.set_item("time", o.time)?;
@@ -463,7 +634,7 @@ impl Simulation {
     /// The microstructure stress now [amu nm^-1 ns^-2] (paper eq. 8.6, the virial with
     /// Lees-Edwards images): {term name: 3x3, ..., "total": 3x3}.
     fn stress<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.sim()?.stress().map_err(stopped)?;
+        let s = self.held(py)?.stress().map_err(stopped)?;
         let d = PyDict::new(py);
         for (name, m) in &s.parts {
             d.set_item(name, matrix(py, m))?;
@@ -472,8 +643,8 @@ impl Simulation {
         Ok(d)
     }
 
-    fn __repr__(&self) -> PyResult<String> {
-        let sim = self.sim()?;
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        let sim = self.held(py)?;
         let g = sim.params().grid;
         Ok(format!(
             "selm.Simulation({}: {} particles, mesh {}x{}x{}, step {}, seed {})",

@@ -43,6 +43,10 @@ pub enum ForceError {
         length: f64,
         r0: f64,
     },
+    /// A term supplied from outside the library (a front end's own force: a Python
+    /// callable) that could not give its forces.
+    #[error("the force term \"{term}\" failed: {message}")]
+    External { term: String, message: String },
 }
 
 /// A tuple that left its term because it broke.

@@ -549,6 +549,18 @@ impl Simulation {
         self.compute_forces()
     }
 
+    /// Adds a force term between steps (a front end's own force), and evaluates the forces
+    /// with it; refused (and not added) if it fails at the current positions.
+    pub fn add_term(&mut self, term: Box<dyn Force>) -> Result<(), SimError> {
+        self.terms.push(term);
+        if let Err(e) = self.compute_forces() {
+            self.terms.pop();
+            self.compute_forces()?;
+            return Err(e);
+        }
+        Ok(())
+    }
+
     /// Places the particles at `positions` between steps (wrapped into the current frame's
     /// cell), as a new start of their unwrapped trajectories (the msd counts from here), and
     /// evaluates the forces there. Refused (nothing changed) for a wrong count or a
