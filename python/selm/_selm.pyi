@@ -99,3 +99,15 @@ class Simulation:
         """step, time, strain, frame_strain, shear_rate, remaps, energies, bonds, msd, ..."""
     def stress(self) -> dict[str, Array]:
         """The stress per term and "total", each 3x3 [amu nm^-1 ns^-2]."""
+
+def blocking(series: npt.ArrayLike) -> Tuple[float, float]: ...
+def steady_shear(sigma13: npt.ArrayLike, n1: npt.ArrayLike, rate: float) -> dict[str, Any]: ...
+def oscillatory_moduli(
+    t: npt.ArrayLike,
+    sigma13: npt.ArrayLike,
+    gamma0: float,
+    omega: float,
+    start: float = 0.0,
+    t_min: float = 0.0,
+) -> dict[str, Any]: ...
+def replica_mean(replicas: npt.ArrayLike) -> Tuple[Array, Array]: ...
