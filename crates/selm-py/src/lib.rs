@@ -754,16 +754,19 @@ fn oscillatory_moduli<'py>(
     Ok(d)
 }
 
+/// Pointwise means and their errors.
+type MeanAndError<'py> = (
+    Bound<'py, numpy::PyArray1<f64>>,
+    Bound<'py, numpy::PyArray1<f64>>,
+);
+
 /// replica_mean(replicas) -> (mean, se): pointwise over the rows of an (R, T) array of
 /// independent replicas' series (se = spread / sqrt(R)).
 #[pyfunction]
 fn replica_mean<'py>(
     py: Python<'py>,
     replicas: PyReadonlyArray2<'py, f64>,
-) -> PyResult<(
-    Bound<'py, numpy::PyArray1<f64>>,
-    Bound<'py, numpy::PyArray1<f64>>,
-)> {
+) -> PyResult<MeanAndError<'py>> {
     let rows: Vec<Vec<f64>> = replicas
         .as_array()
         .outer_iter()
