@@ -31,6 +31,7 @@ class Mobility:
         viscosity: float,
         kernel: str = "peskin4",
         strain: float = 0.0,
+        threads: Optional[int] = None,
     ) -> None: ...
     def mdot(self, positions: npt.ArrayLike, forces: npt.ArrayLike) -> Array:
         """H F: the velocity of each particle under the forces [nm/ns]."""
@@ -62,10 +63,12 @@ class Simulation:
         overrides: Optional[Mapping[str, Any]] = None,
         *,
         seed: Optional[int],
+        threads: Optional[int] = None,
     ) -> "Simulation":
         """Reads, overrides ({"key.path": value}), validates and builds a TOML case.
 
-        ``seed`` is required: an int, or None for the case file's own seed.
+        ``seed`` is required: an int, or None for the case file's own seed. ``threads``:
+        the simulation's own pool (all cores by default); the numbers do not depend on it.
         """
     def add_force(self, f: Callable[[Array], Any], name: str = "python") -> None:
         """Adds f(positions) -> forces, or -> (forces, energy), called whenever the scheme

@@ -47,6 +47,16 @@ def test_the_same_case_and_seed_give_the_cli_numbers(tmp_path, case, overrides):
     assert sim.case_hash == read_json(out / "summary.json")["case_hash"]
 
 
+def test_the_thread_count_changes_nothing():
+    a = selm.Simulation.from_case(DIMERS, seed=9, threads=1)
+    b = selm.Simulation.from_case(DIMERS, seed=9, threads=2)
+    a.run(30)
+    b.run(30)
+    assert np.array_equal(a.positions, b.positions)
+    with pytest.raises(ValueError, match="threads: 0"):
+        selm.Simulation.from_case(DIMERS, seed=9, threads=0)
+
+
 def test_arrays_in_and_out():
     sim = selm.Simulation.from_case(DIMERS, {"integrator.steps": 10}, seed=3)
     x = sim.positions

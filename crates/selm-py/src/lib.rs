@@ -13,6 +13,7 @@ use selm_cli::case;
 use selm_core::forces::{Force, ForceError};
 use selm_core::hydro::mobility::MobilityOperator;
 use selm_core::{Cell, KernelKind, SimError, Simulation as CoreSimulation, Vec3};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -73,6 +74,20 @@ fn kernel_named(name: &str) -> PyResult<KernelKind> {
     })
 }
 
+/// The threads a simulation or an operator works on (all cores by default); the numbers
+/// do not depend on their count.
+fn thread_pool(threads: Option<usize>) -> PyResult<rayon::ThreadPool> {
+    if threads == Some(0) {
+        return Err(PyValueError::new_err(
+            "threads: 0; give at least 1 (or None for all cores)",
+        ));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(format!("threads: the thread pool cannot start: {e}")))
+}
+
 /// The mobility H of the method on a periodic mesh, as operators on particle positions.
 ///
 /// Mobility(cells, dx, viscosity, kernel="peskin4", strain=0.0): `cells` nodes per axis
@@ -83,9 +98,19 @@ fn kernel_named(name: &str) -> PyResult<KernelKind> {
 #[pyclass(module = "selm", name = "Mobility")]
 struct Mobility {
     op: Mutex<MobilityOperator>,
+    pool: rayon::ThreadPool,
 }
 
 impl Mobility {
+    /// Runs `f` on the operator with the GIL released, on a worker of the operator's pool.
+    fn with_op<T: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut MobilityOperator) -> T + Send,
+    ) -> PyResult<T> {
+        py.detach(|| self.pool.install(|| self.op().map(|mut op| f(&mut op))))
+    }
+
     fn op(&self) -> PyResult<MutexGuard<'_, MobilityOperator>> {
         self.op
             .lock()
@@ -96,14 +121,16 @@ impl Mobility {
 #[pymethods]
 impl Mobility {
     #[new]
-    #[pyo3(signature = (cells, dx, viscosity, kernel = "peskin4", strain = 0.0))]
+    #[pyo3(signature = (cells, dx, viscosity, kernel = "peskin4", strain = 0.0, threads = None))]
     fn new(
         cells: (usize, usize, usize),
         dx: f64,
         viscosity: f64,
         kernel: &str,
         strain: f64,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
+        let pool = thread_pool(threads)?;
         let op = MobilityOperator::new(
             kernel_named(kernel)?,
             [cells.0, cells.1, cells.2],
@@ -112,7 +139,10 @@ impl Mobility {
             strain,
         )
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(Mobility { op: Mutex::new(op) })
+        Ok(Mobility {
+            op: Mutex::new(op),
+            pool,
+        })
     }
 
     /// H F: the velocity [nm/ns] of each particle under `forces` [amu nm ns^-2].
@@ -132,7 +162,7 @@ impl Mobility {
             )));
         }
         let mut v = vec![[0.0; 3]; x.len()];
-        py.detach(|| self.op().map(|mut op| op.mdot(&x, &f, &mut v)))?;
+        self.with_op(py, |op| op.mdot(&x, &f, &mut v))?;
         Ok(array(py, &v))
     }
 
@@ -147,10 +177,7 @@ impl Mobility {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = vec3s("positions", &positions)?;
         let mut v = vec![[0.0; 3]; x.len()];
-        py.detach(|| {
-            self.op()
-                .map(|mut op| op.sqrt_mdot_w(&x, seed, step, &mut v))
-        })?;
+        self.with_op(py, |op| op.sqrt_mdot_w(&x, seed, step, &mut v))?;
         Ok(array(py, &v))
     }
 
@@ -163,7 +190,7 @@ impl Mobility {
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = vec3s("positions", &positions)?;
         let mut v = vec![[0.0; 3]; x.len()];
-        py.detach(|| self.op().map(|mut op| op.div_m(&x, &mut v)))?;
+        self.with_op(py, |op| op.div_m(&x, &mut v))?;
         Ok(array(py, &v))
     }
 
@@ -174,7 +201,7 @@ impl Mobility {
         positions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let x = vec3s("positions", &positions)?;
-        let h = py.detach(|| self.op().map(|mut op| op.matrix(&x)))?;
+        let h = self.with_op(py, |op| op.matrix(&x))?;
         let n = h.len();
         let flat: Vec<f64> = h.into_iter().flatten().collect();
         Ok(numpy::PyArray1::from_vec(py, flat)
@@ -338,12 +365,20 @@ impl Force for PythonForce {
     }
 }
 
-/// Clears [`STEPPING`] when a chunk of steps ends, also by an early return.
-struct Stepping;
+/// Marks a simulation busy (stepping or evaluating forces, where its Python forces run)
+/// until dropped, also on an early return.
+struct Stepping<'a>(&'a AtomicBool);
 
-impl Drop for Stepping {
+impl<'a> Stepping<'a> {
+    fn mark(flag: &'a AtomicBool) -> Self {
+        flag.store(true, Ordering::SeqCst);
+        Stepping(flag)
+    }
+}
+
+impl Drop for Stepping<'_> {
     fn drop(&mut self) {
-        STEPPING.with(|s| s.set(false));
+        self.0.store(false, Ordering::SeqCst);
     }
 }
 
@@ -359,6 +394,11 @@ struct Simulation {
     hash: String,
     /// The exception a Python force raised last, per Python force.
     raised: Mutex<Vec<Arc<Mutex<Option<PyErr>>>>>,
+    /// Set while the simulation steps or evaluates forces.
+    stepping: AtomicBool,
+    /// The threads it steps on: the step runs on a worker of this pool, as `selm run`'s
+    /// does (parallel regions entered from outside a pool each pay a hand-over).
+    pool: rayon::ThreadPool,
 }
 
 impl Simulation {
@@ -381,6 +421,25 @@ impl Simulation {
         stopped(e)
     }
 
+    /// Up to `left` steps, for at most about 50 ms (then the caller looks at Python's
+    /// signals): the steps taken, or the error that stopped them. Without the GIL.
+    fn steps(&self, left: u64) -> PyResult<Result<u64, SimError>> {
+        let mut sim = self.sim()?;
+        let _stepping = Stepping::mark(&self.stepping);
+        let t0 = Instant::now();
+        let mut n = 0;
+        while n < left {
+            if let Err(e) = sim.step() {
+                return Ok(Err(e));
+            }
+            n += 1;
+            if t0.elapsed() > Duration::from_millis(50) {
+                break;
+            }
+        }
+        Ok(Ok(n))
+    }
+
     /// The simulation, waited for without the GIL (only where the GIL is released).
     fn sim(&self) -> PyResult<MutexGuard<'_, CoreSimulation>> {
         self.sim
@@ -401,11 +460,11 @@ impl Simulation {
                     ))
                 }
                 Err(std::sync::TryLockError::WouldBlock) => {
-                    if STEPPING.with(|s| s.get()) {
+                    if self.stepping.load(Ordering::SeqCst) {
                         return Err(PyRuntimeError::new_err(
-                            "the simulation is stepping: a force written in Python gets the \
-                             positions as its argument and cannot use the simulation it \
-                             belongs to",
+                            "the simulation is stepping (in sim.run, or this is one of its \
+                             own forces: a force written in Python gets the positions as its \
+                             argument and cannot use the simulation it belongs to)",
                         ));
                     }
                     py.detach(|| std::thread::sleep(Duration::from_micros(200)));
@@ -415,11 +474,6 @@ impl Simulation {
     }
 }
 
-thread_local! {
-    /// Whether this thread is stepping a simulation (its Python forces run on it).
-    static STEPPING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
 #[pymethods]
 impl Simulation {
     /// Simulation.from_case(path, overrides=None, *, seed): reads a TOML case, puts the
@@ -427,12 +481,14 @@ impl Simulation {
     /// it. `seed` is required: an int, or None for the seed the case file gives (a case
     /// without one is refused: no hidden seed).
     #[staticmethod]
-    #[pyo3(signature = (path, overrides = None, *, seed))]
+    #[pyo3(signature = (path, overrides = None, *, seed, threads = None))]
     fn from_case(
         path: std::path::PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
         seed: Option<u64>,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
+        let pool = thread_pool(threads)?;
         let source = path.display().to_string();
         let text = std::fs::read_to_string(&path)
             .map_err(|e| CaseError::new_err(format!("cannot read case file {source}: {e}")))?;
@@ -469,6 +525,8 @@ impl Simulation {
             seed: c.seed,
             hash,
             raised: Mutex::new(Vec::new()),
+            stepping: AtomicBool::new(false),
+            pool,
         })
     }
 
@@ -495,8 +553,7 @@ impl Simulation {
             .map_err(|_| PyRuntimeError::new_err("unusable after a panic"))?
             .push(raised);
         let mut sim = self.held(py)?;
-        STEPPING.with(|s| s.set(true));
-        let _stepping = Stepping;
+        let _stepping = Stepping::mark(&self.stepping);
         let r = sim.add_term(Box::new(term));
         r.map_err(|e| self.error(e))
     }
@@ -509,21 +566,7 @@ impl Simulation {
         while done < steps {
             // chunks of about 50 ms between looks at Python's signals
             let chunk = py.detach(|| -> PyResult<Result<u64, SimError>> {
-                let mut sim = self.sim()?;
-                STEPPING.with(|s| s.set(true));
-                let _stepping = Stepping;
-                let t0 = Instant::now();
-                let mut n = 0;
-                while done + n < steps {
-                    if let Err(e) = sim.step() {
-                        return Ok(Err(e));
-                    }
-                    n += 1;
-                    if t0.elapsed() > Duration::from_millis(50) {
-                        break;
-                    }
-                }
-                Ok(Ok(n))
+                self.pool.install(|| self.steps(steps - done))
             })?;
             done += chunk.map_err(|e| self.error(e))?;
             py.check_signals()?;
@@ -543,8 +586,7 @@ impl Simulation {
     fn set_positions(&self, py: Python<'_>, value: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
         let x = vec3s("positions", &value)?;
         let mut sim = self.held(py)?;
-        STEPPING.with(|s| s.set(true));
-        let _stepping = Stepping;
+        let _stepping = Stepping::mark(&self.stepping);
         sim.set_positions(&x).map_err(|e| match e {
             SimError::Param { .. } => PyValueError::new_err(e.to_string()),
             e => self.error(e),
