@@ -31,31 +31,6 @@ def read_json(path):
         return json.load(f)
 
 
-# a FENE dimer pulled apart by opposite external forces: stops within a few steps
-PULLED_DIMER = """
-version = 1
-seed = 1
-[mesh]
-cells = [8, 8, 8]
-spacing = 10.0
-[fluid]
-fluctuations = false
-[integrator]
-dt = 1.0
-steps = 1000
-[bonds.fene]
-type = "fene"
-stiffness = 1.0e4
-max_extension = 30.0
-[[particles]]
-builder = "explicit"
-positions = [[20.0, 20.0, 20.0], [30.0, 20.0, 20.0]]
-bonds = [[0, 1]]
-bond = "fene"
-[[external_force]]
-particles = [0]
-force = [-2.0e9, 0.0, 0.0]
-[[external_force]]
-particles = [1]
-force = [2.0e9, 0.0, 0.0]
-"""
+# a FENE dimer pulled apart by opposite external forces (stops within a few steps): the case
+# the Rust tests use too, with a seed
+PULLED_DIMER = "seed = 1\n" + (REPO / "crates" / "selm-cli" / "tests" / "cases" / "pulled-dimer.toml").read_text()

@@ -142,35 +142,7 @@ fn results_do_not_depend_on_the_thread_count() {
     );
 }
 
-const PULLED_DIMER: &str = r#"
-version = 1
-[mesh]
-cells = [8, 8, 8]
-spacing = 10.0
-[fluid]
-fluctuations = false
-[integrator]
-dt = 1.0
-steps = 1000
-[bonds.fene]
-type = "fene"
-stiffness = 1.0e4
-max_extension = 30.0
-[[particles]]
-builder = "explicit"
-positions = [[20.0, 20.0, 20.0], [30.0, 20.0, 20.0]]
-bonds = [[0, 1]]
-bond = "fene"
-[[external_force]]
-particles = [0]
-force = [-2.0e9, 0.0, 0.0]
-[[external_force]]
-particles = [1]
-force = [2.0e9, 0.0, 0.0]
-[output]
-thermo_every = 1
-trajectory_every = 1
-"#;
+const PULLED_DIMER: &str = include_str!("cases/pulled-dimer.toml");
 
 /// Writes `body` as a case in a fresh directory and runs it; returns the output and its dir.
 fn run_case(name: &str, body: &str) -> (Output, PathBuf) {
