@@ -73,8 +73,25 @@ class Simulation:
     def add_force(self, f: Callable[[Array], Any], name: str = "python") -> None:
         """Adds f(positions) -> forces, or -> (forces, energy), called whenever the scheme
         evaluates forces (once a step for Euler-Maruyama); not in stress()."""
-    def run(self, steps: int) -> None:
-        """Advances ``steps`` steps with the GIL released; Ctrl-C stops at a step boundary."""
+    @staticmethod
+    def resume(
+        path: Union[str, PathLike[str]],
+        out: Union[str, PathLike[str]],
+        overrides: Optional[Mapping[str, Any]] = None,
+        *,
+        seed: Optional[int],
+        threads: Optional[int] = None,
+    ) -> "Simulation":
+        """The simulation that wrote ``out``, continued from its checkpoint (same case,
+        overrides and seed); its outputs are cut back to the checkpoint and appended to."""
+    def run(self, steps: int, out: Optional[Union[str, PathLike[str]]] = None) -> None:
+        """Advances ``steps`` steps with the GIL released; with ``out``, writes the case's
+        outputs there (selm run's bytes) and a checkpoint at the end; Ctrl-C stops at a
+        step boundary, with a checkpoint."""
+    def checkpoint(self) -> None:
+        """Writes the checkpoint of the outputs now."""
+    @property
+    def out(self) -> Optional[PathLike[str]]: ...
     @property
     def positions(self) -> Array:
         """Wrapped positions (N, 3) [nm], a copy; settable between steps."""

@@ -1,4 +1,4 @@
-"""Every Python example of docs/python.md runs (from the repository root, as written)."""
+"""Every Python example of docs/python.md runs (as written, with examples/ at hand)."""
 
 import os
 import re
@@ -16,6 +16,8 @@ def test_the_doc_has_examples():
 
 
 @pytest.mark.parametrize("index", range(len(EXAMPLES)))
-def test_example_runs(index, monkeypatch):
-    monkeypatch.chdir(REPO)
+def test_example_runs(index, monkeypatch, tmp_path):
+    # from a scratch directory holding a link to examples/, so outputs land there
+    (tmp_path / "examples").symlink_to(REPO / "examples")
+    monkeypatch.chdir(tmp_path)
     exec(compile(EXAMPLES[index], f"docs/python.md example {index}", "exec"), {})

@@ -47,6 +47,49 @@ def test_the_same_case_and_seed_give_the_cli_numbers(tmp_path, case, overrides):
     assert sim.case_hash == read_json(out / "summary.json")["case_hash"]
 
 
+SHEAR = REPO / "examples" / "dimers-steady-shear.toml"
+SHEAR_SET = {"integrator.steps": 60, "output.stress_every": 5, "output.thermo_every": 3,
+             "output.trajectory_every": 10, "checkpoint.every": 20}
+
+
+def record_files(out):
+    return sorted(p.name for p in out.iterdir()
+                  if p.is_file() and p.name not in ("summary.json", "checkpoint.selm"))
+
+
+def test_outputs_and_resume_are_the_cli_bytes(tmp_path):
+    """run(steps, out=DIR) writes the case's outputs as selm run does, byte for byte; a
+    simulation resumed from a checkpoint part-way continues them to the same bytes."""
+    sets = [a for k, v in SHEAR_SET.items() for a in ("--set", f"{k}={v}")]
+    cli = tmp_path / "cli"
+    selm_cmd("run", SHEAR, "--seed", 5, "--out", cli, *sets)
+    whole = tmp_path / "whole"
+    sim = selm.Simulation.from_case(SHEAR, SHEAR_SET, seed=5)
+    sim.run(60, out=whole)
+    assert sim.out == whole
+    names = record_files(whole)
+    assert {"thermo.csv", "trajectory.xyz", "stress.csv"} <= set(names), names
+    assert names == [n for n in record_files(cli) if n in names]
+    for n in names:
+        assert (whole / n).read_bytes() == (cli / n).read_bytes(), n
+    assert np.array_equal(checkpoint_positions(whole), checkpoint_positions(cli))
+    # in two parts: 25 steps (a checkpoint at 20 and at the end of run), then resumed
+    part = tmp_path / "part"
+    a = selm.Simulation.from_case(SHEAR, SHEAR_SET, seed=5)
+    a.run(25, out=part)
+    a.run(5)                     # more steps go to the same outputs
+    del a
+    b = selm.Simulation.resume(SHEAR, part, SHEAR_SET, seed=5)
+    assert b.step == 30
+    b.run(30)
+    for n in names:
+        assert (part / n).read_bytes() == (cli / n).read_bytes(), n
+    with pytest.raises(ValueError, match="one simulation writes one directory"):
+        b.run(1, out=tmp_path / "elsewhere")
+    with pytest.raises(selm.CaseError, match="another case"):
+        selm.Simulation.resume(SHEAR, part, SHEAR_SET, seed=6)
+
+
 def test_the_thread_count_changes_nothing():
     a = selm.Simulation.from_case(DIMERS, seed=9, threads=1)
     b = selm.Simulation.from_case(DIMERS, seed=9, threads=2)
@@ -105,16 +148,18 @@ def test_the_gil_is_released_while_it_steps():
     assert during > 10000, during
 
 
-def test_ctrl_c_stops_at_a_step_boundary(tmp_path):
+def test_ctrl_c_stops_at_a_step_boundary_with_a_checkpoint(tmp_path):
     script = textwrap.dedent(f"""
         import selm, sys
         sim = selm.Simulation.from_case({str(DIMERS)!r}, seed=3)
         print("ready", flush=True)
         try:
-            sim.run(10**9)
+            sim.run(10**9, out="out")
         except KeyboardInterrupt:
             n = sim.step
             print("interrupted at step", n, flush=True)
+            again = selm.Simulation.resume({str(DIMERS)!r}, "out", seed=3)
+            print("resumed at", again.step, flush=True)
             sim.run(3)
             print("continued to", sim.step, flush=True)
     """)
@@ -127,6 +172,8 @@ def test_ctrl_c_stops_at_a_step_boundary(tmp_path):
     assert p.returncode == 0, out
     n = int(out.split("interrupted at step")[1].split()[0])
     assert n > 0
+    # the outputs were checkpointed at the interrupted step: a resume starts there
+    assert f"resumed at {n}" in out
     assert f"continued to {n + 3}" in out
 
 

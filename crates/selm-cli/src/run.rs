@@ -385,6 +385,107 @@ impl StressUse {
     }
 }
 
+/// Writes `out/checkpoint.selm`: the state, the writers' offsets and snapshot lists, the
+/// analysis samples.
+fn save_checkpoint(
+    out: &Path,
+    hash: &str,
+    sim: &Simulation,
+    writers: &mut [Box<dyn Writer>],
+    uses: &StressUse,
+) -> Result<()> {
+    let mut offsets = std::collections::BTreeMap::new();
+    let mut snapshots = std::collections::BTreeMap::new();
+    for w in writers.iter_mut() {
+        if let Some((name, len)) = w.offset()? {
+            offsets.insert(name, len);
+        }
+        if let Some((name, list)) = w.snapshots() {
+            snapshots.insert(name, list);
+        }
+    }
+    Checkpoint {
+        case_hash: hash.to_string(),
+        state: sim.state(),
+        offsets,
+        snapshots: Some(snapshots),
+        analysis: uses.analysis.as_ref().map(|a| a.samples()),
+    }
+    .write(out)
+}
+
+/// The outputs of a run for a front end that steps the simulation itself (the Python
+/// package): the case's writers (the same files, bytes and checkpoints as `selm run`),
+/// recorded after each step, with a checkpoint every `checkpoint.every` steps and when
+/// asked. No summary.json and no `[analysis]`: those are `selm run`'s.
+pub struct Recorder {
+    out: std::path::PathBuf,
+    hash: String,
+    steps: u64,
+    checkpoint_every: u64,
+    writers: Vec<Box<dyn Writer>>,
+    uses: StressUse,
+}
+
+impl Recorder {
+    /// Opens the outputs in `out` for `sim`: new files with the records of the current step,
+    /// or, from `resume` (the checkpoint `sim` was restored from), the files cut back to it.
+    /// `steps`: the case's integrator.steps (records are due at the last step too).
+    pub fn open(
+        out: &Path,
+        hash: String,
+        steps: u64,
+        checkpoint_every: u64,
+        every: &case::Intervals,
+        sim: &mut Simulation,
+        resume: Option<&Checkpoint>,
+    ) -> Result<Recorder> {
+        output::prepare_dir(out)?;
+        let resume = resume.map(|c| Resume {
+            offsets: c.offsets.clone(),
+            listed: c.snapshots.is_some(),
+            snapshots: c.snapshots.clone().unwrap_or_default(),
+            step: c.state.step,
+        });
+        let writers = output::writers(out, every, sim, resume.as_ref())?;
+        let mut r = Recorder {
+            out: out.to_path_buf(),
+            hash,
+            steps,
+            checkpoint_every,
+            writers,
+            uses: StressUse {
+                every: every.stress,
+                analysis: None,
+                series: None,
+            },
+        };
+        if resume.is_none() {
+            write_records(sim, &mut r.writers, &mut r.uses, steps)?;
+        }
+        Ok(r)
+    }
+
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// After a step: the records due, and the checkpoint when due.
+    pub fn record(&mut self, sim: &mut Simulation) -> Result<()> {
+        write_records(sim, &mut self.writers, &mut self.uses, self.steps)?;
+        let s = sim.step_count();
+        if self.checkpoint_every > 0 && s.is_multiple_of(self.checkpoint_every) {
+            self.checkpoint(sim)?;
+        }
+        Ok(())
+    }
+
+    /// Writes the checkpoint now (the outputs are flushed record by record).
+    pub fn checkpoint(&mut self, sim: &Simulation) -> Result<()> {
+        save_checkpoint(&self.out, &self.hash, sim, &mut self.writers, &self.uses)
+    }
+}
+
 /// One record step: the due writers get what they need, computed once.
 fn write_records(
     sim: &mut Simulation,
@@ -531,27 +632,9 @@ pub fn run_built(
             failure = Some(Stop::from_record(e));
         }
     }
-    let save =
-        |sim: &Simulation, writers: &mut [Box<dyn Writer>], uses: &StressUse| -> Result<()> {
-            let mut offsets = std::collections::BTreeMap::new();
-            let mut snapshots = std::collections::BTreeMap::new();
-            for w in writers.iter_mut() {
-                if let Some((name, len)) = w.offset()? {
-                    offsets.insert(name, len);
-                }
-                if let Some((name, list)) = w.snapshots() {
-                    snapshots.insert(name, list);
-                }
-            }
-            Checkpoint {
-                case_hash: hash.clone(),
-                state: sim.state(),
-                offsets,
-                snapshots: Some(snapshots),
-                analysis: uses.analysis.as_ref().map(|a| a.samples()),
-            }
-            .write(out)
-        };
+    let save = |sim: &Simulation, writers: &mut [Box<dyn Writer>], uses: &StressUse| {
+        save_checkpoint(out, &hash, sim, writers, uses)
+    };
     let last = match control.stop_after {
         Some(k) => steps.min(first.saturating_add(k)),
         None => steps,

@@ -10,6 +10,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use selm_cli::case;
+use selm_cli::checkpoint::Checkpoint;
+use selm_cli::run::Recorder;
 use selm_core::forces::{Force, ForceError};
 use selm_core::hydro::mobility::MobilityOperator;
 use selm_core::{Cell, KernelKind, SimError, Simulation as CoreSimulation, Vec3};
@@ -288,6 +290,21 @@ fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     Err(bad())
 }
 
+/// An output that cannot be written (a full disk, a directory that cannot be made).
+fn output_error(e: anyhow::Error) -> PyErr {
+    pyo3::exceptions::PyOSError::new_err(format!("{e:#}"))
+}
+
+fn poisoned() -> PyErr {
+    PyRuntimeError::new_err("the simulation is unusable after a panic")
+}
+
+/// Why a chunk of steps ended early.
+enum Halt {
+    Sim(SimError),
+    Output(anyhow::Error),
+}
+
 fn stopped(e: SimError) -> PyErr {
     RunStopped::new_err(e.to_string())
 }
@@ -399,6 +416,11 @@ struct Simulation {
     /// The threads it steps on: the step runs on a worker of this pool, as `selm run`'s
     /// does (parallel regions entered from outside a pool each pay a hand-over).
     pool: rayon::ThreadPool,
+    /// The case's [output] intervals and checkpoint.every, for `run(..., out=DIR)`.
+    intervals: case::Intervals,
+    checkpoint_every: u64,
+    /// The outputs, once `run` was given a directory (or the simulation was resumed).
+    recorder: Mutex<Option<Recorder>>,
 }
 
 impl Simulation {
@@ -421,16 +443,104 @@ impl Simulation {
         stopped(e)
     }
 
+    /// The case's writers in `dir` (new files, with the records of the current step), once;
+    /// a later run may name the same directory again, not another.
+    fn open_outputs(&self, py: Python<'_>, dir: &std::path::Path) -> PyResult<()> {
+        let mut sim = self.held(py)?;
+        let mut rec = self.recorder.lock().map_err(|_| poisoned())?;
+        match rec.as_ref() {
+            Some(r) if r.out() == dir => Ok(()),
+            Some(r) => Err(PyValueError::new_err(format!(
+                "out: {} while this simulation writes to {}; one simulation writes one directory",
+                dir.display(),
+                r.out().display()
+            ))),
+            None => {
+                let _busy = Stepping::mark(&self.stepping);
+                let r = Recorder::open(
+                    dir,
+                    self.hash.clone(),
+                    self.case_steps,
+                    self.checkpoint_every,
+                    &self.intervals,
+                    &mut sim,
+                    None,
+                )
+                .map_err(output_error)?;
+                *rec = Some(r);
+                Ok(())
+            }
+        }
+    }
+
+    /// Reads, overrides, validates and builds a case (from_case, resume).
+    fn build(
+        path: std::path::PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+        seed: Option<u64>,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let pool = thread_pool(threads)?;
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| CaseError::new_err(format!("cannot read case file {source}: {e}")))?;
+        let fail = |e: case::CaseError| CaseError::new_err(format!("{source}: {e}"));
+        let mut tree = case::parse_tree(&text, &[]).map_err(fail)?;
+        if let Some(o) = overrides {
+            for (k, v) in o.iter() {
+                let k: String = k
+                    .extract()
+                    .map_err(|_| CaseError::new_err("overrides: the keys are key paths (str)"))?;
+                let value = to_toml(&k, &v)?;
+                case::apply_value(&mut tree, &k, value).map_err(fail)?;
+            }
+        }
+        let has_seed = tree.get("seed").is_some();
+        let mut c = case::from_tree(tree).map_err(fail)?;
+        match seed {
+            Some(s) => c.seed = s,
+            None if has_seed => {}
+            None => {
+                return Err(CaseError::new_err(format!(
+                    "{source}: seed: the case gives none; pass seed=N (selm has no hidden seed)"
+                )))
+            }
+        }
+        let built = case::build(&c).map_err(fail)?;
+        let hash = c.hash().map_err(fail)?;
+        let sim = CoreSimulation::new(built.system)
+            .map_err(|e| CaseError::new_err(format!("{source}: {e}")))?;
+        Ok(Simulation {
+            sim: Mutex::new(sim),
+            case_steps: built.steps,
+            source,
+            seed: c.seed,
+            hash,
+            raised: Mutex::new(Vec::new()),
+            stepping: AtomicBool::new(false),
+            pool,
+            intervals: built.output,
+            checkpoint_every: built.checkpoint_every,
+            recorder: Mutex::new(None),
+        })
+    }
+
     /// Up to `left` steps, for at most about 50 ms (then the caller looks at Python's
     /// signals): the steps taken, or the error that stopped them. Without the GIL.
-    fn steps(&self, left: u64) -> PyResult<Result<u64, SimError>> {
+    fn steps(&self, left: u64) -> PyResult<Result<u64, Halt>> {
         let mut sim = self.sim()?;
+        let mut rec = self.recorder.lock().map_err(|_| poisoned())?;
         let _stepping = Stepping::mark(&self.stepping);
         let t0 = Instant::now();
         let mut n = 0;
         while n < left {
             if let Err(e) = sim.step() {
-                return Ok(Err(e));
+                return Ok(Err(Halt::Sim(e)));
+            }
+            if let Some(r) = rec.as_mut() {
+                if let Err(e) = r.record(&mut sim) {
+                    return Ok(Err(Halt::Output(e)));
+                }
             }
             n += 1;
             if t0.elapsed() > Duration::from_millis(50) {
@@ -488,46 +598,65 @@ impl Simulation {
         seed: Option<u64>,
         threads: Option<usize>,
     ) -> PyResult<Self> {
-        let pool = thread_pool(threads)?;
-        let source = path.display().to_string();
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| CaseError::new_err(format!("cannot read case file {source}: {e}")))?;
-        let fail = |e: case::CaseError| CaseError::new_err(format!("{source}: {e}"));
-        let mut tree = case::parse_tree(&text, &[]).map_err(fail)?;
-        if let Some(o) = overrides {
-            for (k, v) in o.iter() {
-                let k: String = k
-                    .extract()
-                    .map_err(|_| CaseError::new_err("overrides: the keys are key paths (str)"))?;
-                let value = to_toml(&k, &v)?;
-                case::apply_value(&mut tree, &k, value).map_err(fail)?;
-            }
+        Self::build(path, overrides, seed, threads)
+    }
+
+    /// Simulation.resume(path, out, overrides=None, *, seed, threads=None): the simulation
+    /// that wrote `out` (with run(..., out=out)) or `selm run --out out`, continued from its
+    /// checkpoint: the same case, overrides and seed are needed (the case hash is checked).
+    /// Its outputs are cut back to the checkpoint and appended to by run; the continuation
+    /// is bit-identical to the uninterrupted run.
+    #[staticmethod]
+    #[pyo3(signature = (path, out, overrides = None, *, seed, threads = None))]
+    fn resume(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        out: std::path::PathBuf,
+        overrides: Option<&Bound<'_, PyDict>>,
+        seed: Option<u64>,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
+        let s = Self::build(path, overrides, seed, threads)?;
+        let ck = Checkpoint::read(&out).map_err(|e| CaseError::new_err(format!("{e:#}")))?;
+        if ck.case_hash != s.hash {
+            return Err(CaseError::new_err(format!(
+                "{}: the checkpoint was written for another case (case hash {} here, {} in the \
+                 checkpoint): resume with the same case file, overrides and seed",
+                out.join("checkpoint.selm").display(),
+                s.hash,
+                ck.case_hash
+            )));
         }
-        let has_seed = tree.get("seed").is_some();
-        let mut c = case::from_tree(tree).map_err(fail)?;
-        match seed {
-            Some(s) => c.seed = s,
-            None if has_seed => {}
-            None => {
-                return Err(CaseError::new_err(format!(
-                    "{source}: seed: the case gives none; pass seed=N (selm has no hidden seed)"
-                )))
-            }
+        {
+            let mut sim = s.held(py)?;
+            let _busy = Stepping::mark(&s.stepping);
+            sim.restore(ck.state.clone())
+                .map_err(|e| CaseError::new_err(format!("{}: {e}", out.display())))?;
+            let r = Recorder::open(
+                &out,
+                s.hash.clone(),
+                s.case_steps,
+                s.checkpoint_every,
+                &s.intervals,
+                &mut sim,
+                Some(&ck),
+            )
+            .map_err(output_error)?;
+            *s.recorder.lock().map_err(|_| poisoned())? = Some(r);
         }
-        let built = case::build(&c).map_err(fail)?;
-        let hash = c.hash().map_err(fail)?;
-        let sim = CoreSimulation::new(built.system)
-            .map_err(|e| CaseError::new_err(format!("{source}: {e}")))?;
-        Ok(Simulation {
-            sim: Mutex::new(sim),
-            case_steps: built.steps,
-            source,
-            seed: c.seed,
-            hash,
-            raised: Mutex::new(Vec::new()),
-            stepping: AtomicBool::new(false),
-            pool,
-        })
+        Ok(s)
+    }
+
+    /// Writes the checkpoint of the outputs now (run does at its end and on Ctrl-C).
+    fn checkpoint(&self, py: Python<'_>) -> PyResult<()> {
+        let sim = self.held(py)?;
+        let mut rec = self.recorder.lock().map_err(|_| poisoned())?;
+        match rec.as_mut() {
+            Some(r) => r.checkpoint(&sim).map_err(output_error),
+            None => Err(PyValueError::new_err(
+                "checkpoint: no outputs yet; run(steps, out=DIR) first",
+            )),
+        }
     }
 
     /// Adds a force written in Python: `f(positions)` gets the wrapped (N, 3) positions
@@ -561,17 +690,48 @@ impl Simulation {
     /// Advances `steps` steps with the GIL released (other Python threads run meanwhile).
     /// Ctrl-C (KeyboardInterrupt) stops it at a step boundary; a run that goes unstable
     /// raises RunStopped with the diagnosis, at the last valid step.
-    fn run(&self, py: Python<'_>, steps: u64) -> PyResult<()> {
-        let mut done = 0u64;
-        while done < steps {
-            // chunks of about 50 ms between looks at Python's signals
-            let chunk = py.detach(|| -> PyResult<Result<u64, SimError>> {
-                self.pool.install(|| self.steps(steps - done))
-            })?;
-            done += chunk.map_err(|e| self.error(e))?;
-            py.check_signals()?;
+    #[pyo3(signature = (steps, out = None))]
+    fn run(&self, py: Python<'_>, steps: u64, out: Option<std::path::PathBuf>) -> PyResult<()> {
+        if let Some(dir) = out {
+            self.open_outputs(py, &dir)?;
         }
-        Ok(())
+        let mut done = 0u64;
+        let result = (|| -> PyResult<()> {
+            while done < steps {
+                // chunks of about 50 ms between looks at Python's signals
+                let chunk = py.detach(|| -> PyResult<Result<u64, Halt>> {
+                    self.pool.install(|| self.steps(steps - done))
+                })?;
+                done += chunk.map_err(|h| match h {
+                    Halt::Sim(e) => self.error(e),
+                    Halt::Output(e) => output_error(e),
+                })?;
+                py.check_signals()?;
+            }
+            Ok(())
+        })();
+        // the end of a run, or Ctrl-C, is a checkpoint (a state that failed is not)
+        let resumable = match &result {
+            Ok(()) => true,
+            Err(e) => e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py),
+        };
+        if resumable {
+            let sim = self.held(py)?;
+            if let Some(r) = self.recorder.lock().map_err(|_| poisoned())?.as_mut() {
+                let saved = r.checkpoint(&sim).map_err(output_error);
+                if result.is_ok() {
+                    saved?;
+                }
+            }
+        }
+        result
+    }
+
+    /// The directory `run` writes to (None before a run was given one).
+    #[getter]
+    fn out(&self) -> PyResult<Option<std::path::PathBuf>> {
+        let rec = self.recorder.lock().map_err(|_| poisoned())?;
+        Ok(rec.as_ref().map(|r| r.out().to_path_buf()))
     }
 
     /// Positions wrapped into the current frame's cell [nm], (N, 3) (a copy). Setting them

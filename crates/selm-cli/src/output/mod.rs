@@ -59,7 +59,7 @@ impl Record<'_> {
 }
 
 /// Something written during a run.
-pub trait Writer {
+pub trait Writer: Send {
     /// The files it writes (summary.json's list; patterns for snapshot series).
     fn files(&self) -> Vec<String>;
     /// Steps between records (0: off).
