@@ -1,5 +1,5 @@
 """Shared pieces of the Python tests: the repository, the selm command built by cargo
-(SELM_BIN, set by scripts/test.sh), scratch cases."""
+(SELM_BIN, set by scripts/python-tests.sh), scratch cases."""
 
 import json
 import os
@@ -14,7 +14,7 @@ REPO = pathlib.Path(__file__).resolve().parents[2]
 def selm_bin():
     path = os.environ.get("SELM_BIN", str(REPO / "target" / "release" / "selm"))
     if not os.path.exists(path):
-        pytest.fail(f"the selm command is not at {path}: run the tests with scripts/test.sh")
+        pytest.fail(f"the selm command is not at {path}: run `cargo test --release && scripts/python-tests.sh`")
     return path
 
 

@@ -441,12 +441,7 @@ impl Recorder {
         resume: Option<&Checkpoint>,
     ) -> Result<Recorder> {
         output::prepare_dir(out)?;
-        let resume = resume.map(|c| Resume {
-            offsets: c.offsets.clone(),
-            listed: c.snapshots.is_some(),
-            snapshots: c.snapshots.clone().unwrap_or_default(),
-            step: c.state.step,
-        });
+        let resume = resume.map(Resume::from_checkpoint);
         let writers = output::writers(out, every, sim, resume.as_ref())?;
         let mut r = Recorder {
             out: out.to_path_buf(),
@@ -584,12 +579,7 @@ pub fn run_built(
     } else {
         None
     };
-    let resume = resumed.as_ref().map(|c| Resume {
-        offsets: c.offsets.clone(),
-        listed: c.snapshots.is_some(),
-        snapshots: c.snapshots.clone().unwrap_or_default(),
-        step: c.state.step,
-    });
+    let resume = resumed.as_ref().map(Resume::from_checkpoint);
     let mut writers = output::writers(out, &every, &sim, resume.as_ref())?;
     let first = sim.step_count();
     let echo = serde_json::to_value(case)?;

@@ -94,6 +94,18 @@ pub struct Resume {
     pub listed: bool,
 }
 
+impl Resume {
+    /// Where the writers of a run continue from its checkpoint.
+    pub fn from_checkpoint(c: &crate::checkpoint::Checkpoint) -> Resume {
+        Resume {
+            offsets: c.offsets.clone(),
+            listed: c.snapshots.is_some(),
+            snapshots: c.snapshots.clone().unwrap_or_default(),
+            step: c.state.step,
+        }
+    }
+}
+
 /// The writers of a run with these intervals (the registry: one line per writer). `sim` is
 /// the bound simulation (stress columns come from its terms).
 pub fn writers(

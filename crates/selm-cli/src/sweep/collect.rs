@@ -53,7 +53,8 @@ pub fn checkpoint_step(dir: &Path, hash: &str) -> Option<u64> {
     (ck.case_hash == hash).then_some(ck.state.step)
 }
 
-fn read_json(path: &Path) -> Option<Value> {
+/// A JSON file (a run's summary.json, failed.json), if it reads.
+pub fn read_json(path: &Path) -> Option<Value> {
     serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
 }
 

@@ -237,9 +237,7 @@ impl Runner<'_> {
             Ok(done) if done.code == ExitCode::SUCCESS => Outcome::Done,
             Ok(_) => Outcome::Failed(format!(
                 "stopped: {} (see {})",
-                std::fs::read_to_string(run.dir.join("summary.json"))
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                collect::read_json(&run.dir.join("summary.json"))
                     .and_then(|v| v["error"].as_str().map(str::to_string))
                     .unwrap_or_else(|| "?".into()),
                 run.dir.join("summary.json").display()

@@ -150,14 +150,8 @@ impl Plan {
 
     /// The run indices from the most to the least expensive (ties in plan order).
     pub fn longest_first(&self) -> Vec<usize> {
-        let mut order: Vec<usize> = (0..self.runs.len()).collect();
-        order.sort_by(|&a, &b| {
-            self.runs[b]
-                .cost
-                .total_cmp(&self.runs[a].cost)
-                .then(a.cmp(&b))
-        });
-        order
+        let costs: Vec<f64> = self.runs.iter().map(|r| r.cost).collect();
+        longest_first(&costs)
     }
 
     /// Checks the output directory and records this plan in it (see [`record_plan`]).
@@ -176,8 +170,7 @@ pub fn shares(costs: &[f64], shards: usize, balance: Balance) -> Vec<usize> {
     match balance {
         Balance::RoundRobin => (0..costs.len()).map(|i| i % shards).collect(),
         Balance::Cost => {
-            let mut order: Vec<usize> = (0..costs.len()).collect();
-            order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+            let order = longest_first(costs);
             let mut load = vec![0.0f64; shards];
             let mut share = vec![0; costs.len()];
             for i in order {
@@ -190,6 +183,13 @@ pub fn shares(costs: &[f64], shards: usize, balance: Balance) -> Vec<usize> {
             share
         }
     }
+}
+
+/// Indices by cost, most expensive first, ties in index order.
+fn longest_first(costs: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    order
 }
 
 /// Refuses an output directory that holds a different sweep (none of its runs is a run of

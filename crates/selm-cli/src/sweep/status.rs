@@ -5,7 +5,6 @@
 use super::claim::{self, Holder};
 use super::collect::{self, State, Tally};
 use super::plan::Plan;
-use serde_json::Value;
 
 /// Seconds one unit of cost (a step of one mesh cell) took in the completed runs, from
 /// their summaries: total run time over total cost. None before a run completes.
@@ -15,10 +14,7 @@ fn seconds_per_cost(plan: &Plan, states: &[State]) -> Option<f64> {
         if !matches!(s, State::Done) {
             continue;
         }
-        let Some(v) = std::fs::read_to_string(r.dir.join("summary.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        else {
+        let Some(v) = collect::read_json(&r.dir.join("summary.json")) else {
             continue;
         };
         // a resumed run's wall time covers its last part only: per step is whole

@@ -18,15 +18,22 @@ use std::f64::consts::PI;
 
 /// Regime II on `grid` with `kernel` and viscosity `mu` (no temperature: no noise is drawn).
 pub fn quasi_steady(kernel: KernelKind, grid: Grid, mu: f64) -> Box<dyn Hydrodynamics> {
+    bind_quasi_steady(kernel, grid, mu).expect("the mesh's fields fit in memory")
+}
+
+/// [`quasi_steady`], with the error of a mesh that does not fit in memory.
+fn bind_quasi_steady(
+    kernel: KernelKind,
+    grid: Grid,
+    mu: f64,
+) -> Result<Box<dyn Hydrodynamics>, crate::SimError> {
     let fluid = FluidParams {
         viscosity: mu,
         density: 1.0,
         temperature: 0.0,
         fluctuations: false,
     };
-    Regime::QuasiSteady
-        .bind(kernel, grid, &fluid)
-        .expect("the mesh's fields fit in memory")
+    Regime::QuasiSteady.bind(kernel, grid, &fluid)
 }
 
 /// A parameter of [`MobilityOperator::new`] that cannot be used: its name, and why, with
@@ -119,18 +126,10 @@ impl MobilityOperator {
             frame.update(strain);
             frame_strain = frame.frame_strain(strain);
         }
-        let fluid = FluidParams {
-            viscosity,
-            density: 1.0,
-            temperature: 0.0,
-            fluctuations: false,
-        };
-        let hydro = Regime::QuasiSteady
-            .bind(kernel, grid, &fluid)
-            .map_err(|e| ParamError {
-                param: "cells",
-                message: format!("{cells:?}: {e}"),
-            })?;
+        let hydro = bind_quasi_steady(kernel, grid, viscosity).map_err(|e| ParamError {
+            param: "cells",
+            message: format!("{cells:?}: {e}"),
+        })?;
         Ok(MobilityOperator {
             hydro,
             kernel,

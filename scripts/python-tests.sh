@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The correctness suite (the README's test command): the Rust tests, then the Python
-# package's, installed (pip install .) into a virtual environment of its own under
-# target/ with numpy and pytest. Needs only the Rust toolchain and Python 3.
+# The Python half of the correctness suite (after `cargo test --release`, which builds the
+# selm command the tests compare against): the package installed (pip install .) into a
+# virtual environment of its own under target/ with numpy and pytest, then python/tests.
+# Needs only the Rust toolchain and Python 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --release
 venv="${SELM_TEST_VENV:-target/py-venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
