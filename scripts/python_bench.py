@@ -45,7 +45,7 @@ def cli_step(selm_bin, steps, seed, out):
 def python_step(steps, seed, overrides=None, force=None):
     sim = selm.Simulation.from_case(CASE, {**QUIET, **(overrides or {})}, seed=seed)
     if force is not None:
-        sim.add_force(force)
+        sim.forces.append(force)
     sim.run(5)  # warm: plans made, buffers touched
     t0 = time.perf_counter()
     sim.run(steps)

@@ -3,24 +3,83 @@
 Fluctuating hydrodynamics on a periodic FFT mesh coupled through immersed-boundary kernels
 to elastic microstructures, under Lees-Edwards shear (docs/python.md).
 
+- ``selm.Simulation(selm.Model(seed=..., mesh=selm.Mesh(...), integrator=selm.Integrator(...),
+  particles=[selm.RandomDimers(...)], bonds={...}, shear=selm.SteadyShear(...)))``: a
+  system built in code, validated by the core as a case file is (the same keys, checks and
+  key paths).
 - ``selm.Simulation.from_case(path, overrides={...}, seed=...)``: the system a TOML case
-  describes, built by the same code as ``selm run`` (same case and seed, same numbers),
-  stepped with ``sim.run(steps)``; its state as numpy arrays.
+  describes, built by the same code as ``selm run`` (same case and seed, same numbers).
+- ``sim.run(steps, out=DIR, writers=[selm.writers.Thermo(100), ...])`` steps with the GIL
+  released and writes ``selm run``'s files; ``sim.forces.append(f)`` adds a force written
+  in Python; the state as numpy arrays.
 - ``selm.Mobility(cells, dx, viscosity, kernel=..., strain=...)``: the mobility H of the
   method as operators (``mdot``, ``sqrt_mdot_w``, ``div_m``, ``matrix``), seedable.
 - ``selm.analysis``: blocking errors, eta_p and Psi_1, G' and G'', replica means of arrays.
-- ``selm.CaseError`` (a case that cannot run: key path, value, fix) and
+- ``selm.CaseError`` (a case or model that cannot run: key path, value, fix) and
   ``selm.RunStopped`` (the diagnosis of a run that stopped).
 """
 
-from . import analysis
+from . import analysis, writers
 from ._selm import (
     KERNELS,
     CaseError,
+    Forces,
     Mobility,
     RunStopped,
     Simulation,
     __version__,
 )
+from .model import (
+    BOLTZMANN,
+    WATER_DENSITY,
+    WATER_VISCOSITY,
+    Bending,
+    Cosine,
+    Explicit,
+    ExternalForce,
+    Fene,
+    Fluid,
+    GaussianWell,
+    Gel,
+    Guards,
+    Harmonic,
+    Integrator,
+    Mesh,
+    Model,
+    OscillatoryShear,
+    RandomDimers,
+    SteadyShear,
+    Vesicle,
+)
 
-__all__ = ["analysis", "KERNELS", "CaseError", "Mobility", "RunStopped", "Simulation", "__version__"]
+__all__ = [
+    "analysis",
+    "writers",
+    "KERNELS",
+    "BOLTZMANN",
+    "WATER_DENSITY",
+    "WATER_VISCOSITY",
+    "CaseError",
+    "RunStopped",
+    "Forces",
+    "Mobility",
+    "Simulation",
+    "Model",
+    "Mesh",
+    "Fluid",
+    "Integrator",
+    "Guards",
+    "SteadyShear",
+    "OscillatoryShear",
+    "Fene",
+    "Harmonic",
+    "GaussianWell",
+    "Bending",
+    "Cosine",
+    "RandomDimers",
+    "Explicit",
+    "Vesicle",
+    "Gel",
+    "ExternalForce",
+    "__version__",
+]

@@ -1,13 +1,18 @@
 """Type stubs of the compiled module selm._selm (crates/selm-py)."""
 
 from os import PathLike
-from typing import Any, Callable, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
+from .model import Model
+
 __version__: str
 KERNELS: list[str]
+BOLTZMANN: float
+WATER_VISCOSITY: float
+WATER_DENSITY: float
 
 Array = npt.NDArray[np.float64]
 
@@ -54,9 +59,29 @@ class Mobility:
     @property
     def viscosity(self) -> float: ...
 
-class Simulation:
-    """A simulation of a case, built by the same code as ``selm run``."""
+class Forces:
+    """The force terms of a simulation, by name, in evaluation order."""
 
+    def append(self, f: Callable[[Array], Any], name: str = "python", virial: bool = False) -> None:
+        """Adds f(positions) -> forces, or -> (forces, energy), or with virial=True ->
+        (forces, energy, virial 3x3: W = -sum_j f_j (x) x_j), called whenever the scheme
+        evaluates forces; with a virial the term is in stress() and stress.csv."""
+    @property
+    def names(self) -> list[str]: ...
+    @property
+    def total(self) -> Array:
+        """The total force (N, 3) at the current positions [amu nm ns^-2], a copy."""
+    def __array__(self, dtype: Any = None, copy: Optional[bool] = None) -> Array: ...
+    def __len__(self) -> int: ...
+    def __contains__(self, name: str) -> bool: ...
+
+class Simulation:
+    """A simulation of a selm.Model, or of a TOML case built by the same code as ``selm run``."""
+
+    def __init__(self, model: Model, *, threads: Optional[int] = None) -> None:
+        """The system a selm.Model describes, validated and built by the core (the checks
+        and key paths of a case file). ``threads``: the simulation's own pool (all cores by
+        default); the numbers do not depend on it."""
     @staticmethod
     def from_case(
         path: Union[str, PathLike[str]],
@@ -67,12 +92,8 @@ class Simulation:
     ) -> "Simulation":
         """Reads, overrides ({"key.path": value}), validates and builds a TOML case.
 
-        ``seed`` is required: an int, or None for the case file's own seed. ``threads``:
-        the simulation's own pool (all cores by default); the numbers do not depend on it.
+        ``seed`` is required: an int, or None for the case file's own seed.
         """
-    def add_force(self, f: Callable[[Array], Any], name: str = "python") -> None:
-        """Adds f(positions) -> forces, or -> (forces, energy), called whenever the scheme
-        evaluates forces (once a step for Euler-Maruyama); not in stress()."""
     @staticmethod
     def resume(
         path: Union[str, PathLike[str]],
@@ -82,14 +103,24 @@ class Simulation:
         seed: Optional[int],
         threads: Optional[int] = None,
     ) -> "Simulation":
-        """The simulation that wrote ``out``, continued from its checkpoint (same case,
-        overrides and seed); its outputs are cut back to the checkpoint and appended to."""
-    def run(self, steps: int, out: Optional[Union[str, PathLike[str]]] = None) -> None:
-        """Advances ``steps`` steps with the GIL released; with ``out``, writes the case's
-        outputs there (selm run's bytes) and a checkpoint at the end; Ctrl-C stops at a
-        step boundary, with a checkpoint."""
+        """from_case, then restore(out): the simulation that wrote ``out``, continued."""
+    def restore(self, out: Union[str, PathLike[str]], writers: Optional[Sequence[Any]] = None) -> None:
+        """Continues from the checkpoint in ``out`` (same case or model, overrides and seed;
+        the hash is checked), the outputs (the same writers) cut back to it."""
+    def run(
+        self,
+        steps: int,
+        out: Optional[Union[str, PathLike[str]]] = None,
+        writers: Optional[Sequence[Any]] = None,
+    ) -> None:
+        """Advances ``steps`` steps with the GIL released; with ``out``, writes the outputs
+        there (``writers`` from selm.writers, or the case's [output]) and a checkpoint at
+        the end; Ctrl-C stops at a step boundary, with a checkpoint."""
     def checkpoint(self) -> None:
         """Writes the checkpoint of the outputs now."""
+    @property
+    def forces(self) -> Forces:
+        """The force terms; ``.append(f)`` adds one written in Python, ``.total`` the sum."""
     @property
     def out(self) -> Optional[PathLike[str]]: ...
     @property
@@ -99,8 +130,8 @@ class Simulation:
     def positions(self, value: npt.ArrayLike) -> None: ...
     @property
     def unwrapped_positions(self) -> Array: ...
-    @property
-    def forces(self) -> Array: ...
+    def velocity_field(self) -> Array:
+        """The fluid velocity on the mesh, (N1, N2, N3, 3) [nm/ns], a copy."""
     @property
     def step(self) -> int: ...
     @property
@@ -108,7 +139,7 @@ class Simulation:
     @property
     def dt(self) -> float: ...
     @property
-    def case_steps(self) -> int: ...
+    def case_steps(self) -> Optional[int]: ...
     @property
     def seed(self) -> int: ...
     @property

@@ -56,7 +56,7 @@ def test_a_harmonic_trap_gives_its_boltzmann_distribution(tmp_path):
     mobility = 1.0 / (6 * np.pi * MU * 1.2546)
     k = 0.02 / (mobility * DT)
     sim = selm.Simulation.from_case(trap_case(tmp_path), seed=4)
-    sim.add_force(harmonic(k), name="trap")
+    sim.forces.append(harmonic(k), name="trap")
     sim.run(500)
     d2 = []
     for _ in range(2000):
@@ -83,17 +83,17 @@ def test_a_force_that_raises_stops_run_with_its_exception(tmp_path):
         return np.zeros_like(x)
 
     sim = selm.Simulation.from_case(trap_case(tmp_path), seed=4)
-    sim.add_force(fails_later)
+    sim.forces.append(fails_later)
     with pytest.raises(ZeroDivisionError, match="the user's force failed"):
         sim.run(100)
     assert 0 < sim.step < 100
     sim = selm.Simulation.from_case(trap_case(tmp_path), seed=4)
     with pytest.raises(ValueError, match=r'force "bad": returned'):
-        sim.add_force(lambda x: "nonsense", name="bad")
+        sim.forces.append(lambda x: "nonsense", name="bad")
     with pytest.raises(ValueError, match=r'force "short": 2 rows for 8 particles'):
-        sim.add_force(lambda x: np.zeros((2, 3)), name="short")
+        sim.forces.append(lambda x: np.zeros((2, 3)), name="short")
     with pytest.raises(ValueError, match="is not callable"):
-        sim.add_force(3)
+        sim.forces.append(3)
 
 
 def test_a_force_cannot_use_its_own_simulation(tmp_path):
@@ -106,6 +106,6 @@ def test_a_force_cannot_use_its_own_simulation(tmp_path):
         seen.append(1)
         return np.zeros_like(x)
 
-    sim.add_force(peeks)
+    sim.forces.append(peeks)
     with pytest.raises(RuntimeError, match="the simulation is stepping"):
         sim.run(3)

@@ -86,7 +86,7 @@ def test_outputs_and_resume_are_the_cli_bytes(tmp_path):
         assert (part / n).read_bytes() == (cli / n).read_bytes(), n
     with pytest.raises(ValueError, match="one simulation writes one directory"):
         b.run(1, out=tmp_path / "elsewhere")
-    with pytest.raises(selm.CaseError, match="another case"):
+    with pytest.raises(selm.CaseError, match="another system"):
         selm.Simulation.resume(SHEAR, part, SHEAR_SET, seed=6)
 
 
@@ -107,14 +107,15 @@ def test_arrays_in_and_out():
     # a copy: changing it changes nothing
     x[0, 0] += 1.0
     assert sim.positions[0, 0] != x[0, 0]
-    f0 = sim.forces
+    f0 = sim.forces.total
     # set between steps: wrapped into the cell, unwrapped from there, forces evaluated
     y = sim.positions
     y[0] += [0.5, -0.25, 0.125]
     sim.positions = y
     assert np.allclose(sim.positions, y, rtol=0, atol=1e-12)
     assert np.array_equal(sim.unwrapped_positions, y)
-    assert not np.array_equal(sim.forces, f0)
+    assert not np.array_equal(sim.forces.total, f0)
+    assert np.array_equal(np.asarray(sim.forces), sim.forces.total)
     sim.run(5)
     assert sim.step == 5 and sim.time == pytest.approx(5 * sim.dt)
     with pytest.raises(ValueError, match="positions: 3 particles is not allowed: this system has 100"):

@@ -292,37 +292,10 @@ pub struct Built {
     pub warnings: Vec<String>,
 }
 
-/// The `path` and `message` of a serde error, with the fix a reader needs.
+/// The `path` and `message` of a serde error, with the fix a reader needs (the core's
+/// wording, shared with the other front ends).
 fn schema_error(path: String, inner: String) -> CaseError {
-    let (path, inner) = selm_core::model::split_path(&path, &selm_core::model::clean(&inner));
-    let message = if let Some(rest) = inner.strip_prefix("unknown variant `") {
-        // a choice among names: say it as the other choices do
-        let (name, expected) = rest.split_once('`').unwrap_or((rest, ""));
-        let names: Vec<String> = expected
-            .split('`')
-            .skip(1)
-            .step_by(2)
-            .map(|n| format!("\"{n}\""))
-            .collect();
-        format!(
-            "\"{name}\" is not known; use {} (see docs/case-file.md)",
-            names.join(", ")
-        )
-    } else if inner.starts_with("unknown field") {
-        format!("{inner}; remove or rename the key (see docs/case-file.md)")
-    } else if inner.starts_with("missing field") {
-        format!("{inner}; add it (see docs/case-file.md)")
-    } else {
-        format!("{inner} (see docs/case-file.md)")
-    };
-    CaseError {
-        path: if path.is_empty() {
-            "(top level)".into()
-        } else {
-            bounded(&path, 200)
-        },
-        message: bounded(&message, 600),
-    }
+    selm_core::model::schema_error(&path, &inner).into()
 }
 
 /// Parses TOML text, applies `key.path=value` overrides, and reads the case.

@@ -12,8 +12,13 @@
 //! type or a protocol is one type with its trait impl and one registry line.
 
 mod groups;
+#[cfg(feature = "serde")]
+mod read;
 pub(crate) mod tagged;
 mod types;
+
+#[cfg(feature = "serde")]
+pub use read::schema_error;
 
 pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Vesicle};
 pub use tagged::{clean, split_path};

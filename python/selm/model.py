@@ -1,0 +1,298 @@
+"""A system described in code: the same tables a TOML case holds, as objects.
+
+``selm.Model(seed=..., mesh=..., integrator=..., particles=[...], ...)`` is handed to
+``selm.Simulation(model)``, which reads it into the core's system description (the Rust
+``selm_core::model::Model``) and validates and builds it there, as for a case file: the
+same keys, defaults and checks, errors naming the same key paths (``particles[0].count``).
+Nothing goes through TOML. Every class here is a frozen dataclass; its fields are the keys
+of the case-file table of the same name (docs/case-file.md), in the units of the case files
+(amu, nm, ns, K).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union
+
+from ._selm import BOLTZMANN, WATER_DENSITY, WATER_VISCOSITY
+
+__all__ = [
+    "BOLTZMANN",
+    "WATER_DENSITY",
+    "WATER_VISCOSITY",
+    "Mesh",
+    "Fluid",
+    "Integrator",
+    "Guards",
+    "SteadyShear",
+    "OscillatoryShear",
+    "Fene",
+    "Harmonic",
+    "GaussianWell",
+    "Bending",
+    "Cosine",
+    "RandomDimers",
+    "Explicit",
+    "Vesicle",
+    "Gel",
+    "ExternalForce",
+    "Model",
+]
+
+
+def _plain(v: Any) -> Any:
+    """numpy arrays and scalars, tuples and mappings as plain Python values."""
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    return v
+
+
+class _Table:
+    """A case-file table: its fields, those set (not None), as a dict."""
+
+    _tag: Tuple[str, str] = ("", "")
+
+    def _table(self) -> dict:
+        t = {f.name: _plain(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
+        t = {k: v for k, v in t.items() if v is not None}
+        key, name = self._tag
+        if key:
+            t[key] = name
+        return t
+
+
+@dataclass(frozen=True)
+class Mesh(_Table):
+    """``[mesh]``: nodes per axis (N1, N2, N3), spacing dx [nm], the kernel (``selm.KERNELS``)."""
+
+    cells: Sequence[int]
+    spacing: float
+    kernel: str = "peskin4"
+
+
+@dataclass(frozen=True)
+class Fluid(_Table):
+    """``[fluid]``: viscosity [amu nm^-1 ns^-1], density [amu nm^-3], temperature [K],
+    thermal fluctuations on or off, and what a net external force means ("error",
+    "backflow", "accelerate")."""
+
+    viscosity: float = WATER_VISCOSITY
+    density: float = WATER_DENSITY
+    temperature: float = 300.0
+    fluctuations: bool = True
+    net_force: str = "error"
+
+
+@dataclass(frozen=True)
+class Integrator(_Table):
+    """``[integrator]``: the time step dt [ns], the regime ("quasi_steady", Regime II;
+    "time_dependent", Regime I), the scheme ("euler_maruyama", "midpoint") and the thermal
+    drift ("none", "rfd"; None: the scheme's default). A model has no step count: a script
+    runs as many steps as it asks for."""
+
+    dt: float
+    regime: str = "quasi_steady"
+    scheme: str = "euler_maruyama"
+    drift: Optional[str] = None
+
+
+@dataclass(frozen=True)
+class Guards(_Table):
+    """``[guards]``: thresholds of the per-step checks (None: the kernel's defaults)."""
+
+    step_warn: Optional[float] = None
+    step_stop: Optional[float] = None
+    fene_warn: Optional[float] = None
+    energy_jump_warn: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class SteadyShear(_Table):
+    """``[shear] protocol = "steady"``: shear rate [1/ns] from ``start`` [ns] on; flow
+    along x1, gradient along x3."""
+
+    rate: float
+    start: float = 0.0
+    _tag = ("protocol", "steady")
+
+
+@dataclass(frozen=True)
+class OscillatoryShear(_Table):
+    """``[shear] protocol = "oscillatory"``: strain amplitude * sin(omega (t - start)),
+    omega [rad/ns], start [ns]."""
+
+    amplitude: float
+    omega: float
+    start: float = 0.0
+    _tag = ("protocol", "oscillatory")
+
+
+@dataclass(frozen=True)
+class Fene(_Table):
+    """A FENE bond type (eq. 8.8): stiffness K [amu ns^-2], maximum extension r0 [nm]."""
+
+    stiffness: float
+    max_extension: float
+    _tag = ("type", "fene")
+
+
+@dataclass(frozen=True)
+class Harmonic(_Table):
+    """A harmonic bond type (eq. 8.11): stiffness K [amu ns^-2], rest length [nm]."""
+
+    stiffness: float
+    rest_length: float = 0.0
+    _tag = ("type", "harmonic")
+
+
+@dataclass(frozen=True)
+class GaussianWell(_Table):
+    """The gel's breakable bond type (eq. 8.19): stiffness, rest length r0 [nm], width
+    sigma [nm]; it breaks past ``break_at`` widths."""
+
+    stiffness: float
+    rest_length: float
+    width: float
+    break_at: float = 3.0
+    _tag = ("type", "gaussian_well")
+
+
+@dataclass(frozen=True)
+class Bending(_Table):
+    """A bending angle type (eq. 8.12): stiffness K [amu nm^2 ns^-2]."""
+
+    stiffness: float
+    _tag = ("type", "bending")
+
+
+@dataclass(frozen=True)
+class Cosine(_Table):
+    """A cosine angle type (eq. 8.20): stiffness K [amu nm^2 ns^-2], theta0 [degrees]."""
+
+    stiffness: float
+    angle: float
+    _tag = ("type", "cosine")
+
+
+@dataclass(frozen=True)
+class RandomDimers(_Table):
+    """``count`` dimers of the bond type ``bond`` (a name in ``Model.bonds``), at
+    equilibrium lengths, random positions and orientations (drawn from the model's seed)."""
+
+    count: int
+    bond: str
+    _tag = ("builder", "random_dimers")
+
+
+@dataclass(frozen=True)
+class Explicit(_Table):
+    """Particles at given positions (an (N, 3) array [nm]), with bonded pairs (indices
+    within the group) of the bond type ``bond`` and triples (i, j, k; vertex j) of the
+    angle type ``angle``."""
+
+    positions: Any
+    bonds: Optional[Any] = None
+    bond: Optional[str] = None
+    triples: Optional[Any] = None
+    angle: Optional[str] = None
+    _tag = ("builder", "explicit")
+
+
+@dataclass(frozen=True)
+class Vesicle(_Table):
+    """A triangulated vesicle (sec. 8.3): ``level`` refinements of the icosahedron (0-5,
+    None: 2), diameter [nm], centre [nm] (None: the cell's), a harmonic ``bond`` type (the
+    edges' stiffness) and a bending ``angle`` type."""
+
+    diameter: float
+    bond: str
+    angle: str
+    level: Optional[int] = None
+    center: Optional[Sequence[float]] = None
+    _tag = ("builder", "vesicle")
+
+
+@dataclass(frozen=True)
+class Gel(_Table):
+    """Chains joined by breakable links (sec. 8.4): ``chains`` of ``points`` points, the
+    binding ``sites`` within a chain, the chains' harmonic ``bond`` and bending ``angle``
+    types, the links' gaussian-well ``link`` and cosine ``link_angle`` types."""
+
+    chains: int
+    bond: str
+    angle: str
+    link: str
+    link_angle: str
+    points: Optional[int] = None
+    sites: Optional[Sequence[int]] = None
+    min_distance: Optional[float] = None
+    _tag = ("builder", "gel")
+
+
+@dataclass(frozen=True)
+class ExternalForce(_Table):
+    """A constant force [amu nm ns^-2] on every particle of some groups (indices into
+    ``Model.particles``) or of a list of particles (global indices); on all without either."""
+
+    force: Sequence[float]
+    groups: Optional[Sequence[int]] = None
+    particles: Optional[Sequence[int]] = None
+
+
+Group = Union[RandomDimers, Explicit, Vesicle, Gel]
+BondType = Union[Fene, Harmonic, GaussianWell]
+AngleType = Union[Bending, Cosine]
+Shear = Union[SteadyShear, OscillatoryShear]
+
+
+@dataclass(frozen=True)
+class Model:
+    """A whole system: the seed (required: every random stream, the builders' and the
+    noise's, is drawn from it), the mesh, the integrator, the particle groups, and
+    optionally the fluid (water at 300 K), named bond and angle types, the shear protocol
+    (none), external forces and guards. ``selm.Simulation(model)`` builds it."""
+
+    seed: int
+    mesh: Mesh
+    integrator: Integrator
+    particles: Sequence[Group]
+    fluid: Fluid = field(default_factory=Fluid)
+    bonds: Mapping[str, BondType] = field(default_factory=dict)
+    angles: Mapping[str, AngleType] = field(default_factory=dict)
+    shear: Optional[Shear] = None
+    external_force: Sequence[ExternalForce] = ()
+    guards: Guards = field(default_factory=Guards)
+
+    def _tree(self) -> dict:
+        """The case file's system tables (what the Rust side reads)."""
+
+        def table(v: Any, what: str, types: tuple) -> dict:
+            if not isinstance(v, types):
+                names = ", ".join(f"selm.{t.__name__}" for t in types)
+                raise TypeError(f"{what}: {v!r} is not one of {names}")
+            return v._table()
+
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**64:
+            raise TypeError(f"seed: {self.seed!r}; give an int from 0 to 2^64 - 1 (selm has no hidden seed)")
+        t = {
+            "seed": self.seed,
+            "mesh": table(self.mesh, "mesh", (Mesh,)),
+            "fluid": table(self.fluid, "fluid", (Fluid,)),
+            "integrator": table(self.integrator, "integrator", (Integrator,)),
+            "guards": table(self.guards, "guards", (Guards,)),
+            "bonds": {n: table(b, f"bonds[{n!r}]", (Fene, Harmonic, GaussianWell)) for n, b in self.bonds.items()},
+            "angles": {n: table(a, f"angles[{n!r}]", (Bending, Cosine)) for n, a in self.angles.items()},
+            "particles": [
+                table(g, f"particles[{i}]", (RandomDimers, Explicit, Vesicle, Gel)) for i, g in enumerate(self.particles)
+            ],
+            "external_force": [
+                table(e, f"external_force[{i}]", (ExternalForce,)) for i, e in enumerate(self.external_force)
+            ],
+        }
+        if self.shear is not None:
+            t["shear"] = table(self.shear, "shear", (SteadyShear, OscillatoryShear))
+        return t

@@ -1,0 +1,369 @@
+"""The builder API: a selm.Model made in code is the system the same case file describes
+(the core reads and validates both), bit for bit; its errors name the case file's key paths;
+writers chosen in Python; checkpoints and restore of a model; forces written in Python with
+a virial; the mesh velocity."""
+
+import numpy as np
+import pytest
+
+import selm
+from selm import writers as w
+
+from conftest import PULLED_DIMER, REPO, selm_cmd
+
+STEADY = REPO / "examples" / "dimers-steady-shear.toml"
+STEADY_SET = {"mesh.cells": [24, 24, 24], "integrator.steps": 30}
+
+
+def steady_model(seed=7, cells=24):
+    """examples/dimers-steady-shear.toml, written as a model."""
+    return selm.Model(
+        seed=seed,
+        mesh=selm.Mesh(cells=(cells, cells, cells), spacing=11.25, kernel="peskin4"),
+        fluid=selm.Fluid(viscosity=6.0221e5, density=602.21, temperature=300.0),
+        integrator=selm.Integrator(dt=1.0),
+        bonds={"fene": selm.Fene(stiffness=8.9796e3, max_extension=200.0)},
+        particles=[selm.RandomDimers(count=50, bond="fene")],
+        shear=selm.SteadyShear(rate=2.0e-4),
+    )
+
+
+# a vesicle, a gel, an explicit group and an external force under oscillatory shear, with
+# guards: every builder, bond and angle type in one case
+MIXED_CASE = """
+version = 1
+seed = 11
+[mesh]
+cells = [30, 30, 30]
+spacing = 11.25
+kernel = "es4"
+[fluid]
+temperature = 310.0
+net_force = "backflow"
+[integrator]
+dt = 0.05
+steps = 10
+scheme = "midpoint"
+[bonds.membrane]
+type = "harmonic"
+stiffness = 2.2449e7
+[bonds.chain]
+type = "harmonic"
+stiffness = 2.9932e5
+rest_length = 30.0
+[bonds.link]
+type = "gaussian_well"
+stiffness = 2.9932e5
+rest_length = 30.0
+width = 5.0
+[bonds.fene]
+type = "fene"
+stiffness = 1.0e4
+max_extension = 40.0
+[angles.curvature]
+type = "bending"
+stiffness = 8.9796e7
+[angles.link_angle]
+type = "cosine"
+stiffness = 2.9932e8
+angle = 70.0
+[[particles]]
+builder = "vesicle"
+level = 1
+diameter = 60.0
+center = [100.0, 100.0, 100.0]
+bond = "membrane"
+angle = "curvature"
+[[particles]]
+builder = "gel"
+chains = 6
+points = 5
+sites = [1, 3]
+bond = "chain"
+angle = "curvature"
+link = "link"
+link_angle = "link_angle"
+min_distance = 15.0
+[[particles]]
+builder = "explicit"
+positions = [[250.0, 250.0, 250.0], [270.0, 250.0, 250.0], [270.0, 270.0, 250.0]]
+bonds = [[0, 1], [1, 2]]
+bond = "fene"
+triples = [[0, 1, 2]]
+angle = "link_angle"
+[[external_force]]
+groups = [2]
+force = [1.0e3, 0.0, -5.0e2]
+[shear]
+protocol = "oscillatory"
+amplitude = 0.2
+omega = 0.5
+[guards]
+step_warn = 0.3
+"""
+
+
+def mixed_model():
+    return selm.Model(
+        seed=11,
+        mesh=selm.Mesh(cells=[30, 30, 30], spacing=11.25, kernel="es4"),
+        fluid=selm.Fluid(temperature=310.0, net_force="backflow"),
+        integrator=selm.Integrator(dt=0.05, scheme="midpoint"),
+        bonds={
+            "membrane": selm.Harmonic(stiffness=2.2449e7),
+            "chain": selm.Harmonic(stiffness=2.9932e5, rest_length=30.0),
+            "link": selm.GaussianWell(stiffness=2.9932e5, rest_length=30.0, width=5.0),
+            "fene": selm.Fene(stiffness=1.0e4, max_extension=40.0),
+        },
+        angles={
+            "curvature": selm.Bending(stiffness=8.9796e7),
+            "link_angle": selm.Cosine(stiffness=2.9932e8, angle=70.0),
+        },
+        particles=[
+            selm.Vesicle(level=1, diameter=60.0, center=np.array([100.0, 100.0, 100.0]), bond="membrane", angle="curvature"),
+            selm.Gel(chains=6, points=5, sites=[1, 3], bond="chain", angle="curvature", link="link",
+                     link_angle="link_angle", min_distance=15.0),
+            selm.Explicit(positions=np.array([[250.0, 250.0, 250.0], [270.0, 250.0, 250.0], [270.0, 270.0, 250.0]]),
+                          bonds=np.array([[0, 1], [1, 2]]), bond="fene", triples=[(0, 1, 2)], angle="link_angle"),
+        ],
+        external_force=[selm.ExternalForce(groups=[2], force=(1.0e3, 0.0, -5.0e2))],
+        shear=selm.OscillatoryShear(amplitude=0.2, omega=0.5),
+        guards=selm.Guards(step_warn=0.3),
+    )
+
+
+def same_state(a, b):
+    assert np.array_equal(a.positions, b.positions)
+    assert np.array_equal(a.unwrapped_positions, b.unwrapped_positions)
+    assert np.array_equal(a.forces.total, b.forces.total)
+    oa, ob = a.observables(), b.observables()
+    for k in oa:
+        assert np.array_equal(oa[k], ob[k]), k
+    sa, sb = a.stress(), b.stress()
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        assert np.array_equal(sa[k], sb[k]), k
+
+
+def test_a_model_is_the_case_it_mirrors(tmp_path):
+    # the example case with the two overrides, and the same system written in code
+    case = selm.Simulation.from_case(STEADY, STEADY_SET, seed=7)
+    model = selm.Simulation(steady_model(seed=7))
+    same_state(case, model)
+    case.run(30)
+    model.run(30)
+    same_state(case, model)
+    assert model.source == "selm.Model" and model.case_steps is None and model.seed == 7
+    # every builder, type and option: the same, bit for bit, after 10 midpoint steps
+    path = tmp_path / "mixed.toml"
+    path.write_text(MIXED_CASE)
+    case = selm.Simulation.from_case(path, seed=None)
+    model = selm.Simulation(mixed_model())
+    assert case.forces.names == model.forces.names
+    same_state(case, model)
+    case.run(10)
+    model.run(10)
+    same_state(case, model)
+    assert model.observables()["strain"] != 0.0
+
+
+def test_model_outputs_are_the_cli_bytes(tmp_path):
+    # writers chosen in Python give the files selm run writes for the same intervals
+    path = tmp_path / "case.toml"
+    path.write_text(STEADY.read_text().replace("steps = 20000", "steps = 40")
+                    .replace("cells = [36, 36, 36]", "cells = [24, 24, 24]")
+                    .replace("thermo_every = 100", "thermo_every = 4")
+                    .replace("trajectory_every = 1000", "trajectory_every = 10")
+                    .replace("stress_every = 10", "stress_every = 5"))
+    selm_cmd("run", path, "--out", tmp_path / "cli", "--seed", 7)
+    sim = selm.Simulation(steady_model(seed=7))
+    chosen = [w.Thermo(4), w.Trajectory(10), w.Stress(5)]
+    sim.run(40, out=tmp_path / "py", writers=chosen)
+    for name in ["thermo.csv", "trajectory.xyz", "stress.csv", "events.csv"]:
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes(), name
+    # a model's checkpoint is restored by a new simulation of the same model: the
+    # continuation is the uninterrupted run's bytes
+    part = tmp_path / "part"
+    a = selm.Simulation(steady_model(seed=7))
+    a.run(25, out=part, writers=chosen)
+    del a
+    b = selm.Simulation(steady_model(seed=7))
+    b.restore(part, writers=chosen)
+    assert b.step == 25
+    b.run(15)
+    for name in ["thermo.csv", "trajectory.xyz", "stress.csv"]:
+        assert (part / name).read_bytes() == (tmp_path / "py" / name).read_bytes(), name
+    # another seed is another system: its checkpoint is refused
+    c = selm.Simulation(steady_model(seed=8))
+    with pytest.raises(selm.CaseError, match="another system"):
+        c.restore(part, writers=chosen)
+    with pytest.raises(ValueError, match="other writers"):
+        b.run(1, out=part, writers=[w.Thermo(4)])
+
+
+def test_writers_are_checked_and_write_their_files(tmp_path):
+    sim = selm.Simulation(steady_model(cells=16))
+    with pytest.raises(ValueError, match="given without out=DIR"):
+        sim.run(1, writers=[w.Thermo(1)])
+    with pytest.raises(ValueError, match="a second thermo writer"):
+        sim.run(1, out=tmp_path / "x", writers=[w.Thermo(1), w.Thermo(2)])
+    with pytest.raises(ValueError, match="is not a writer"):
+        sim.run(1, out=tmp_path / "x", writers=["thermo"])
+    with pytest.raises(ValueError, match="every = 0"):
+        w.Stress(0)
+    with pytest.raises(ValueError, match="Regime I"):
+        sim.run(1, out=tmp_path / "x", writers=[w.Spectrum(1)])
+    out = tmp_path / "all"
+    sim.run(6, out=out, writers=[w.Thermo(2), w.Velocity(3), w.Snapshot(3), w.Checkpoint(4)])
+    names = sorted(p.name for p in out.iterdir())
+    for n in ["thermo.csv", "velocity-0000000000.vti", "velocity-0000000003.vti", "velocity-0000000006.vti",
+              "velocity.pvd", "particles-0000000003.vtp", "particles.pvd", "checkpoint.selm"]:
+        assert n in names, (n, names)
+    assert "stress.csv" not in names
+    rows = (out / "thermo.csv").read_text().strip().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["0", "2", "4", "6"]
+    # Regime I has the spectrum
+    td = selm.Model(seed=1, mesh=selm.Mesh((16, 16, 16), 11.25),
+                    integrator=selm.Integrator(dt=1.0, regime="time_dependent"),
+                    bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(5, "fene")])
+    s = selm.Simulation(td)
+    s.run(4, out=tmp_path / "td", writers=[w.Spectrum(2)])
+    assert len((tmp_path / "td" / "spectrum.csv").read_text().splitlines()) > 3
+
+
+def test_model_errors_name_the_key_path():
+    def build(**change):
+        m = steady_model(cells=16)
+        fields = {f: getattr(m, f) for f in m.__dataclass_fields__}
+        fields.update(change)
+        return selm.Simulation(selm.Model(**fields))
+
+    with pytest.raises(selm.CaseError, match=r"particles\[0\]\.count"):
+        build(particles=[selm.RandomDimers(count=-3, bond="fene")])
+    with pytest.raises(selm.CaseError, match=r'particles\[0\].*"spring"'):
+        build(particles=[selm.RandomDimers(count=3, bond="spring")])
+    with pytest.raises(selm.CaseError, match=r'mesh\.kernel: "peskin5" is not known; use .*"peskin4"'):
+        build(mesh=selm.Mesh((16, 16, 16), 11.25, kernel="peskin5"))
+    with pytest.raises(selm.CaseError, match=r"mesh\.cells"):
+        build(mesh=selm.Mesh((16, 16), 11.25))
+    with pytest.raises(selm.CaseError, match=r"mesh\.spacing: -1"):
+        build(mesh=selm.Mesh((16, 16, 16), -1.0))
+    with pytest.raises(selm.CaseError, match=r"integrator\.scheme"):
+        build(integrator=selm.Integrator(dt=1.0, scheme="rk4"))
+    with pytest.raises(selm.CaseError, match=r"integrator\.dt"):
+        build(integrator=selm.Integrator(dt=0.0))
+    with pytest.raises(selm.CaseError, match=r"bonds\.fene\.max_extension"):
+        build(bonds={"fene": selm.Fene(stiffness=1.0, max_extension=float("nan"))})
+    with pytest.raises(selm.CaseError, match=r"shear\.rate"):
+        build(shear=selm.SteadyShear(rate=float("inf")))
+    with pytest.raises(TypeError, match="seed"):
+        build(seed=-1)
+    with pytest.raises(TypeError, match=r"particles\[0\]"):
+        build(particles=[selm.Fene(1.0, 2.0)])
+    with pytest.raises(selm.CaseError, match="not a selm.Model"):
+        selm.Simulation({"seed": 1})
+    with pytest.raises(TypeError):
+        selm.Model(mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(1.0), particles=[])  # no seed
+
+
+def test_a_python_force_with_a_virial_is_in_the_stress(tmp_path):
+    # two dimers bonded by the built-in harmonic term, and the same springs written in
+    # Python with their virial W = -sum_j f_j (x) x_j: the same stress, and (the noise being
+    # keyed by seed, step and particle) the same trajectory to round-off
+    x0 = np.array([[40.0, 50.0, 60.0], [52.0, 47.0, 66.0], [120.0, 100.0, 90.0], [110.0, 111.0, 95.0]])
+    k, pairs = 2.0e4, [(0, 1), (2, 3)]
+
+    def model(bonded):
+        return selm.Model(
+            seed=5, mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(dt=0.5),
+            bonds={"spring": selm.Harmonic(stiffness=k)} if bonded else {},
+            particles=[selm.Explicit(positions=x0, bonds=pairs if bonded else None, bond="spring" if bonded else None)],
+            shear=selm.SteadyShear(rate=1e-3),
+        )
+
+    box = 16 * 11.25
+
+    def springs(x):
+        f, e, wv = np.zeros_like(x), 0.0, np.zeros((3, 3))
+        for i, j in pairs:
+            r = x[j] - x[i]
+            r -= box * np.round(r / box)  # these stay far from the sheared images
+            fj = -k * r
+            f[j] += fj
+            f[i] -= fj
+            e += 0.5 * k * r @ r
+            wv -= np.outer(fj, r)  # member i at the origin of the tuple, j at r
+        return f, e, wv
+
+    a = selm.Simulation(model(True))
+    b = selm.Simulation(model(False))
+    b.forces.append(springs, name="springs", virial=True)
+    assert b.forces.names == ["springs"]
+    np.testing.assert_allclose(b.stress()["springs"], a.stress()["spring"], rtol=1e-12)
+    np.testing.assert_allclose(b.stress()["total"], a.stress()["total"], rtol=1e-12)
+    a.run(20)
+    b.run(20, out=tmp_path / "b", writers=[w.Stress(5)])
+    np.testing.assert_allclose(b.positions, a.positions, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.stress()["total"], a.stress()["total"], rtol=1e-6)
+    header = (tmp_path / "b" / "stress.csv").read_text().splitlines()[0]
+    assert "springs" in header
+    with pytest.raises(ValueError, match="stress columns are fixed"):
+        b.forces.append(springs, name="late", virial=True)
+    with pytest.raises(ValueError, match='a term named "springs" exists'):
+        b.forces.append(springs, name="springs")
+    c = selm.Simulation(model(False))
+    with pytest.raises(ValueError, match=r"returned a tuple of 2; return \(forces, energy, virial\)"):
+        c.forces.append(lambda x: (np.zeros_like(x), 0.0), name="novirial", virial=True)
+
+
+def test_the_mesh_velocity():
+    # two particles pulled towards each other along x1 (fluctuations off, no shear): the
+    # fluid moves with them; the field has no mean (no net force), is fastest at the nodes
+    # next to the particles, along x1, and reverses with the forces
+    x0 = np.array([[50.0, 40.0, 30.0], [110.0, 40.0, 30.0]])
+
+    def sim(k):
+        m = selm.Model(
+            seed=1, mesh=selm.Mesh((16, 12, 10), 10.0), fluid=selm.Fluid(fluctuations=False),
+            integrator=selm.Integrator(dt=1.0), bonds={"s": selm.Harmonic(stiffness=k)},
+            particles=[selm.Explicit(positions=x0, bonds=[(0, 1)], bond="s")],
+        )
+        return selm.Simulation(m)
+
+    s = sim(1.0e4)
+    assert np.array_equal(s.velocity_field(), np.zeros((16, 12, 10, 3)))
+    s.run(1)
+    v = s.velocity_field()
+    assert v.shape == (16, 12, 10, 3) and v.dtype == np.float64
+    assert abs(v.mean(axis=(0, 1, 2))).max() < 1e-12 * abs(v).max()
+    speed = np.linalg.norm(v, axis=3)
+    m = np.unravel_index(np.argmax(speed), speed.shape)
+    near = [tuple(np.round(p / 10.0).astype(int)) for p in s.positions]
+    assert min(sum(abs(a - b) for a, b in zip(m, n)) for n in near) <= 1, (m, near)
+    assert abs(v[m][0]) > 10 * max(abs(v[m][1]), abs(v[m][2]))
+    # the particle moves as the fluid at its node
+    moved = s.positions - x0
+    assert np.sign(moved[0, 0]) == np.sign(v[near[0]][0]) == 1.0
+    # Regime I: its velocity state, with the fluid's kinetic energy
+    td = selm.Simulation(selm.Model(seed=2, mesh=selm.Mesh((8, 8, 8), 10.0),
+                                    integrator=selm.Integrator(dt=1.0, regime="time_dependent"),
+                                    particles=[selm.Explicit(positions=[[40.0, 40.0, 40.0]])]))
+    td.run(3)
+    u = td.velocity_field()
+    rho, vol = selm.WATER_DENSITY, 10.0 ** 3
+    assert 0.5 * rho * vol * (u * u).sum() == pytest.approx(td.observables()["fluid_kinetic_energy"], rel=1e-9)
+
+
+def test_pulled_dimer_model_stops_with_the_diagnosis():
+    m = selm.Model(
+        seed=1, mesh=selm.Mesh((8, 8, 8), 10.0), fluid=selm.Fluid(fluctuations=False),
+        integrator=selm.Integrator(dt=1.0), bonds={"fene": selm.Fene(1.0e4, 30.0)},
+        particles=[selm.Explicit(positions=[[20.0, 20.0, 20.0], [30.0, 20.0, 20.0]], bonds=[[0, 1]], bond="fene")],
+        external_force=[selm.ExternalForce(particles=[0], force=[-2.0e9, 0, 0]),
+                        selm.ExternalForce(particles=[1], force=[2.0e9, 0, 0])],
+    )
+    assert "seed = 1" in PULLED_DIMER  # the case this mirrors
+    sim = selm.Simulation(m)
+    with pytest.raises(selm.RunStopped, match="FENE bond 0"):
+        sim.run(1000)
+    assert 0 < sim.step < 1000
