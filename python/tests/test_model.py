@@ -367,3 +367,22 @@ def test_pulled_dimer_model_stops_with_the_diagnosis():
     with pytest.raises(selm.RunStopped, match="FENE bond 0"):
         sim.run(1000)
     assert 0 < sim.step < 1000
+
+
+def test_every_registry_entry_has_a_class():
+    # a builder, bond or angle type or shear protocol added to the core needs its
+    # dataclass in python/selm/model.py (docs/ARCHITECTURE.md, "how to add")
+    from selm import _selm, model
+
+    tags = {}
+    for name in model.__all__:
+        cls = getattr(model, name)
+        key, tag = getattr(cls, "_tag", ("", ""))
+        if key:
+            tags.setdefault(key, set()).add(tag)
+    keys = {"builder": "builder", "bond type": "type", "angle type": "type", "shear protocol": "protocol"}
+    for what, names in _selm._REGISTRIES.items():
+        for n in names:
+            if what == "shear protocol" and n == "none":
+                continue  # Model(shear=None)
+            assert n in tags[keys[what]], f"the {what} {n!r} has no class in selm.model"

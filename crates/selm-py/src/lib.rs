@@ -104,6 +104,14 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::steady_shear, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::oscillatory_moduli, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::replica_mean, m)?)?;
+    // the names of the core's registries, by the key that picks a variant (the tests check
+    // that python/selm/model.py has a class for each)
+    let registries = pyo3::types::PyDict::new(m.py());
+    registries.set_item("builder", selm_core::model::Group::NAMES)?;
+    registries.set_item("bond type", selm_core::model::BondType::NAMES)?;
+    registries.set_item("angle type", selm_core::model::AngleType::NAMES)?;
+    registries.set_item("shear protocol", selm_core::model::ShearSpec::NAMES)?;
+    m.add("_REGISTRIES", registries)?;
     m.add("BOLTZMANN", selm_core::units::BOLTZMANN)?;
     m.add("WATER_VISCOSITY", selm_core::units::WATER_VISCOSITY)?;
     m.add("WATER_DENSITY", selm_core::units::WATER_DENSITY)?;
