@@ -76,8 +76,10 @@ pub fn stress(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::forces::pairs::Exclusions;
     use crate::forces::{
-        Bonds, CosineAngle, Fene, GaussianWell, Harmonic, TangentBending, Triples,
+        Bonds, CosineAngle, Fene, GaussianWell, Harmonic, LennardJones, PairPotential, PairTable,
+        Pairs, SoftRepulsion, TangentBending, Triples, Wca, Yukawa,
     };
     use crate::geom::add;
     use crate::noise::{Purpose, Streams};
@@ -149,6 +151,19 @@ mod tests {
         pos
     }
 
+    /// A non-bonded term over the 36 particles of the configuration, one species.
+    fn pair_term<P: PairPotential + 'static>(p: P) -> Box<dyn Force> {
+        let mut table = PairTable::new(1);
+        table.set(0, 0, p);
+        Box::new(Pairs::new(
+            "pairs",
+            table,
+            vec![0; 36],
+            Exclusions::default(),
+            0.3,
+        ))
+    }
+
     #[test]
     fn virial_equals_the_literal_plane_cut_estimator_for_pairs_and_triples() {
         let n = 12;
@@ -191,6 +206,24 @@ mod tests {
                     angle: 1.2,
                 },
             )),
+            pair_term(Wca {
+                epsilon: 1.0,
+                sigma: 2.5,
+            }),
+            pair_term(LennardJones {
+                epsilon: 1.0,
+                sigma: 1.2,
+                cutoff: 3.0,
+            }),
+            pair_term(SoftRepulsion {
+                stiffness: 2.0,
+                diameter: 3.5,
+            }),
+            pair_term(Yukawa {
+                strength: 3.0,
+                debye_length: 1.5,
+                cutoff: 5.0,
+            }),
         ];
         for (k, s) in [-0.49, 0.0, 0.3, 0.49].iter().enumerate() {
             let cell = Cell::new([14.0, 11.0, 12.0], *s);

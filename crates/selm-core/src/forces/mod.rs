@@ -13,10 +13,12 @@
 
 mod bonds;
 mod external;
+pub mod pairs;
 mod triples;
 
 pub use bonds::{BondPotential, Bonds, Fene, GaussianWell, Harmonic};
 pub use external::ConstantForce;
+pub use pairs::{LennardJones, PairPotential, PairTable, Pairs, SoftRepulsion, Wca, Yukawa};
 pub use triples::{CosineAngle, TangentBending, TriplePotential, Triples};
 
 use crate::geom::{Cell, Vec3};

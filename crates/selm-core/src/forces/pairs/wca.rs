@@ -1,0 +1,29 @@
+//! Weeks-Chandler-Andersen: the Lennard-Jones potential cut at its minimum r_c = 2^(1/6)
+//! sigma and shifted up by epsilon, purely repulsive; phi and its force are continuous at
+//! r_c (the force is zero there). The excluded volume of Kremer-Grest chains.
+
+use super::PairPotential;
+
+/// phi = 4 eps [(sigma/r)^12 - (sigma/r)^6] + eps for r < 2^(1/6) sigma.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wca {
+    /// eps [amu nm^2 ns^-2].
+    pub epsilon: f64,
+    /// sigma [nm].
+    pub sigma: f64,
+}
+
+impl PairPotential for Wca {
+    const NAME: &'static str = "wca";
+    fn cutoff(&self) -> f64 {
+        2f64.powf(1.0 / 6.0) * self.sigma
+    }
+    #[inline]
+    fn eval(&self, r2: f64) -> (f64, f64) {
+        let s2 = self.sigma * self.sigma / r2;
+        let s6 = s2 * s2 * s2;
+        let e = 4.0 * self.epsilon * (s6 * s6 - s6) + self.epsilon;
+        // dphi/dr = -(24 eps / r) (2 s^12 - s^6)
+        (e, -24.0 * self.epsilon * (2.0 * s6 * s6 - s6) / r2)
+    }
+}
