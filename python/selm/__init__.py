@@ -44,12 +44,16 @@ from .model import (
     Guards,
     Harmonic,
     Integrator,
+    LennardJones,
     Mesh,
     Model,
     OscillatoryShear,
     RandomDimers,
+    SoftRepulsion,
     SteadyShear,
     Vesicle,
+    Wca,
+    Yukawa,
 )
 
 __all__ = [
@@ -76,6 +80,10 @@ __all__ = [
     "GaussianWell",
     "Bending",
     "Cosine",
+    "Wca",
+    "LennardJones",
+    "SoftRepulsion",
+    "Yukawa",
     "RandomDimers",
     "Explicit",
     "Vesicle",

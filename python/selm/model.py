@@ -31,6 +31,10 @@ __all__ = [
     "GaussianWell",
     "Bending",
     "Cosine",
+    "Wca",
+    "LennardJones",
+    "SoftRepulsion",
+    "Yukawa",
     "RandomDimers",
     "Explicit",
     "Vesicle",
@@ -185,6 +189,7 @@ class RandomDimers(_Table):
 
     count: int
     bond: str
+    species: Optional[str] = None
     _tag = ("builder", "random_dimers")
 
 
@@ -199,6 +204,7 @@ class Explicit(_Table):
     bond: Optional[str] = None
     triples: Optional[Any] = None
     angle: Optional[str] = None
+    species: Optional[str] = None
     _tag = ("builder", "explicit")
 
 
@@ -213,6 +219,7 @@ class Vesicle(_Table):
     angle: str
     level: Optional[int] = None
     center: Optional[Sequence[float]] = None
+    species: Optional[str] = None
     _tag = ("builder", "vesicle")
 
 
@@ -230,6 +237,7 @@ class Gel(_Table):
     points: Optional[int] = None
     sites: Optional[Sequence[int]] = None
     min_distance: Optional[float] = None
+    species: Optional[str] = None
     _tag = ("builder", "gel")
 
 
@@ -243,7 +251,91 @@ class ExternalForce(_Table):
     particles: Optional[Sequence[int]] = None
 
 
+class _Pairs(_Table):
+    """A pair type's table: the potential's parameters for every pair of species (its own
+    fields), per species (``species={"A": ...}``, combined by ``mixing``) or per pair
+    (``between={"A:B": ...}``), the bonded neighbours left out (``exclude``: "none",
+    "bonds" = 1-2, "angles" = 1-2 and 1-3) and the Verlet skin [nm]."""
+
+    def _table(self) -> dict:
+        t = super()._table()
+        for key in ("species", "between"):
+            t[key] = {k: _params(v) for k, v in getattr(self, key).items()}
+        return t
+
+
+def _params(v: Any) -> dict:
+    """A potential's parameters for one species or pair: a mapping, or the same class."""
+    if isinstance(v, _Pairs):
+        t = v._table()
+        return {k: x for k, x in t.items() if k not in ("type", "species", "between", "mixing", "exclude", "skin")}
+    return _plain(v)
+
+
+@dataclass(frozen=True)
+class Wca(_Pairs):
+    """Weeks-Chandler-Andersen pairs: 4 eps [(sigma/r)^12 - (sigma/r)^6] + eps for
+    r < 2^(1/6) sigma; eps [amu nm^2 ns^-2], sigma [nm]."""
+
+    epsilon: Optional[float] = None
+    sigma: Optional[float] = None
+    species: Mapping[str, Any] = field(default_factory=dict)
+    between: Mapping[str, Any] = field(default_factory=dict)
+    mixing: str = "lorentz_berthelot"
+    exclude: str = "bonds"
+    skin: Optional[float] = None
+    _tag = ("type", "wca")
+
+
+@dataclass(frozen=True)
+class LennardJones(_Pairs):
+    """Lennard-Jones pairs cut at ``cutoff`` [nm] and shifted to 0 there."""
+
+    epsilon: Optional[float] = None
+    sigma: Optional[float] = None
+    cutoff: Optional[float] = None
+    species: Mapping[str, Any] = field(default_factory=dict)
+    between: Mapping[str, Any] = field(default_factory=dict)
+    mixing: str = "lorentz_berthelot"
+    exclude: str = "bonds"
+    skin: Optional[float] = None
+    _tag = ("type", "lennard_jones")
+
+
+@dataclass(frozen=True)
+class SoftRepulsion(_Pairs):
+    """A harmonic overlap penalty K/2 (d - r)^2 for r < d: stiffness K [amu ns^-2],
+    diameter d [nm]."""
+
+    stiffness: Optional[float] = None
+    diameter: Optional[float] = None
+    species: Mapping[str, Any] = field(default_factory=dict)
+    between: Mapping[str, Any] = field(default_factory=dict)
+    mixing: str = "lorentz_berthelot"
+    exclude: str = "bonds"
+    skin: Optional[float] = None
+    _tag = ("type", "soft")
+
+
+@dataclass(frozen=True)
+class Yukawa(_Pairs):
+    """Screened Coulomb A exp(-r / lambda_D) / r, cut at ``cutoff`` and shifted: strength
+    A = k_B T l_B Z_i Z_j [amu nm^3 ns^-2], debye_length [nm], cutoff [nm]; unlike species
+    are given in ``between`` (not mixed)."""
+
+    strength: Optional[float] = None
+    debye_length: Optional[float] = None
+    cutoff: Optional[float] = None
+    species: Mapping[str, Any] = field(default_factory=dict)
+    between: Mapping[str, Any] = field(default_factory=dict)
+    mixing: str = "lorentz_berthelot"
+    exclude: str = "bonds"
+    skin: Optional[float] = None
+    _tag = ("type", "yukawa")
+
+
 Group = Union[RandomDimers, Explicit, Vesicle, Gel]
+PairType = Union[Wca, LennardJones, SoftRepulsion, Yukawa]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
 Shear = Union[SteadyShear, OscillatoryShear]
@@ -253,8 +345,8 @@ Shear = Union[SteadyShear, OscillatoryShear]
 class Model:
     """A whole system: the seed (required: every random stream, the builders' and the
     noise's, is drawn from it), the mesh, the integrator, the particle groups, and
-    optionally the fluid (water at 300 K), named bond and angle types, the shear protocol
-    (none), external forces and guards. ``selm.Simulation(model)`` builds it."""
+    optionally the fluid (water at 300 K), named bond, angle and non-bonded pair types, the
+    shear protocol (none), external forces and guards. ``selm.Simulation(model)`` builds it."""
 
     seed: int
     mesh: Mesh
@@ -263,6 +355,7 @@ class Model:
     fluid: Fluid = field(default_factory=Fluid)
     bonds: Mapping[str, BondType] = field(default_factory=dict)
     angles: Mapping[str, AngleType] = field(default_factory=dict)
+    pairs: Mapping[str, PairType] = field(default_factory=dict)
     shear: Optional[Shear] = None
     external_force: Sequence[ExternalForce] = ()
     guards: Guards = field(default_factory=Guards)
@@ -286,6 +379,9 @@ class Model:
             "guards": table(self.guards, "guards", (Guards,)),
             "bonds": {n: table(b, f"bonds[{n!r}]", (Fene, Harmonic, GaussianWell)) for n, b in self.bonds.items()},
             "angles": {n: table(a, f"angles[{n!r}]", (Bending, Cosine)) for n, a in self.angles.items()},
+            "pairs": {
+                n: table(p, f"pairs[{n!r}]", (Wca, LennardJones, SoftRepulsion, Yukawa)) for n, p in self.pairs.items()
+            },
             "particles": [
                 table(g, f"particles[{i}]", (RandomDimers, Explicit, Vesicle, Gel)) for i, g in enumerate(self.particles)
             ],

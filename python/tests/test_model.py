@@ -380,7 +380,8 @@ def test_every_registry_entry_has_a_class():
         key, tag = getattr(cls, "_tag", ("", ""))
         if key:
             tags.setdefault(key, set()).add(tag)
-    keys = {"builder": "builder", "bond type": "type", "angle type": "type", "shear protocol": "protocol"}
+    keys = {"builder": "builder", "bond type": "type", "angle type": "type", "shear protocol": "protocol",
+            "pair type": "type"}
     for what, names in _selm._REGISTRIES.items():
         for n in names:
             if what == "shear protocol" and n == "none":

@@ -60,6 +60,8 @@ impl Species {
 pub struct Group {
     pub builder: &'static str,
     pub range: Range<usize>,
+    /// The species of its particles (pair types select by it).
+    pub species: String,
 }
 
 /// The particles of a system.
@@ -83,6 +85,7 @@ impl Particles {
             groups: vec![Group {
                 builder: "explicit",
                 range: 0..m,
+                species: "explicit".into(),
             }],
             triangles: Vec::new(),
         }

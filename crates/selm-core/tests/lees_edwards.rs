@@ -6,7 +6,8 @@
 
 mod common;
 
-use selm_core::forces::{Bonds, Fene, Force, Harmonic};
+use selm_core::forces::pairs::Exclusions;
+use selm_core::forces::{Bonds, Fene, Force, Harmonic, PairTable, Pairs, Wca};
 use selm_core::geom::{add, norm2, sub};
 use selm_core::{Cell, Grid, ShearProtocol, SimError, Simulation, SimulationParams, System, Vec3};
 
@@ -199,7 +200,42 @@ fn structures() -> Vec<(Vec<Vec3>, Box<dyn Force>)> {
                 },
             )),
         ),
+        (cluster(c), wca_term(7)),
     ]
+}
+
+/// Seven particles about 1.6 apart, every pair within the WCA range of each other's
+/// neighbours.
+fn cluster(c: Vec3) -> Vec<Vec3> {
+    (0..7)
+        .map(|k| {
+            if k == 6 {
+                return c;
+            }
+            let a = std::f64::consts::TAU * k as f64 / 6.0;
+            add(c, [1.55 * a.cos(), 0.4 * (3.0 * a).sin(), 1.55 * a.sin()])
+        })
+        .collect()
+}
+
+/// WCA between all of `n` particles of one species (r_c = 2^(1/6) 1.7 = 1.91).
+fn wca_term(n: usize) -> Box<dyn Force> {
+    let mut table = PairTable::new(1);
+    table.set(
+        0,
+        0,
+        Wca {
+            epsilon: 2.0,
+            sigma: 1.7,
+        },
+    );
+    Box::new(Pairs::new(
+        "wca",
+        table,
+        vec![0; n],
+        Exclusions::default(),
+        0.4,
+    ))
 }
 
 fn energy_forces(t: &dyn Force, x: &[Vec3], cell: &Cell) -> (f64, Vec<Vec3>) {
@@ -478,4 +514,47 @@ fn bad_shear_parameters_are_refused_with_the_field_named() {
         Vec::new()
     ))
     .is_ok());
+}
+
+/// A WCA pair at T = 0 under steady shear through a remap: started straddling the sheared
+/// face, it moves exactly as the same pair started in the interior, shifted by whole mesh
+/// cells in the frame's coordinates (the mesh, the kernel and the pair search are the same
+/// there): the separations agree to round-off at every step, and the pair feels its
+/// repulsion throughout.
+#[test]
+fn a_wca_pair_across_the_sheared_face_moves_as_its_interior_translate() {
+    let n = 16;
+    let l = n as f64;
+    let shear = ShearProtocol::Steady {
+        rate: 0.05,
+        start: 0.0,
+    };
+    // at q3 = 0.2 and q3 = L - 1.1 (across the face), and the same shifted up by 7 cells
+    let across = [[3.0, 4.0, 0.2], [3.6, 4.3, l - 1.1]];
+    let run = |q: [Vec3; 2]| {
+        let p = params(n, 0.05, shear, false);
+        let cell = Cell::new([l; 3], 0.0);
+        let x: Vec<Vec3> = q.iter().map(|v| cell.wrap(cell.to_physical(*v))).collect();
+        let mut sim = Simulation::new(System::new(p, x, vec![wca_term(2)])).expect("valid");
+        let mut seps = Vec::new();
+        for _ in 0..240 {
+            sim.step().expect("stable");
+            seps.push(
+                sim.cell()
+                    .separation(sim.positions()[0], sim.positions()[1]),
+            );
+        }
+        (seps, sim.observables().remaps)
+    };
+    let (a, remaps) = run(across);
+    let (b, _) = run(across.map(|v| [v[0] + 5.0, v[1] + 2.0, v[2] + 7.0]));
+    assert!(remaps >= 1, "no remap in the run");
+    for (k, (ra, rb)) in a.iter().zip(&b).enumerate() {
+        assert!(
+            norm2(sub(*ra, *rb)).sqrt() < 1e-10,
+            "step {k}: {ra:?} vs {rb:?}"
+        );
+    }
+    // it was within the WCA range (1.91) at the start and was pushed apart
+    assert!(norm2(a[0]).sqrt() < 1.91 && norm2(a[a.len() - 1]).sqrt() > norm2(a[0]).sqrt());
 }

@@ -111,6 +111,7 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     registries.set_item("bond type", selm_core::model::BondType::NAMES)?;
     registries.set_item("angle type", selm_core::model::AngleType::NAMES)?;
     registries.set_item("shear protocol", selm_core::model::ShearSpec::NAMES)?;
+    registries.set_item("pair type", selm_core::model::PairType::NAMES)?;
     m.add("_REGISTRIES", registries)?;
     m.add("BOLTZMANN", selm_core::units::BOLTZMANN)?;
     m.add("WATER_VISCOSITY", selm_core::units::WATER_VISCOSITY)?;

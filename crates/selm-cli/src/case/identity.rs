@@ -5,8 +5,8 @@
 //! are grouped, not what a run is). The flat version-1 tables are kept here, read from the
 //! same parsed tree as the typed case, so that a case keeps its identity across releases:
 //! a run checkpointed by an older selm resumes, a sweep directory it wrote is recognised.
-//! Keys added since (`integrator.regime`, `integrator.scheme`, `integrator.drift`) enter
-//! only when given.
+//! Keys added since (`integrator.regime`, `integrator.scheme`, `integrator.drift`,
+//! `[pairs]`, a group's `species`) enter only when given.
 
 use super::CaseError;
 use serde::{Deserialize, Serialize};
@@ -29,6 +29,9 @@ struct V1Case {
     angles: BTreeMap<String, V1Angle>,
     #[serde(default)]
     particles: Vec<V1Group>,
+    /// `[pairs]` (added since version 1 was defined): in the hash only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pairs: Option<toml::Value>,
     #[serde(default)]
     external_force: Vec<V1External>,
     #[serde(default)]
@@ -155,6 +158,9 @@ struct V1Group {
     link: Option<String>,
     link_angle: Option<String>,
     min_distance: Option<f64>,
+    /// Added since version 1 was defined: in the hash only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    species: Option<String>,
 }
 
 #[derive(Serialize, Deserialize)]

@@ -9,7 +9,7 @@ pub mod overrides;
 
 use selm_core::model::{
     AngleType, BondType, ExternalForce, FluidSpec, Group, GuardsSpec, IntegratorSpec, MeshSpec,
-    Model, ModelError, RegimeName, ShearSpec,
+    Model, ModelError, PairType, RegimeName, ShearSpec,
 };
 use selm_core::{Drift, SchemeKind, System};
 use serde::{Deserialize, Serialize};
@@ -103,6 +103,9 @@ pub struct Case {
     /// Three-body types: tangent bending or cosine bond angle.
     #[serde(default)]
     pub angles: BTreeMap<String, AngleType>,
+    /// Non-bonded pair types (WCA, Lennard-Jones, soft, Yukawa).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub pairs: BTreeMap<String, PairType>,
     #[serde(default)]
     pub particles: Vec<Group>,
     #[serde(default)]
@@ -363,6 +366,7 @@ impl Case {
             integrator: self.integrator.spec()?,
             bonds: self.bonds.clone(),
             angles: self.angles.clone(),
+            pairs: self.pairs.clone(),
             particles: self.particles.clone(),
             external_force: self.external_force.clone(),
             shear: self.shear.clone(),

@@ -12,6 +12,7 @@
 //! type or a protocol is one type with its trait impl and one registry line.
 
 mod groups;
+mod pairs;
 #[cfg(feature = "serde")]
 mod read;
 pub(crate) mod tagged;
@@ -21,6 +22,10 @@ mod types;
 pub use read::schema_error;
 
 pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Vesicle};
+pub use pairs::{
+    Exclude, LennardJonesPairs, Mixing, PairSpec, PairType, SoftPairs, SpeciesMap, WcaPairs,
+    YukawaPairs,
+};
 pub use tagged::{clean, split_path};
 pub use types::{
     AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatoryShear,
@@ -257,6 +262,8 @@ pub struct Model {
     pub integrator: IntegratorSpec,
     pub bonds: BTreeMap<String, BondType>,
     pub angles: BTreeMap<String, AngleType>,
+    /// Non-bonded pair types, by name.
+    pub pairs: BTreeMap<String, PairType>,
     pub particles: Vec<Group>,
     pub external_force: Vec<ExternalForce>,
     pub shear: Option<ShearSpec>,
@@ -392,6 +399,19 @@ impl Model {
         for (name, a) in &self.angles {
             a.spec().check(&format!("angles.{name}"))?;
         }
+        for (name, p) in &self.pairs {
+            let path = format!("pairs.{name}");
+            if self.bonds.contains_key(name) || self.angles.contains_key(name) {
+                return err(
+                    path,
+                    format!(
+                        "\"{name}\" is also a bond or angle type; give the pair type a name of \
+                         its own (stress columns and events are named by it)"
+                    ),
+                );
+            }
+            p.spec().check(&path)?;
+        }
         if self.particles.is_empty() {
             return err(
                 "particles",
@@ -407,10 +427,23 @@ impl Model {
             ctx.particles.groups.push(crate::system::Group {
                 builder: grp.name(),
                 range: start..ctx.particles.len(),
+                species: grp.spec().species().unwrap_or(grp.name()).to_string(),
             });
         }
         let (mut particles, mut terms) = ctx.finish();
         terms.extend(self.external_terms(&mut particles)?);
+        if !self.pairs.is_empty() {
+            // the non-bonded terms last (older descriptions keep their order), in name order
+            let species = pairs::SpeciesMap::new(&particles);
+            let bonds = pairs::bonded_pairs(&terms, &particles.positions, &Self::rest_cell(grid))?;
+            for (name, p) in &self.pairs {
+                let path = format!("pairs.{name}");
+                terms.push(
+                    p.spec()
+                        .term(&path, name, &species, &bonds, grid.lengths())?,
+                );
+            }
+        }
         let system = System {
             params,
             particles,

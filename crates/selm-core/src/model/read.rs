@@ -4,7 +4,7 @@
 //! front end that is not a TOML file hands over (the Python package's `selm.Model`). The
 //! errors name the key path as the case file's do ([`schema_error`], shared with the CLI).
 
-use super::{AngleType, BondType, Group, ShearSpec};
+use super::{AngleType, BondType, Group, PairType, ShearSpec};
 use super::{
     ExternalForce, FluidSpec, GuardsSpec, IntegratorSpec, MeshSpec, Model, ModelError, RegimeName,
 };
@@ -24,6 +24,8 @@ struct Tables {
     bonds: BTreeMap<String, BondType>,
     #[serde(default)]
     angles: BTreeMap<String, AngleType>,
+    #[serde(default)]
+    pairs: BTreeMap<String, PairType>,
     #[serde(default)]
     particles: Vec<Group>,
     #[serde(default)]
@@ -64,6 +66,7 @@ impl Model {
             },
             bonds: t.bonds,
             angles: t.angles,
+            pairs: t.pairs,
             particles: t.particles,
             external_force: t.external_force,
             shear: t.shear,

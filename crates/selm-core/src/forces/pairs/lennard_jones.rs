@@ -5,6 +5,8 @@ use super::PairPotential;
 
 /// phi = 4 eps [(sigma/r)^12 - (sigma/r)^6] - phi_LJ(r_c) for r < r_c.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct LennardJones {
     /// eps [amu nm^2 ns^-2].
     pub epsilon: f64,

@@ -6,6 +6,8 @@ use super::PairPotential;
 
 /// phi = K/2 (d - r)^2 for r < d.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct SoftRepulsion {
     /// K [amu ns^-2].
     pub stiffness: f64,

@@ -6,6 +6,8 @@ use super::PairPotential;
 
 /// phi = 4 eps [(sigma/r)^12 - (sigma/r)^6] + eps for r < 2^(1/6) sigma.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Wca {
     /// eps [amu nm^2 ns^-2].
     pub epsilon: f64,

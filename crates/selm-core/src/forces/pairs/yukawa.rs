@@ -6,6 +6,8 @@ use super::PairPotential;
 
 /// phi = A exp(-r / lambda) / r - (the same at r_c), r < r_c.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct Yukawa {
     /// A [amu nm^3 ns^-2] (an energy times a length; negative: attraction).
     pub strength: f64,

@@ -16,9 +16,15 @@ pub struct RandomDimers {
     pub count: i64,
     /// The `[bonds.NAME]` of their bonds.
     pub bond: String,
+    /// The species of its particles, for pair types (default: the builder's name).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub species: Option<String>,
 }
 
 impl GroupBuilder for RandomDimers {
+    fn species(&self) -> Option<&str> {
+        self.species.as_deref()
+    }
     fn planned(&self, _path: &str) -> Result<u64, ModelError> {
         Ok(2 * self.count.max(0) as u64)
     }

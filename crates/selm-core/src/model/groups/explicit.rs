@@ -23,9 +23,15 @@ pub struct Explicit {
     pub triples: Option<Vec<[i64; 3]>>,
     /// The `[angles.NAME]` of the triples.
     pub angle: Option<String>,
+    /// The species of its particles, for pair types (default: the builder's name).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub species: Option<String>,
 }
 
 impl GroupBuilder for Explicit {
+    fn species(&self) -> Option<&str> {
+        self.species.as_deref()
+    }
     fn planned(&self, _path: &str) -> Result<u64, ModelError> {
         Ok(self.positions.len() as u64)
     }

@@ -37,9 +37,15 @@ pub struct Gel {
     /// Smallest distance between points at the start [nm] (default half the bond rest
     /// length).
     pub min_distance: Option<f64>,
+    /// The species of its particles, for pair types (default: the builder's name).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub species: Option<String>,
 }
 
 impl GroupBuilder for Gel {
+    fn species(&self) -> Option<&str> {
+        self.species.as_deref()
+    }
     fn planned(&self, path: &str) -> Result<u64, ModelError> {
         let c = self.chains.max(0) as u64;
         if c > MAX_GEL_CHAINS {

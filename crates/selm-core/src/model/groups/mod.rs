@@ -35,6 +35,10 @@ pub trait GroupBuilder {
         -> Result<(), ModelError>;
     /// The bond and angle type names it refers to (repeats count).
     fn type_names(&self) -> Vec<&str>;
+    /// The species its particles are, for pair types (`species`; None: the builder's name).
+    fn species(&self) -> Option<&str> {
+        None
+    }
 }
 
 tagged! {

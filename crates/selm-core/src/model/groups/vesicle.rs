@@ -27,11 +27,17 @@ pub struct Vesicle {
     pub bond: String,
     /// A bending `[angles.NAME]`.
     pub angle: String,
+    /// The species of its particles, for pair types (default: the builder's name).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub species: Option<String>,
 }
 
 const DEFAULT_LEVEL: i64 = 2;
 
 impl GroupBuilder for Vesicle {
+    fn species(&self) -> Option<&str> {
+        self.species.as_deref()
+    }
     fn planned(&self, _path: &str) -> Result<u64, ModelError> {
         let level = self.level.unwrap_or(DEFAULT_LEVEL).clamp(0, 5) as u32;
         Ok(10 * 4u64.pow(level) + 2)
