@@ -175,3 +175,40 @@ fn shard_benchmark_times_the_balances() {
     // alternates the replicas); the balance is never worse
     assert!(largest(&rows[1]) <= largest(&rows[2]), "{v}");
 }
+
+/// `selm bench --pairs` (small sizes): the step with and without pairs, the neighbour-list
+/// series and its exponent are written; the counts of listed pairs grow with M at fixed
+/// density (timings are reported, never asserted).
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn bench_pairs_reports_the_share_and_the_search_exponent() {
+    let d = tmpdir("bench-pairs");
+    let o = selm()
+        .args([
+            "bench",
+            "--pairs",
+            "--pairs-particles",
+            "2000",
+            "--pairs-mesh",
+            "32",
+            "--steps",
+            "16",
+            "--pairs-sizes",
+            "1000,4000",
+            "--out",
+        ])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("of the step"), "{}", text(&o));
+    let (h, rows) = csv_table(&d.join("pairs.csv"));
+    assert_eq!(rows.len(), 2);
+    let listed = col(&h, "pairs_listed");
+    // four times the particles at the same density: about four times the pairs
+    let ratio = rows[1][listed] / rows[0][listed];
+    assert!((3.0..5.5).contains(&ratio), "{ratio}");
+    let s = read_json(&d.join("pairs.json"));
+    assert!(s["exponent_build_vs_m"].as_f64().unwrap().is_finite());
+    assert!(s["step"]["step_seconds_with_pairs"].as_f64().unwrap() > 0.0);
+}

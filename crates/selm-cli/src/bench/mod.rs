@@ -10,6 +10,7 @@
 
 pub mod cholesky;
 pub mod memory;
+pub mod pairs;
 pub mod scaling;
 
 use anyhow::{bail, Result};
@@ -101,7 +102,25 @@ pub struct Args {
     /// Internal: build one system, run a few steps, print the peak RSS (used by --memory).
     #[arg(long, hide = true)]
     memory_probe: bool,
-    /// Output directory of --scaling, --cholesky and --memory.
+    /// The cost of non-bonded pairs: the step of --pairs-particles FENE beads on a
+    /// --pairs-mesh^3 mesh with and without WCA between them, and the neighbour search
+    /// against the particle count (--pairs-sizes) with its fitted exponent: DIR/pairs.csv.
+    #[arg(long)]
+    pairs: bool,
+    /// Particles of the step of --pairs.
+    #[arg(long, default_value_t = 10000)]
+    pairs_particles: usize,
+    /// Mesh (nodes per axis) of the step of --pairs.
+    #[arg(long, default_value_t = 64)]
+    pairs_mesh: usize,
+    /// Particle counts of the neighbour-search series of --pairs.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1000,3000,10000,30000,100000"
+    )]
+    pairs_sizes: Vec<usize>,
+    /// Output directory of --scaling, --cholesky, --memory and --pairs.
     #[arg(long, default_value = "bench")]
     out: std::path::PathBuf,
 }
@@ -112,7 +131,7 @@ type Timing = (f64, Vec<(&'static str, f64)>);
 /// Median step time and mean per-stage times of `steps` timed steps of each simulation,
 /// and the median of as many FFT floors (`floor`), in `blocks` blocks alternating between
 /// them all: a drift of the shared machine hits the step and its floor alike.
-fn time_steps(
+pub(crate) fn time_steps(
     sims: &mut [Simulation],
     mut floor: Option<&mut Floor>,
     steps: usize,
@@ -212,6 +231,11 @@ impl BenchSystem {
         }
     }
 
+    /// The dimers' bonds.
+    pub fn bonds(&self) -> &[[usize; 2]] {
+        &self.pairs
+    }
+
     /// The same system, spreading and interpolating whole fields at every step.
     pub fn with_whole_fields(mut self) -> Self {
         self.whole_fields = true;
@@ -290,8 +314,11 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     if a.memory_probe {
         return memory::probe(a);
     }
-    if a.scaling || a.cholesky || a.memory {
+    if a.scaling || a.cholesky || a.memory || a.pairs {
         crate::output::prepare_dir(&a.out)?;
+        if a.pairs {
+            pairs::run(a)?;
+        }
         if a.scaling {
             scaling::run(a)?;
         }

@@ -12,10 +12,11 @@
 //!
 //! Rebuilds: with the particles displaced by at most delta in q since the build (the
 //! displacement relative to the background flow) and the frame strain changed by ds, a pair
-//! not listed is still farther than r_c as long as 3 delta + |ds| (r_c + 2 delta) < skin
-//! (|phi_s(v)| <= 1.5 |v| for |s| <= 1/2; the strain moves a pair's x_1 separation by
-//! ds dq_3, with |dq_3| < r_c + 2 delta for any pair that can reach r_c). A remap changes
-//! the strain by one and rebuilds.
+//! not listed is still farther than r_c as long as 2 |phi_s| delta + |ds| (r_c + 2 delta) <
+//! skin (|phi_s| = (|s| + sqrt(s^2 + 4))/2 the norm of the frame map at the larger of the
+//! two strains, [`frame_norm`]; the strain moves a pair's x_1 separation by ds dq_3, with
+//! |dq_3| < r_c + 2 delta for any pair that can reach r_c). A remap changes the strain by
+//! one and rebuilds.
 
 use crate::geom::{dot, Cell, Vec3};
 use rayon::prelude::*;
@@ -65,6 +66,13 @@ impl Exclusions {
     pub fn pairs(&self) -> usize {
         self.others.len() / 2
     }
+}
+
+/// The operator norm of x = phi_s(q) (the largest stretch of a q-vector in x):
+/// (|s| + sqrt(s^2 + 4)) / 2, 1 at s = 0 and 1.2808 at |s| = 1/2.
+#[inline]
+pub fn frame_norm(s: f64) -> f64 {
+    0.5 * (s.abs() + (s * s + 4.0).sqrt())
 }
 
 /// x_b - x_a by the image nearest in q: the nearest image in x for every separation
@@ -164,7 +172,8 @@ impl NeighbourList {
                     delta2 = delta2.max(dot(d, d));
                 }
                 let delta = delta2.sqrt();
-                if 3.0 * delta + ds * (self.cutoff + 2.0 * delta) < self.skin {
+                let stretch = frame_norm(cell.strain.abs().max(b.strain.abs()));
+                if 2.0 * stretch * delta + ds * (self.cutoff + 2.0 * delta) < self.skin {
                     return false;
                 }
             }
@@ -210,11 +219,11 @@ impl NeighbourList {
             fill[b as usize] += 1;
         }
         // the bins next to a bin along each axis, each once (all of them when fewer than 3)
-        let around = |c: usize, m: usize| -> Vec<usize> {
+        let around = |c: usize, m: usize| -> ([usize; 3], usize) {
             if m < 3 {
-                (0..m).collect()
+                ([0, 1, 2], m)
             } else {
-                vec![(c + m - 1) % m, c, (c + 1) % m]
+                ([(c + m - 1) % m, c, (c + 1) % m], 3)
             }
         };
         let reach2 = reach * reach;
@@ -224,9 +233,12 @@ impl NeighbourList {
             .map(|i| {
                 let b = bin_index(&q[i]);
                 let mut mine = Vec::new();
-                for c2 in around(b[2], bins[2]) {
-                    for c1 in around(b[1], bins[1]) {
-                        for c0 in around(b[0], bins[0]) {
+                let (a2, n2) = around(b[2], bins[2]);
+                let (a1, n1) = around(b[1], bins[1]);
+                let (a0, n0) = around(b[0], bins[0]);
+                for &c2 in &a2[..n2] {
+                    for &c1 in &a1[..n1] {
+                        for &c0 in &a0[..n0] {
                             let f = flat([c0, c1, c2]);
                             for &j in &bin_members[bin_start[f]..bin_start[f + 1]] {
                                 let j = j as usize;
