@@ -49,8 +49,8 @@ fn lattice(n: usize, l: f64, seed: u64) -> Vec<Vec3> {
 /// A WCA fluid (eps = k_B T, sigma = 10 nm) of `n` particles on a cubic mesh, water at
 /// 300 K, Euler-Maruyama with the thermal drift (the random finite difference): without
 /// the drift the pairs gather where their relative mobility is low (g(r) about 2 % high
-/// over [1.2, 2.5] sigma, z up to 2.8 in the test below), and the midpoint scheme shows a
-/// bias of the same sign that does not shrink with dt (docs/physics.md, known limits).
+/// over [1.2, 2.5] sigma, z up to 2.8 in the test below), and the midpoint scheme showed a
+/// bias of the same sign, not yet understood (docs/physics.md, known limits).
 fn simulation(n: usize, cells: i64, dx: f64, dt: f64, seed: u64) -> Simulation {
     let l = cells as f64 * dx;
     let mut pairs = BTreeMap::new();
