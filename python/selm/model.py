@@ -39,6 +39,7 @@ __all__ = [
     "Explicit",
     "Vesicle",
     "Gel",
+    "Structure",
     "ExternalForce",
     "Model",
 ]
@@ -251,6 +252,24 @@ class ExternalForce(_Table):
     particles: Optional[Sequence[int]] = None
 
 
+@dataclass(frozen=True)
+class Structure(_Table):
+    """A structure made by another tool: positions (N, 3) [nm], the species of each particle
+    (None: all "structure"), bonded pairs and triples by type name (``{"fene": [(0, 1),
+    ...]}``, indices within the group), and the box it was made in (``cell`` [nm], which must
+    be the mesh's, and its ``xz_tilt``). The case files' ``lammps_data`` and ``xyz``
+    builders read such structures from files."""
+
+    positions: Any
+    species: Optional[Sequence[str]] = None
+    bonds: Mapping[str, Any] = field(default_factory=dict)
+    angles: Mapping[str, Any] = field(default_factory=dict)
+    cell: Optional[Sequence[float]] = None
+    xz_tilt: Optional[float] = None
+    source: Optional[str] = None
+    _tag = ("builder", "structure")
+
+
 class _Pairs(_Table):
     """A pair type's table: the potential's parameters for every pair of species (its own
     fields), per species (``species={"A": ...}``, combined by ``mixing``) or per pair
@@ -334,7 +353,7 @@ class Yukawa(_Pairs):
     _tag = ("type", "yukawa")
 
 
-Group = Union[RandomDimers, Explicit, Vesicle, Gel]
+Group = Union[RandomDimers, Explicit, Vesicle, Gel, Structure]
 PairType = Union[Wca, LennardJones, SoftRepulsion, Yukawa]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
@@ -383,7 +402,8 @@ class Model:
                 n: table(p, f"pairs[{n!r}]", (Wca, LennardJones, SoftRepulsion, Yukawa)) for n, p in self.pairs.items()
             },
             "particles": [
-                table(g, f"particles[{i}]", (RandomDimers, Explicit, Vesicle, Gel)) for i, g in enumerate(self.particles)
+                table(g, f"particles[{i}]", (RandomDimers, Explicit, Vesicle, Gel, Structure))
+                for i, g in enumerate(self.particles)
             ],
             "external_force": [
                 table(e, f"external_force[{i}]", (ExternalForce,)) for i, e in enumerate(self.external_force)

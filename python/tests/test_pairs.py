@@ -171,3 +171,30 @@ def test_pair_errors_name_the_key_path():
         selm.Simulation(model(pairs={"p": selm.Wca(between={"bigsmall": {"epsilon": KT, "sigma": 4.0}})}))
     with pytest.raises(selm.CaseError, match=r"pairs\.p: no pair of species has parameters"):
         selm.Simulation(model(pairs={"p": selm.Wca()}))
+
+
+def test_a_structure_with_species_and_several_types():
+    # positions with a species each, two bond types and an angle type in one group: the
+    # same system as the case file's structure table
+    pos = np.array([[20.0, 20.0, 20.0], [24.0, 20.0, 20.0], [28.0, 21.0, 20.0], [60.0, 60.0, 60.0]])
+    m = selm.Model(
+        seed=2, mesh=selm.Mesh((20, 20, 20), 5.0), integrator=selm.Integrator(dt=0.5),
+        bonds={"stiff": selm.Harmonic(1.0e5, 4.0), "soft": selm.Harmonic(1.0e4, 4.0)},
+        angles={"bend": selm.Bending(1.0e6)},
+        pairs={"ev": selm.Wca(epsilon=KT, sigma=3.0, exclude="angles")},
+        particles=[selm.Structure(positions=pos, species=["a", "b", "a", "c"],
+                                  bonds={"stiff": [(0, 1)], "soft": [(1, 2)]}, angles={"bend": [(0, 1, 2)]},
+                                  cell=(100.0, 100.0, 100.0))],
+    )
+    sim = selm.Simulation(m)
+    assert sim.forces.names == ["soft", "stiff", "bend", "ev"]
+    sim.run(10)
+    with pytest.raises(selm.CaseError, match=r"particles\[0\]\.cell: the structure's box \[90\.0, 100\.0, 100\.0\]"):
+        selm.Simulation(selm.Model(
+            seed=2, mesh=selm.Mesh((20, 20, 20), 5.0), integrator=selm.Integrator(dt=0.5),
+            particles=[selm.Structure(positions=pos, cell=(90.0, 100.0, 100.0))]))
+    with pytest.raises(selm.CaseError, match=r"particles\[0\]\.bonds\.stiff\[0\]: index 7 is out of range"):
+        selm.Simulation(selm.Model(
+            seed=2, mesh=selm.Mesh((20, 20, 20), 5.0), integrator=selm.Integrator(dt=0.5),
+            bonds={"stiff": selm.Harmonic(1.0e5, 4.0)},
+            particles=[selm.Structure(positions=pos, bonds={"stiff": [(0, 7)]})]))

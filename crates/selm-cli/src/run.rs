@@ -23,6 +23,14 @@ use std::time::{Duration, Instant};
 pub const DEFAULT_CASE: &str = include_str!("../../../examples/dimers.toml");
 
 /// The text of a case file (or of the embedded default) and how to name it.
+/// The directory a case's structure files are relative to: the case file's (the working
+/// directory for the embedded default).
+pub fn case_dir(path: Option<&Path>) -> &Path {
+    path.and_then(|p| p.parent())
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
 pub fn read_case(path: Option<&Path>) -> Result<(String, String)> {
     Ok(match path {
         Some(p) => (
@@ -122,7 +130,8 @@ pub fn run_with(
     control: RunControl,
 ) -> Result<ExitCode> {
     let (text, source) = read_case(path)?;
-    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let mut case =
+        case::parse_at(&text, set, case_dir(path)).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     if let Some(s) = seed {
         case.seed = s;
     }
@@ -136,7 +145,8 @@ pub fn run_with(
 /// the step scaled from transforms of a 24^3 mesh timed here; `selm bench` measures it).
 pub fn dry_run(path: Option<&Path>, set: &[String], seed: Option<u64>) -> Result<ExitCode> {
     let (text, source) = read_case(path)?;
-    let mut case = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let mut case =
+        case::parse_at(&text, set, case_dir(path)).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     if let Some(s) = seed {
         case.seed = s;
     }
@@ -240,7 +250,8 @@ pub fn run_replicas(
     replicas: u64,
 ) -> Result<ExitCode> {
     let (text, source) = read_case(path)?;
-    let base = case::parse(&text, set).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    let base =
+        case::parse_at(&text, set, case_dir(path)).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     if base.output.stress_every <= 0 {
         anyhow::bail!(
             "{source}: --replicas averages the stress response: set output.stress_every > 0"

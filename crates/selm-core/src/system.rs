@@ -71,11 +71,26 @@ pub struct Particles {
     pub positions: Vec<Vec3>,
     pub species: Vec<Species>,
     pub groups: Vec<Group>,
+    /// The species (by name, `kinds`) of each particle, for pair types: index into `kinds`.
+    pub kind: Vec<u16>,
+    /// The species' names, in the order they first appear.
+    pub kinds: Vec<String>,
     /// Surface triangles (the vesicles' faces), for visualisation.
     pub triangles: Vec<[usize; 3]>,
 }
 
 impl Particles {
+    /// The index of the species `name` in `kinds` (added if new).
+    pub fn kind_of(&mut self, name: &str) -> u16 {
+        match self.kinds.iter().position(|n| n == name) {
+            Some(k) => k as u16,
+            None => {
+                self.kinds.push(name.to_string());
+                (self.kinds.len() - 1) as u16
+            }
+        }
+    }
+
     /// Particles at `positions`, all of one explicit group.
     pub fn explicit(positions: Vec<Vec3>) -> Self {
         let m = positions.len();
@@ -87,6 +102,8 @@ impl Particles {
                 range: 0..m,
                 species: "explicit".into(),
             }],
+            kind: vec![0; m],
+            kinds: vec!["explicit".into()],
             triangles: Vec::new(),
         }
     }

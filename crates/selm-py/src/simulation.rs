@@ -152,7 +152,8 @@ impl Simulation {
             }
         }
         let has_seed = tree.get("seed").is_some();
-        let mut c = case::from_tree(tree).map_err(fail)?;
+        let dir = selm_cli::run::case_dir(Some(&path));
+        let mut c = case::from_tree_at(tree, Some(dir)).map_err(fail)?;
         match seed {
             Some(s) => c.seed = s,
             None if has_seed => {}

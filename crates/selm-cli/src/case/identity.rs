@@ -6,7 +6,8 @@
 //! same parsed tree as the typed case, so that a case keeps its identity across releases:
 //! a run checkpointed by an older selm resumes, a sweep directory it wrote is recognised.
 //! Keys added since (`integrator.regime`, `integrator.scheme`, `integrator.drift`,
-//! `[pairs]`, a group's `species`) enter only when given.
+//! `[pairs]`, a group's `species`, the structure files' keys and bytes) enter only when
+//! given.
 
 use super::CaseError;
 use serde::{Deserialize, Serialize};
@@ -146,7 +147,8 @@ struct V1Group {
     count: Option<i64>,
     bond: Option<String>,
     positions: Option<Vec<[f64; 3]>>,
-    bonds: Option<Vec<[i64; 2]>>,
+    /// Pairs (explicit) or pairs by type (structure): the same JSON as version 1's pairs.
+    bonds: Option<toml::Value>,
     triples: Option<Vec<[i64; 3]>>,
     angle: Option<String>,
     level: Option<i64>,
@@ -159,8 +161,38 @@ struct V1Group {
     link_angle: Option<String>,
     min_distance: Option<f64>,
     /// Added since version 1 was defined: in the hash only when given.
+    /// One name, or one per particle (structure).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    species: Option<String>,
+    species: Option<toml::Value>,
+    /// The structure builder's keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    angles: Option<toml::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    cell: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    xz_tilt: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source: Option<String>,
+    /// The structure-file builders' keys, and the hash of the file's bytes (added by the
+    /// reader): in the hash only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    file: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    file_fnv: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    atom_style: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    atom_types: Option<toml::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    bond_types: Option<toml::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    angle_types: Option<toml::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    elements: Option<toml::Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    frame: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    scale: Option<f64>,
 }
 
 #[derive(Serialize, Deserialize)]

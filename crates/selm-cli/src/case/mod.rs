@@ -4,6 +4,7 @@
 //! the core's typed description ([`selm_core::model::Model`], validated there), the run's
 //! schedule, outputs and analysis are this crate's.
 
+pub mod files;
 pub mod identity;
 pub mod overrides;
 
@@ -14,6 +15,7 @@ use selm_core::model::{
 use selm_core::{Drift, SchemeKind, System};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 pub use overrides::{apply_override, apply_value};
 pub use selm_core::model::MAX_PARTICLES;
@@ -301,9 +303,27 @@ fn schema_error(path: String, inner: String) -> CaseError {
     selm_core::model::schema_error(&path, &inner).into()
 }
 
-/// Parses TOML text, applies `key.path=value` overrides, and reads the case.
+/// Parses TOML text, applies `key.path=value` overrides, and reads the case (a case
+/// without structure files; see [`parse_at`]).
 pub fn parse(text: &str, overrides: &[String]) -> Result<Case, CaseError> {
     from_tree(parse_tree(text, overrides)?)
+}
+
+/// [`parse`] for a case file in the directory `base`, which its structure files
+/// (`lammps_data`, `xyz`) are relative to.
+pub fn parse_at(text: &str, overrides: &[String], base: &Path) -> Result<Case, CaseError> {
+    from_tree_at(parse_tree(text, overrides)?, Some(base))
+}
+
+/// [`from_tree`] with the structure files read relative to `base` ([`files`]); the case's
+/// identity covers the groups as written and the bytes of their files.
+pub fn from_tree_at(mut tree: toml::Value, base: Option<&Path>) -> Result<Case, CaseError> {
+    let identity = files::read_structures(&mut tree, base)?;
+    let mut case = read_tree(tree)?;
+    if let Some(id) = identity {
+        case.tree = Some(id);
+    }
+    Ok(case)
 }
 
 /// The parsed TOML tree of a case with `key.path=value` overrides applied (what a sweep
@@ -327,6 +347,10 @@ pub fn parse_tree(text: &str, overrides: &[String]) -> Result<toml::Value, CaseE
 /// Reads a case from a parsed tree (overrides already applied); the version is checked
 /// first, so a file of another version is refused as such.
 pub fn from_tree(tree: toml::Value) -> Result<Case, CaseError> {
+    from_tree_at(tree, None)
+}
+
+fn read_tree(tree: toml::Value) -> Result<Case, CaseError> {
     if let Some(v) = tree.get("version") {
         if v.as_integer() != Some(CASE_VERSION) {
             return err(

@@ -74,7 +74,8 @@ impl Plan {
         let source = a.case.display().to_string();
         let fail = |e: case::CaseError| anyhow::anyhow!("{source}: {e}");
         let tree = case::parse_tree(&text, &a.set).map_err(fail)?;
-        let first = case::from_tree(tree.clone()).map_err(fail)?;
+        let dir = crate::run::case_dir(Some(&a.case));
+        let first = case::from_tree_at(tree.clone(), Some(dir)).map_err(fail)?;
         let Some(sw) = first.sweep.clone() else {
             bail!("{source}: no [sweep] table; add one (see docs/case-file.md) or use selm run");
         };
@@ -86,7 +87,7 @@ impl Plan {
                 case::apply_value(&mut common, k, v.clone()).map_err(fail)?;
             }
         }
-        let base = case::from_tree(common.clone()).map_err(fail)?;
+        let base = case::from_tree_at(common.clone(), Some(dir)).map_err(fail)?;
         let sw = base.sweep.clone().unwrap_or(sw);
         let pts = points(&sw).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
         let replicas = match (a.replicas, sw.replicas) {
@@ -108,7 +109,7 @@ impl Plan {
             for (k, v) in &p.values {
                 case::apply_value(&mut t, k, v.clone()).map_err(point_err)?;
             }
-            let at_point = case::from_tree(t).map_err(point_err)?;
+            let at_point = case::from_tree_at(t, Some(dir)).map_err(point_err)?;
             for r in 0..replicas {
                 let mut c = at_point.clone();
                 c.seed = streams.replica_seed(p.index as u64 * replicas + r);

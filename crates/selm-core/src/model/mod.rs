@@ -21,7 +21,7 @@ mod types;
 #[cfg(feature = "serde")]
 pub use read::schema_error;
 
-pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Vesicle};
+pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Structure, Vesicle};
 pub use pairs::{
     Exclude, LennardJonesPairs, Mixing, PairSpec, PairType, SoftPairs, SpeciesMap, WcaPairs,
     YukawaPairs,
@@ -424,10 +424,24 @@ impl Model {
         for (g, grp) in self.particles.iter().enumerate() {
             let start = ctx.particles.len();
             grp.spec().build(&mut ctx, g, &format!("particles[{g}]"))?;
+            let species = grp.spec().species().unwrap_or(grp.name()).to_string();
+            let made = ctx.particles.len() - start;
+            match grp.spec().particle_species() {
+                Some(list) => {
+                    for name in list {
+                        let k = ctx.particles.kind_of(name);
+                        ctx.particles.kind.push(k);
+                    }
+                }
+                None => {
+                    let k = ctx.particles.kind_of(&species);
+                    ctx.particles.kind.extend(std::iter::repeat_n(k, made));
+                }
+            }
             ctx.particles.groups.push(crate::system::Group {
                 builder: grp.name(),
                 range: start..ctx.particles.len(),
-                species: grp.spec().species().unwrap_or(grp.name()).to_string(),
+                species,
             });
         }
         let (mut particles, mut terms) = ctx.finish();

@@ -53,21 +53,10 @@ pub struct SpeciesMap {
 
 impl SpeciesMap {
     pub fn new(particles: &Particles) -> Self {
-        let mut names: Vec<String> = Vec::new();
-        let mut of = vec![0u16; particles.len()];
-        for g in &particles.groups {
-            let k = match names.iter().position(|n| *n == g.species) {
-                Some(k) => k,
-                None => {
-                    names.push(g.species.clone());
-                    names.len() - 1
-                }
-            };
-            for i in g.range.clone() {
-                of[i] = k as u16;
-            }
+        SpeciesMap {
+            names: particles.kinds.clone(),
+            of: particles.kind.clone(),
         }
-        SpeciesMap { names, of }
     }
 
     fn index(&self, path: &str, name: &str) -> Result<usize, ModelError> {

@@ -58,99 +58,58 @@ impl GroupBuilder for Explicit {
             }
         }
         let start = ctx.particles.len();
-        let index = |key: String, v: i64| -> Result<usize, ModelError> {
-            if v < 0 || v as usize >= pos.len() {
-                return err(
-                    key,
-                    format!(
-                        "index {v} is out of range: the group has {} positions (indices 0..{})",
-                        pos.len(),
-                        pos.len() - 1
-                    ),
-                );
-            }
-            Ok(start + v as usize)
-        };
-        let bond = match &self.bond {
-            Some(b) => Some((b, ctx.bond(&format!("{path}.bond"), b)?)),
-            None => None,
-        };
-        let mut pairs = Vec::new();
-        match (&self.bonds, bond) {
-            (Some(list), Some((name, ty))) => {
-                for (k, &[i, j]) in list.iter().enumerate() {
-                    let key = format!("{path}.bonds[{k}]");
-                    let (a, b) = (index(key.clone(), i)?, index(key.clone(), j)?);
-                    if i == j {
-                        return err(key, format!("[{i}, {j}] bonds a particle to itself"));
-                    }
-                    if let Some(r0) = ty.spec().max_extension() {
-                        let r = ctx.cell.separation(pos[i as usize], pos[j as usize]);
-                        let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-                        if len >= r0 {
-                            return err(
-                                key,
-                                format!(
-                                    "{} bond [{i}, {j}] starts at length {len} >= max_extension {r0} \
-                                     (bonds.{name}); move the particles closer or raise max_extension",
-                                    ty.name().to_uppercase()
-                                ),
-                            );
-                        }
-                    }
-                    pairs.push([a, b]);
-                }
-            }
+        let pairs = match (&self.bonds, &self.bond) {
+            (Some(list), Some(name)) => checked_pairs(
+                ctx,
+                &format!("{path}.bonds"),
+                &format!("{path}.bond"),
+                name,
+                pos,
+                start,
+                list,
+            )?,
             (Some(_), None) => {
                 return err(
                     format!("{path}.bond"),
                     "missing: bonds are listed, so name their type (a [bonds.NAME] entry)",
                 )
             }
-            (None, Some(_)) => {
+            (None, Some(name)) => {
+                ctx.bond(&format!("{path}.bond"), name)?;
                 return err(
                     format!("{path}.bonds"),
                     "a bond type is named but no bonds are listed; add bonds = [[i, j], ...] or \
                      remove bond",
-                )
+                );
             }
-            (None, None) => {}
-        }
-        let angle = match &self.angle {
-            Some(a) => Some((a, ctx.angle(&format!("{path}.angle"), a)?)),
-            None => None,
+            (None, None) => Vec::new(),
         };
-        let mut triples = Vec::new();
-        match (&self.triples, angle) {
-            (Some(list), Some(_)) => {
-                for (k, t) in list.iter().enumerate() {
-                    let key = format!("{path}.triples[{k}]");
-                    let idx = [
-                        index(key.clone(), t[0])?,
-                        index(key.clone(), t[1])?,
-                        index(key.clone(), t[2])?,
-                    ];
-                    if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
-                        return err(key, format!("{t:?} repeats a particle"));
-                    }
-                    triples.push(idx);
-                }
-            }
+        let triples = match (&self.triples, &self.angle) {
+            (Some(list), Some(name)) => checked_triples(
+                ctx,
+                &format!("{path}.triples"),
+                &format!("{path}.angle"),
+                name,
+                pos.len(),
+                start,
+                list,
+            )?,
             (Some(_), None) => {
                 return err(
                     format!("{path}.angle"),
                     "missing: triples are listed, so name their type (an [angles.NAME] entry)",
                 )
             }
-            (None, Some(_)) => {
+            (None, Some(name)) => {
+                ctx.angle(&format!("{path}.angle"), name)?;
                 return err(
                     format!("{path}.triples"),
                     "an angle type is named but no triples are listed; add triples = [[i, j, k], \
                      ...] or remove angle",
-                )
+                );
             }
-            (None, None) => {}
-        }
+            (None, None) => Vec::new(),
+        };
         if let Some(b) = &self.bond {
             ctx.add_pairs(b, pairs);
         }
@@ -168,4 +127,87 @@ impl GroupBuilder for Explicit {
             .map(String::as_str)
             .collect()
     }
+}
+
+/// An index within a group of `n` as a global one, or the error at `key`.
+fn index(key: &str, v: i64, n: usize, start: usize) -> Result<usize, ModelError> {
+    if v < 0 || v as usize >= n {
+        return err(
+            key,
+            format!(
+                "index {v} is out of range: the group has {n} positions (indices 0..{})",
+                n.saturating_sub(1)
+            ),
+        );
+    }
+    Ok(start + v as usize)
+}
+
+/// Pairs of the bond type `name` (named at `type_key`) listed at `key`: indices in range,
+/// no particle bonded to itself, a FENE-like bond shorter than its limit at the start.
+pub(super) fn checked_pairs(
+    ctx: &BuildContext<'_>,
+    key: &str,
+    type_key: &str,
+    name: &str,
+    pos: &[Vec3],
+    start: usize,
+    list: &[[i64; 2]],
+) -> Result<Vec<[usize; 2]>, ModelError> {
+    let ty = ctx.bond(type_key, name)?;
+    let mut pairs = Vec::with_capacity(list.len());
+    for (k, &[i, j]) in list.iter().enumerate() {
+        let key = format!("{key}[{k}]");
+        let (a, b) = (
+            index(&key, i, pos.len(), start)?,
+            index(&key, j, pos.len(), start)?,
+        );
+        if i == j {
+            return err(key, format!("[{i}, {j}] bonds a particle to itself"));
+        }
+        if let Some(r0) = ty.spec().max_extension() {
+            let r = ctx.cell.separation(pos[i as usize], pos[j as usize]);
+            let len = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            if len >= r0 {
+                return err(
+                    key,
+                    format!(
+                        "{} bond [{i}, {j}] starts at length {len} >= max_extension {r0} \
+                         (bonds.{name}); move the particles closer or raise max_extension",
+                        ty.name().to_uppercase()
+                    ),
+                );
+            }
+        }
+        pairs.push([a, b]);
+    }
+    Ok(pairs)
+}
+
+/// Triples of the angle type `name` (named at `type_key`) listed at `key`: indices in
+/// range, three different particles.
+pub(super) fn checked_triples(
+    ctx: &BuildContext<'_>,
+    key: &str,
+    type_key: &str,
+    name: &str,
+    n: usize,
+    start: usize,
+    list: &[[i64; 3]],
+) -> Result<Vec<[usize; 3]>, ModelError> {
+    ctx.angle(type_key, name)?;
+    let mut triples = Vec::with_capacity(list.len());
+    for (k, t) in list.iter().enumerate() {
+        let key = format!("{key}[{k}]");
+        let idx = [
+            index(&key, t[0], n, start)?,
+            index(&key, t[1], n, start)?,
+            index(&key, t[2], n, start)?,
+        ];
+        if idx[0] == idx[1] || idx[1] == idx[2] || idx[0] == idx[2] {
+            return err(key, format!("{t:?} repeats a particle"));
+        }
+        triples.push(idx);
+    }
+    Ok(triples)
 }

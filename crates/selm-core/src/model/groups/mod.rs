@@ -7,11 +7,13 @@
 mod dimers;
 mod explicit;
 mod gel;
+mod structure;
 mod vesicle;
 
 pub use dimers::RandomDimers;
 pub use explicit::Explicit;
 pub use gel::Gel;
+pub use structure::Structure;
 pub use vesicle::Vesicle;
 
 use super::tagged::tagged;
@@ -39,6 +41,11 @@ pub trait GroupBuilder {
     fn species(&self) -> Option<&str> {
         None
     }
+    /// The species of each of its particles, where they differ (a structure read from a
+    /// file); None: all are `species()`.
+    fn particle_species(&self) -> Option<&[String]> {
+        None
+    }
 }
 
 tagged! {
@@ -52,6 +59,9 @@ tagged! {
         Vesicle = "vesicle" => Vesicle,
         /// Chains joined by breakable links (paper sec. 8.4).
         Gel = "gel" => Gel,
+        /// Positions with a species each, bonds and triples of several types, and a box (a
+        /// structure read from a file by a front end).
+        Structure = "structure" => Structure,
     }
 }
 
