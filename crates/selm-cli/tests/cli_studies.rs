@@ -56,6 +56,28 @@ fn fene_shear_quick_sweep_shows_shear_thinning() {
     assert!(fp.windows(2).all(|w| w[1][m] < w[0][m]), "FENE-P thins");
 }
 
+/// The Kremer-Grest chains (a LAMMPS data file, FENE + WCA) at their quick scale: eta_p
+/// falls with the rate over Wi of order 1 to 16, each drop larger than 3 combined standard
+/// errors; the bonds hold (no FENE stop) and the energy stays that of bonded KG beads
+/// (about 20 k_B T per bead, mostly the FENE springs at 0.97 sigma).
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn kremer_grest_quick_sweep_shear_thins() {
+    let d = quick_sweep("kremer-grest-shear");
+    let (h, rows) = csv_table(&d.join("sweep.csv"));
+    assert_eq!(rows.len(), 3);
+    let (cm, cs, ce) = (
+        col(&h, "eta_p_mean"),
+        col(&h, "eta_p_se"),
+        col(&h, "energy_per_particle_kT_mean"),
+    );
+    for w in rows.windows(2) {
+        let ((a, sa), (b, sb)) = ((w[0][cm], w[0][cs]), (w[1][cm], w[1][cs]));
+        assert!(a - b > 3.0 * (sa * sa + sb * sb).sqrt(), "no thinning: {rows:?}");
+    }
+    assert!(rows.iter().all(|r| r[cm] > 0.0 && (15.0..25.0).contains(&r[ce])), "{rows:?}");
+}
+
 /// Figs. 8.5-8.7 at the quick scale: a dilute elastic particle is a viscoelastic liquid,
 /// G'' > G' at low w with G'' ~ w and G' ~ w^2, G' > G'' at high w; the stress follows the
 /// rate (cos) at low w and the strain (sin) at high w.
