@@ -73,9 +73,16 @@ fn kremer_grest_quick_sweep_shear_thins() {
     );
     for w in rows.windows(2) {
         let ((a, sa), (b, sb)) = ((w[0][cm], w[0][cs]), (w[1][cm], w[1][cs]));
-        assert!(a - b > 3.0 * (sa * sa + sb * sb).sqrt(), "no thinning: {rows:?}");
+        assert!(
+            a - b > 3.0 * (sa * sa + sb * sb).sqrt(),
+            "no thinning: {rows:?}"
+        );
     }
-    assert!(rows.iter().all(|r| r[cm] > 0.0 && (15.0..25.0).contains(&r[ce])), "{rows:?}");
+    assert!(
+        rows.iter()
+            .all(|r| r[cm] > 0.0 && (15.0..25.0).contains(&r[ce])),
+        "{rows:?}"
+    );
 }
 
 /// Figs. 8.5-8.7 at the quick scale: a dilute elastic particle is a viscoelastic liquid,
