@@ -241,3 +241,34 @@ fn mobility_quick_study_matches_rpy_far_and_is_softer_near() {
         text(&o)
     );
 }
+
+/// scripts/kg_rg_study.py at a small scale (the study of docs/results.md): it runs, and
+/// longer chains are larger.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn kremer_grest_chain_size_study_runs() {
+    let d = tmpdir("kg-rg");
+    let selm_bin = env!("CARGO_BIN_EXE_selm");
+    let o = std::process::Command::new("python3")
+        .arg(repo().join("scripts/kg_rg_study.py"))
+        .args([
+            "--selm",
+            selm_bin,
+            "--lengths",
+            "8,16",
+            "--chains",
+            "4",
+            "--cells",
+            "16",
+        ])
+        .args(["--steps", "4000", "--every", "200", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (h, rows) = csv_table(&d.join("rg.csv"));
+    let m = col(&h, "rg2_mean_nm2");
+    assert_eq!(rows.len(), 2);
+    assert!(rows[1][m] > 1.3 * rows[0][m], "{rows:?}");
+    assert!(text(&o).contains("nu = "));
+}
