@@ -307,7 +307,6 @@ fn read_lammps(
             .split_once('#')
             .map(|(_, c)| c.trim().to_string())
             .unwrap_or_default();
-        let start = k + 1;
         k += 1;
         while k < lines.len() && lines[k].trim().is_empty() {
             k += 1;
@@ -317,7 +316,6 @@ fn read_lammps(
             k += 1;
         }
         sections.insert(name, (first, comment));
-        let _ = start;
     }
     if !have_box.iter().all(|b| *b) {
         return fail(

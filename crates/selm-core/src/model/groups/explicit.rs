@@ -43,20 +43,7 @@ impl GroupBuilder for Explicit {
         path: &str,
     ) -> Result<(), ModelError> {
         let pos = &self.positions;
-        if pos.is_empty() {
-            return err(
-                format!("{path}.positions"),
-                "is empty; list at least one position",
-            );
-        }
-        for (i, x) in pos.iter().enumerate() {
-            if !x.iter().all(|v| v.is_finite()) {
-                return err(
-                    format!("{path}.positions[{i}]"),
-                    format!("{x:?} is not finite"),
-                );
-            }
-        }
+        checked_positions(path, pos, "")?;
         let start = ctx.particles.len();
         let pairs = match (&self.bonds, &self.bond) {
             (Some(list), Some(name)) => checked_pairs(
@@ -210,4 +197,24 @@ pub(super) fn checked_triples(
         triples.push(idx);
     }
     Ok(triples)
+}
+
+/// The positions at `path.positions`: at least one, all finite (`whence`: where they were
+/// read from, for the message).
+pub(super) fn checked_positions(path: &str, pos: &[Vec3], whence: &str) -> Result<(), ModelError> {
+    if pos.is_empty() {
+        return err(
+            format!("{path}.positions"),
+            format!("is empty; list at least one position{whence}"),
+        );
+    }
+    for (i, x) in pos.iter().enumerate() {
+        if !x.iter().all(|v| v.is_finite()) {
+            return err(
+                format!("{path}.positions[{i}]"),
+                format!("{x:?} is not finite{whence}"),
+            );
+        }
+    }
+    Ok(())
 }

@@ -8,7 +8,7 @@
 //! into it (a front end gives each molecule whole, unwrapped by its image flags, so bonds
 //! keep their vectors; non-bonded neighbours across the sheared face do not).
 
-use super::explicit::{checked_pairs, checked_triples};
+use super::explicit::{checked_pairs, checked_positions, checked_triples};
 use super::{BuildContext, GroupBuilder};
 use crate::geom::Vec3;
 use crate::model::{err, ModelError};
@@ -69,9 +69,7 @@ impl GroupBuilder for Structure {
     ) -> Result<(), ModelError> {
         let pos = &self.positions;
         let whence = self.whence();
-        if pos.is_empty() {
-            return err(format!("{path}.positions"), format!("is empty{whence}"));
-        }
+        checked_positions(path, pos, &whence)?;
         if let Some(s) = &self.species {
             if s.len() != pos.len() {
                 return err(
@@ -103,14 +101,6 @@ impl GroupBuilder for Structure {
                 return err(
                     format!("{path}.xz_tilt"),
                     format!("{t} is not finite{whence}"),
-                );
-            }
-        }
-        for (i, x) in pos.iter().enumerate() {
-            if !x.iter().all(|v| v.is_finite()) {
-                return err(
-                    format!("{path}.positions[{i}]"),
-                    format!("{x:?} is not finite{whence}"),
                 );
             }
         }
