@@ -75,15 +75,24 @@ pub fn read_structures(tree: &mut Value, base: Option<&Path>) -> Result<Option<V
     let Some(groups) = tree.get("particles").and_then(|p| p.as_array()) else {
         return Ok(None);
     };
+    let is_file = |g: &Value| {
+        matches!(
+            g.get("builder").and_then(|b| b.as_str()),
+            Some("lammps_data" | "xyz")
+        )
+    };
+    if !groups.iter().any(is_file) {
+        // nothing to read: no copy of the tree (every case and sweep point comes here)
+        return Ok(None);
+    }
     let mut identity = tree.clone();
-    let mut read_any = false;
     let mut out = Vec::with_capacity(groups.len());
     for (g, grp) in groups.iter().enumerate() {
-        let builder = grp.get("builder").and_then(|b| b.as_str()).unwrap_or("");
-        if builder != "lammps_data" && builder != "xyz" {
+        if !is_file(grp) {
             out.push(grp.clone());
             continue;
         }
+        let builder = grp.get("builder").and_then(|b| b.as_str()).unwrap_or("");
         let path = format!("particles[{g}]");
         let t = grp.as_table().expect("a group is a table");
         let allowed: &[&str] = if builder == "xyz" {
@@ -166,10 +175,6 @@ pub fn read_structures(tree: &mut Value, base: Option<&Path>) -> Result<Option<V
                 Value::String(format!("{:016x}", crate::checkpoint::fnv1a(&bytes))),
             );
         }
-        read_any = true;
-    }
-    if !read_any {
-        return Ok(None);
     }
     tree.as_table_mut()
         .expect("a case is a table")
