@@ -222,3 +222,38 @@ fn an_xyz_file_gives_positions_and_species() {
     let xyz = std::fs::read_to_string(d.join("out/trajectory.xyz")).unwrap();
     assert!(xyz.starts_with("3\n"), "{xyz}");
 }
+
+/// The particle snapshot draws the bonds, not the neighbours a pair term finds: the
+/// Kremer-Grest chains' 760 FENE bonds are its lines while WCA pairs are within reach
+/// (the excluded-volume stress is not zero).
+#[test]
+fn snapshots_draw_bonds_not_pair_neighbours() {
+    let d = tmpdir("structures-vtp");
+    let o = selm()
+        .arg("run")
+        .arg(repo().join("examples/kremer-grest-shear.toml"))
+        .args([
+            "--set",
+            "integrator.steps=20",
+            "--set",
+            "output.snapshot_every=20",
+        ])
+        .args(["--set", "output.stress_every=20", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (head, rows) = csv_table(&d.join("stress.csv"));
+    let ev = rows.last().unwrap()[col(&head, "excluded_volume_xx")];
+    assert!(
+        ev != 0.0,
+        "no WCA pair within reach: the test would not tell"
+    );
+    let vtp = std::fs::read(d.join("particles-0000000020.vtp")).unwrap();
+    let text_of = String::from_utf8_lossy(&vtp);
+    assert!(
+        text_of.contains("NumberOfLines=\"760\""),
+        "{}",
+        &text_of[..text_of.find("<PointData").unwrap_or(400)]
+    );
+}

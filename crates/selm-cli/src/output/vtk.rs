@@ -276,7 +276,7 @@ fn write_velocity(path: &Path, sim: &mut Simulation) -> Result<()> {
 fn write_particles(path: &Path, sim: &Simulation) -> Result<()> {
     let x: Vec<[f64; 3]> = sim.unwrapped_positions().collect();
     let mut lines: Vec<[usize; 2]> = Vec::new();
-    for t in sim.terms() {
+    for t in sim.terms().iter().filter(|t| t.bonded()) {
         let _ = t.for_each_tuple(sim.positions(), sim.cell(), &mut |m, _, _| {
             if m.len() == 2 {
                 lines.push([m[0], m[1]]);

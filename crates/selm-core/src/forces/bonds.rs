@@ -22,6 +22,8 @@ pub trait BondPotential: Send + Sync {
     fn breaks(&self, _r: f64) -> bool {
         false
     }
+    /// Whether [`BondPotential::breaks`] can return true.
+    const BREAKABLE: bool = false;
 }
 
 /// phi = K/2 (r - l)^2.
@@ -132,6 +134,7 @@ impl BondPotential for GaussianWell {
     fn breaks(&self, r: f64) -> bool {
         (r - self.rest_length).abs() > self.break_at * self.width
     }
+    const BREAKABLE: bool = true;
 }
 
 /// A set of pair bonds, each with its own potential (of one kind); broken bonds stay in the
@@ -315,6 +318,10 @@ impl<P: BondPotential> Force for Bonds<P> {
 
     fn active_tuples(&self) -> usize {
         self.active.count()
+    }
+
+    fn may_break(&self) -> bool {
+        P::BREAKABLE
     }
 
     fn active_flags(&self) -> Vec<bool> {

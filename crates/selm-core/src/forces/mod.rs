@@ -120,6 +120,17 @@ pub trait Force: Send + Sync {
     fn break_tuples(&mut self, _positions: &[Vec3], _cell: &Cell, _out: &mut Vec<BrokenTuple>) {}
     /// Another term lost a tuple: terms that depend on it drop their tuples with it.
     fn on_broken(&mut self, _broken: &BrokenTuple) {}
+    /// Whether its tuples are bonded topology (a list fixed at the start, which may only
+    /// lose tuples), as opposed to neighbours found by distance (non-bonded pairs): the
+    /// outputs draw and list the former only.
+    fn bonded(&self) -> bool {
+        true
+    }
+    /// Whether it can lose tuples during a run (breakable bonds, triples on them): the
+    /// outputs then record its tuples frame by frame.
+    fn may_break(&self) -> bool {
+        false
+    }
     /// Number of active tuples (0 for terms without tuples).
     fn active_tuples(&self) -> usize {
         0

@@ -207,6 +207,10 @@ impl<P: TriplePotential> Force for Triples<P> {
         self.active.count()
     }
 
+    fn may_break(&self) -> bool {
+        self.depends.is_some()
+    }
+
     fn active_flags(&self) -> Vec<bool> {
         self.active.flags()
     }

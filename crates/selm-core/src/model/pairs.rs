@@ -454,7 +454,7 @@ pub(crate) fn bonded_pairs(
     cell: &Cell,
 ) -> Result<Vec<[usize; 2]>, ModelError> {
     let mut out = Vec::new();
-    for t in terms {
+    for t in terms.iter().filter(|t| t.bonded()) {
         t.for_each_tuple(positions, cell, &mut |m, _, _| {
             if m.len() == 2 {
                 out.push([m[0], m[1]]);

@@ -218,6 +218,11 @@ impl<P: PairPotential> Force for Pairs<P> {
     fn active_tuples(&self) -> usize {
         0
     }
+
+    /// Neighbours found by distance, not topology.
+    fn bonded(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]
