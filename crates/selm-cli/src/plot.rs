@@ -3,7 +3,7 @@
 //! so no system font library is needed. Labelled axes with units, log axes on request, error
 //! bars, legends.
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -295,19 +295,22 @@ pub fn write(stem: &Path, fig: &Figure, series: &[Series]) -> Result<()> {
     // each drawn under a temporary name and renamed, so that two processes drawing the
     // same figure (sweep shards collecting at once) leave one whole file
     let png = stem.with_extension("png");
-    let tmp = crate::output::temporary_beside(&png, "png");
-    let drawn = draw(
-        BitMapBackend::new(&tmp, (900, 620)).into_drawing_area(),
+    let (w, h) = (900u32, 620u32);
+    let mut rgb = vec![0u8; 3 * (w * h) as usize];
+    draw(
+        BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
         fig,
         series,
-    )
-    .and_then(|()| {
-        std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))
-    });
-    if drawn.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    drawn?;
+    )?;
+    crate::output::write_atomic_with(&png, |out| {
+        let mut enc = png::Encoder::new(out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut pixels = enc.write_header()?;
+        pixels.write_image_data(&rgb)?;
+        pixels.finish()?;
+        Ok(())
+    })?;
     let mut svg = String::new();
     draw(
         SVGBackend::with_string(&mut svg, (900, 620)).into_drawing_area(),
