@@ -22,6 +22,7 @@ to elastic microstructures, under Lees-Edwards shear (docs/python.md).
 from . import analysis, writers
 from ._selm import (
     KERNELS,
+    FEATURES,
     CaseError,
     Forces,
     Mobility,
@@ -36,6 +37,7 @@ __all__ = [
     "analysis",
     "writers",
     "KERNELS",
+    "FEATURES",
     "CaseError",
     "RunStopped",
     "Forces",

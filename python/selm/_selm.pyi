@@ -10,6 +10,7 @@ from .model import Model
 
 __version__: str
 KERNELS: list[str]
+FEATURES: list[str]
 BOLTZMANN: float
 WATER_VISCOSITY: float
 WATER_DENSITY: float

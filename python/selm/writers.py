@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Thermo", "Trajectory", "Stress", "Velocity", "Spectrum", "Snapshot", "Checkpoint"]
+__all__ = ["Thermo", "Trajectory", "Stress", "Velocity", "Spectrum", "Snapshot", "H5md", "Checkpoint"]
 
 
 class _Writer:
@@ -69,6 +69,16 @@ class Snapshot(_Writer):
 
     every: int
     _key = "snapshot"
+
+
+@dataclass(frozen=True)
+class H5md(_Writer):
+    """trajectory.h5 (H5MD 1.1: h5py, MDAnalysis, OVITO): positions, the Lees-Edwards box,
+    species, bonds, energy, strain and the stress of each term. Needs a package built with
+    the cargo feature ``h5md`` (``"h5md" in selm.FEATURES``)."""
+
+    every: int
+    _key = "h5md"
 
 
 @dataclass(frozen=True)

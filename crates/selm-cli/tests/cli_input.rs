@@ -140,3 +140,24 @@ fn replicas_with_resume_or_stop_after_and_resume_with_out_are_refused() {
     assert!(!o.status.success());
     assert!(text(&o).contains("give only --resume"), "{}", text(&o));
 }
+
+/// A selm built without the feature `h5md` refuses a case that asks for trajectory.h5,
+/// naming the key and the way to get the feature (tier 2 builds and tests the feature).
+#[cfg(not(feature = "h5md"))]
+#[test]
+fn h5md_output_without_the_feature_is_a_clear_error() {
+    let out = tmpdir("h5md-off");
+    let o = selm()
+        .arg("run")
+        .arg(repo().join("examples/dimers.toml"))
+        .args(["--set", "output.h5md_every=10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(!o.status.success(), "accepted: {t}");
+    for part in ["output.h5md_every", "--features h5md", "libhdf5-dev"] {
+        assert!(t.contains(part), "missing {part:?} in: {t}");
+    }
+    assert!(!out.join("trajectory.h5").exists());
+}

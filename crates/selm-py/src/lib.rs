@@ -119,6 +119,12 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CaseError", m.py().get_type::<CaseError>())?;
     m.add("RunStopped", m.py().get_type::<RunStopped>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // the optional cargo features this build has (selm.writers.H5md needs "h5md")
+    let mut features: Vec<&str> = Vec::new();
+    if cfg!(feature = "h5md") {
+        features.push("h5md");
+    }
+    m.add("FEATURES", features)?;
     m.add(
         "KERNELS",
         KernelKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>(),

@@ -23,12 +23,13 @@ pub(crate) const MODEL_DEFAULT: Outputs = Outputs {
         velocity: 0,
         spectrum: 0,
         snapshot: 0,
+        h5md: 0,
     },
     checkpoint_every: 0,
 };
 
 const NAMES: &str =
-    "selm.writers.Thermo, Trajectory, Stress, Velocity, Spectrum, Snapshot, Checkpoint";
+    "selm.writers.Thermo, Trajectory, Stress, Velocity, Spectrum, Snapshot, H5md, Checkpoint";
 
 /// Reads a list of `selm.writers` objects; a kind given twice, or anything else, is refused.
 pub(crate) fn outputs(list: &Bound<'_, PyAny>) -> PyResult<Outputs> {
@@ -40,6 +41,7 @@ pub(crate) fn outputs(list: &Bound<'_, PyAny>) -> PyResult<Outputs> {
             velocity: 0,
             spectrum: 0,
             snapshot: 0,
+            h5md: 0,
         },
         checkpoint_every: 0,
     };
@@ -77,6 +79,16 @@ pub(crate) fn outputs(list: &Bound<'_, PyAny>) -> PyResult<Outputs> {
             "velocity" => &mut o.every.velocity,
             "spectrum" => &mut o.every.spectrum,
             "snapshot" => &mut o.every.snapshot,
+            "h5md" if !cfg!(feature = "h5md") => {
+                return Err(PyValueError::new_err(format!(
+                    "writers[{i}]: {}: this selm package was built without H5MD output; \
+                     reinstall it with the cargo feature h5md (MATURIN_PEP517_ARGS=\"--features \
+                     h5md\" pip install ., which needs the HDF5 library: apt-get install \
+                     libhdf5-dev), or write trajectory.xyz with selm.writers.Trajectory",
+                    what()
+                )))
+            }
+            "h5md" => &mut o.every.h5md,
             "checkpoint" => &mut o.checkpoint_every,
             _ => {
                 return Err(PyValueError::new_err(format!(

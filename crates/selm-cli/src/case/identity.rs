@@ -6,8 +6,8 @@
 //! same parsed tree as the typed case, so that a case keeps its identity across releases:
 //! a run checkpointed by an older selm resumes, a sweep directory it wrote is recognised.
 //! Keys added since (`integrator.regime`, `integrator.scheme`, `integrator.drift`,
-//! `[pairs]`, a group's `species`, the structure files' keys and bytes) enter only when
-//! given.
+//! `[pairs]`, a group's `species`, the structure files' keys and bytes,
+//! `output.h5md_every`) enter only when given.
 
 use super::CaseError;
 use serde::{Deserialize, Serialize};
@@ -236,6 +236,9 @@ struct V1Output {
     spectrum_every: i64,
     #[serde(default)]
     snapshot_every: i64,
+    /// Added since version 1 was defined: in the hash only when given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    h5md_every: Option<i64>,
 }
 fn hundred() -> i64 {
     100
@@ -252,6 +255,7 @@ impl Default for V1Output {
             velocity_every: 0,
             spectrum_every: 0,
             snapshot_every: 0,
+            h5md_every: None,
         }
     }
 }

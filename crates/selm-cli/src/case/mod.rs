@@ -252,6 +252,10 @@ pub struct OutputConfig {
     /// Steps between VTK PolyData snapshots of particles, bonds and triangles (0 = off).
     #[serde(default)]
     pub snapshot_every: i64,
+    /// Steps between frames of trajectory.h5, the H5MD file (0 = off; needs a selm built
+    /// with the cargo feature `h5md`).
+    #[serde(default)]
+    pub h5md_every: i64,
 }
 fn hundred() -> i64 {
     100
@@ -268,6 +272,7 @@ impl Default for OutputConfig {
             velocity_every: 0,
             spectrum_every: 0,
             snapshot_every: 0,
+            h5md_every: 0,
         }
     }
 }
@@ -281,6 +286,7 @@ pub struct Intervals {
     pub velocity: u64,
     pub spectrum: u64,
     pub snapshot: u64,
+    pub h5md: u64,
 }
 
 /// A built case: the system the core binds, and what the run loop needs besides.
@@ -436,7 +442,7 @@ pub fn build_within(
     threads: usize,
 ) -> Result<Built, CaseError> {
     let o = &case.output;
-    let mut every = [0u64; 6];
+    let mut every = [0u64; 7];
     for (k, (key, v)) in [
         ("output.thermo_every", o.thermo_every),
         ("output.trajectory_every", o.trajectory_every),
@@ -444,6 +450,7 @@ pub fn build_within(
         ("output.velocity_every", o.velocity_every),
         ("output.spectrum_every", o.spectrum_every),
         ("output.snapshot_every", o.snapshot_every),
+        ("output.h5md_every", o.h5md_every),
     ]
     .into_iter()
     .enumerate()
@@ -463,7 +470,20 @@ pub fn build_within(
         velocity: every[3],
         spectrum: every[4],
         snapshot: every[5],
+        h5md: every[6],
     };
+    if output.h5md > 0 && !cfg!(feature = "h5md") {
+        return err(
+            "output.h5md_every",
+            format!(
+                "{}: this selm was built without H5MD output; build it with the cargo \
+                 feature `h5md` (`cargo build --release --features h5md`, which needs the \
+                 HDF5 library: `apt-get install libhdf5-dev`), or set 0 and read \
+                 trajectory.xyz",
+                output.h5md
+            ),
+        );
+    }
     let spec = case.integrator.spec()?;
     if output.spectrum > 0 && spec.regime != RegimeName::TimeDependent {
         return err(

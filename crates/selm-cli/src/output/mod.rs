@@ -6,6 +6,8 @@
 //!
 //! - [`csv`]: thermo.csv, stress.csv, events.csv, spectrum.csv;
 //! - [`xyz`]: trajectory.xyz (extended XYZ, read by ASE, OVITO and MDAnalysis);
+//! - `h5md` (cargo feature `h5md`): trajectory.h5 in the H5MD 1.1 layout (h5py,
+//!   MDAnalysis, OVITO), positions, the Lees-Edwards box, topology and observables;
 //! - [`vtk`]: velocity-STEP.vti and particles-STEP.vtp snapshots for ParaView (binary
 //!   appended data) with .pvd indices of the run's own snapshots.
 //!
@@ -15,6 +17,8 @@
 //! Also here: the output directory check, atomic writes, summary.json's pieces.
 
 pub mod csv;
+#[cfg(feature = "h5md")]
+pub mod h5md;
 pub mod vtk;
 pub mod xyz;
 
@@ -153,6 +157,18 @@ pub fn writers(
             resume,
         )?));
     }
+    #[cfg(feature = "h5md")]
+    if every.h5md > 0 {
+        w.push(Box::new(h5md::H5md::create(
+            dir,
+            every.h5md,
+            sim,
+            at(h5md::H5MD),
+        )?));
+    }
+    // case::build refuses output.h5md_every > 0 in a build without the feature
+    #[cfg(not(feature = "h5md"))]
+    debug_assert_eq!(every.h5md, 0);
     Ok(w)
 }
 

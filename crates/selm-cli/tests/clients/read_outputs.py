@@ -4,6 +4,8 @@ JSON (tests/clients.rs compares it with what selm wrote). Usage:
     read_outputs.py xyz TRAJECTORY
     read_outputs.py vti FILE
     read_outputs.py vtp FILE
+    read_outputs.py h5md FILE          (h5py, then MDAnalysis's H5MD reader)
+    read_outputs.py h5md_same FILE OTHER   (every dataset of FILE equal in OTHER)
 """
 import json
 import sys
@@ -75,6 +77,93 @@ def vtp(path):
     }
 
 
+def h5md(path):
+    import h5py
+    import MDAnalysis
+    import numpy as np
+
+    f = h5py.File(path, "r")
+    all_ = f["particles/all"]
+    pos = all_["position"]
+    edges = all_["box/edges"]
+    out = {
+        "version": f["h5md"].attrs["version"].tolist(),
+        "creator": str(f["h5md/creator"].attrs["name"]),
+        "author": str(f["h5md/author"].attrs["name"]),
+        "dimension": int(all_["box"].attrs["dimension"]),
+        "boundary": [str(b) for b in all_["box"].attrs["boundary"]],
+        "position_unit": str(pos["value"].attrs["unit"]),
+        "time_unit": str(pos["time"].attrs["unit"]),
+        "edges_unit": str(edges["value"].attrs["unit"]),
+        "maxshape": list(pos["value"].maxshape),
+        "step": pos["step"][()].tolist(),
+        "time": pos["time"][()].tolist(),
+        "edges_step": edges["step"][()].tolist(),
+        "edges": edges["value"][()].tolist(),
+        "positions": pos["value"][()].tolist(),
+        "unwrapped": all_["unwrapped_position/value"][()].tolist(),
+        "species": all_["species"][()].tolist(),
+        "species_names": [str(n) for n in all_["species"].attrs["names"]],
+        "id": all_["id"][()].tolist(),
+        "connectivity": {},
+        "observables": {},
+    }
+    for name, el in f["connectivity"].items():
+        series = isinstance(el, h5py.Group)
+        value = el["value"] if series else el
+        out["connectivity"][name] = {
+            "series": series,
+            "particles_group": f[el.attrs["particles_group"]].name,
+            "value": value[()].tolist(),
+            "step": el["step"][()].tolist() if series else None,
+        }
+    for name, el in f["observables"].items():
+        out["observables"][name] = {
+            "step": el["step"][()].tolist(),
+            "value": el["value"][()].tolist(),
+            "unit": str(el["value"].attrs["unit"]) if "unit" in el["value"].attrs else None,
+        }
+    n = pos["value"].shape[1]
+    f.close()
+    # MDAnalysis converts to its units (Angstrom, ps); H5MD carries no topology, so an
+    # empty universe of n atoms takes the trajectory
+    u = MDAnalysis.Universe.empty(n, trajectory=True)
+    u.load_new(path, format="H5MD")
+    frames = []
+    for ts in u.trajectory:
+        frames.append({
+            "time": float(ts.time),
+            "step": int(ts.data["step"]),
+            "dimensions": [float(d) for d in ts.dimensions],
+            "positions": ts.positions.astype(np.float64).tolist(),
+            "strain": float(ts.data["strain"]),
+        })
+    out["mda"] = {"frames": frames, "units": dict(u.trajectory.units)}
+    return out
+
+
+def h5md_same(path, other):
+    import h5py
+    import numpy as np
+
+    a, b = h5py.File(path, "r"), h5py.File(other, "r")
+    seen, differ = [], []
+
+    def visit(name, obj):
+        if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "fiu":
+            seen.append(name)
+            if name not in b or not np.array_equal(obj[()], b[name][()]):
+                differ.append(name)
+
+    a.visititems(visit)
+    return {"datasets": len(seen), "differ": differ,
+            "frames": [a["particles/all/position/value"].shape[0],
+                       b["particles/all/position/value"].shape[0]]}
+
+
 if __name__ == "__main__":
     kind, path = sys.argv[1], sys.argv[2]
-    print(json.dumps({"xyz": xyz, "vti": vti, "vtp": vtp}[kind](path)))
+    if kind == "h5md_same":
+        print(json.dumps(h5md_same(path, sys.argv[3])))
+    else:
+        print(json.dumps({"xyz": xyz, "vti": vti, "vtp": vtp, "h5md": h5md}[kind](path)))
