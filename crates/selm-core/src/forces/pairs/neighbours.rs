@@ -92,17 +92,27 @@ pub fn near_separation(cell: &Cell, xa: Vec3, xb: Vec3) -> Vec3 {
     [d1 + s * d3, d2, d3]
 }
 
-struct Snapshot {
-    q: Vec<Vec3>,
+/// The frame and cell of the last build (its q coordinates are `NeighbourList::q`).
+#[derive(Clone, Copy)]
+struct Built {
     strain: f64,
     lengths: Vec3,
+    particles: usize,
 }
+
+/// Particles per block of the build: each block collects its particles' neighbours into a
+/// buffer of its own, kept between builds, so that a rebuild allocates nothing once the
+/// buffers have grown to the list's size (the step loop allocates nothing), and the list
+/// is the same whatever the thread count.
+const BLOCK: usize = 512;
 
 /// A Verlet list built by a cell list in the deforming frame.
 pub struct NeighbourList {
     cutoff: f64,
     skin: f64,
-    built: Option<Snapshot>,
+    built: Option<Built>,
+    /// The frame coordinates q of the particles at the last build.
+    q: Vec<Vec3>,
     /// CSR: the neighbours of particle i are `list[start[i]..start[i + 1]]`.
     start: Vec<usize>,
     list: Vec<u32>,
@@ -110,7 +120,11 @@ pub struct NeighbourList {
     // scratch of the cell list
     bin_of: Vec<u32>,
     bin_start: Vec<usize>,
+    bin_fill: Vec<usize>,
     bin_members: Vec<u32>,
+    /// Each particle's neighbour count, and each block's neighbours in index order.
+    count: Vec<usize>,
+    blocks: Vec<Vec<u32>>,
 }
 
 impl NeighbourList {
@@ -119,12 +133,16 @@ impl NeighbourList {
             cutoff,
             skin,
             built: None,
+            q: Vec::new(),
             start: Vec::new(),
             list: Vec::new(),
             rebuilds: 0,
             bin_of: Vec::new(),
             bin_start: Vec::new(),
+            bin_fill: Vec::new(),
             bin_members: Vec::new(),
+            count: Vec::new(),
+            blocks: Vec::new(),
         }
     }
 
@@ -138,6 +156,25 @@ impl NeighbourList {
         (lengths[0] / (2.0 * SHEAR_WIDENING))
             .min(lengths[1] / 2.0)
             .min(lengths[2] / 2.0)
+    }
+
+    /// Where and how large the list's buffers are (a rebuild of as many particles and
+    /// neighbours must not move them).
+    #[cfg(test)]
+    pub(crate) fn buffers(&self) -> Vec<(usize, usize)> {
+        let mut out = vec![
+            (self.q.as_ptr() as usize, self.q.capacity()),
+            (self.start.as_ptr() as usize, self.start.capacity()),
+            (self.list.as_ptr() as usize, self.list.capacity()),
+            (self.count.as_ptr() as usize, self.count.capacity()),
+            (self.bin_fill.as_ptr() as usize, self.bin_fill.capacity()),
+        ];
+        out.extend(
+            self.blocks
+                .iter()
+                .map(|b| (b.as_ptr() as usize, b.capacity())),
+        );
+        out
     }
 
     /// How many times the list was built.
@@ -159,11 +196,11 @@ impl NeighbourList {
     /// Makes the list valid for these positions and this cell, building it if the skin no
     /// longer covers the motion since the last build; true if it was built.
     pub fn update(&mut self, positions: &[Vec3], cell: &Cell, excluded: &Exclusions) -> bool {
-        if let Some(b) = &self.built {
-            if b.lengths == cell.lengths && b.q.len() == positions.len() {
+        if let Some(b) = self.built {
+            if b.lengths == cell.lengths && b.particles == positions.len() {
                 let ds = (cell.strain - b.strain).abs();
                 let mut delta2: f64 = 0.0;
-                for (x, q0) in positions.iter().zip(&b.q) {
+                for (x, q0) in positions.iter().zip(&self.q) {
                     let q = cell.to_frame(*x);
                     let mut d = [q[0] - q0[0], q[1] - q0[1], q[2] - q0[2]];
                     for (dk, l) in d.iter_mut().zip(cell.lengths) {
@@ -189,7 +226,8 @@ impl NeighbourList {
         let widths = [reach * SHEAR_WIDENING, reach, reach];
         let bins: [usize; 3] =
             std::array::from_fn(|a| ((l[a] / widths[a]).floor() as usize).max(1));
-        let q: Vec<Vec3> = positions.iter().map(|x| cell.to_frame(*x)).collect();
+        self.q.clear();
+        self.q.extend(positions.iter().map(|x| cell.to_frame(*x)));
         let bin_index = |p: &Vec3| -> [usize; 3] {
             std::array::from_fn(|a| {
                 let f = p[a] / l[a];
@@ -202,7 +240,7 @@ impl NeighbourList {
         // counting sort of the particles by bin
         self.bin_of.clear();
         self.bin_of
-            .extend(q.iter().map(|p| flat(bin_index(p)) as u32));
+            .extend(self.q.iter().map(|p| flat(bin_index(p)) as u32));
         self.bin_start.clear();
         self.bin_start.resize(total + 1, 0);
         for &b in &self.bin_of {
@@ -211,12 +249,13 @@ impl NeighbourList {
         for b in 0..total {
             self.bin_start[b + 1] += self.bin_start[b];
         }
-        let mut fill = self.bin_start.clone();
+        self.bin_fill.clear();
+        self.bin_fill.extend_from_slice(&self.bin_start);
         self.bin_members.clear();
         self.bin_members.resize(n, 0);
         for (i, &b) in self.bin_of.iter().enumerate() {
-            self.bin_members[fill[b as usize]] = i as u32;
-            fill[b as usize] += 1;
+            self.bin_members[self.bin_fill[b as usize]] = i as u32;
+            self.bin_fill[b as usize] += 1;
         }
         // the bins next to a bin along each axis, each once (all of them when fewer than 3)
         let around = |c: usize, m: usize| -> ([usize; 3], usize) {
@@ -227,47 +266,61 @@ impl NeighbourList {
             }
         };
         let reach2 = reach * reach;
-        let (bin_start, bin_members) = (&self.bin_start, &self.bin_members);
-        let per: Vec<Vec<u32>> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let b = bin_index(&q[i]);
-                let mut mine = Vec::new();
-                let (a2, n2) = around(b[2], bins[2]);
-                let (a1, n1) = around(b[1], bins[1]);
-                let (a0, n0) = around(b[0], bins[0]);
-                for &c2 in &a2[..n2] {
-                    for &c1 in &a1[..n1] {
-                        for &c0 in &a0[..n0] {
-                            let f = flat([c0, c1, c2]);
-                            for &j in &bin_members[bin_start[f]..bin_start[f + 1]] {
-                                let j = j as usize;
-                                if j == i || excluded.excludes(i, j) {
-                                    continue;
-                                }
-                                let r = near_separation(cell, positions[i], positions[j]);
-                                if dot(r, r) < reach2 {
-                                    mine.push(j as u32);
+        let (q, bin_start, bin_members) = (&self.q, &self.bin_start, &self.bin_members);
+        self.count.clear();
+        self.count.resize(n, 0);
+        let blocks = n.div_ceil(BLOCK);
+        if self.blocks.len() < blocks {
+            self.blocks.resize_with(blocks, Vec::new);
+        }
+        self.blocks[..blocks]
+            .par_iter_mut()
+            .zip(self.count.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(k, (mine, counts))| {
+                mine.clear();
+                for (c, i) in counts.iter_mut().zip(k * BLOCK..) {
+                    let from = mine.len();
+                    let b = bin_index(&q[i]);
+                    let (a2, n2) = around(b[2], bins[2]);
+                    let (a1, n1) = around(b[1], bins[1]);
+                    let (a0, n0) = around(b[0], bins[0]);
+                    for &c2 in &a2[..n2] {
+                        for &c1 in &a1[..n1] {
+                            for &c0 in &a0[..n0] {
+                                let f = flat([c0, c1, c2]);
+                                for &j in &bin_members[bin_start[f]..bin_start[f + 1]] {
+                                    let j = j as usize;
+                                    if j == i || excluded.excludes(i, j) {
+                                        continue;
+                                    }
+                                    let r = near_separation(cell, positions[i], positions[j]);
+                                    if dot(r, r) < reach2 {
+                                        mine.push(j as u32);
+                                    }
                                 }
                             }
                         }
                     }
+                    mine[from..].sort_unstable();
+                    *c = mine.len() - from;
                 }
-                mine.sort_unstable();
-                mine
-            })
-            .collect();
+            });
         self.start.clear();
-        self.list.clear();
         self.start.push(0);
-        for p in per {
-            self.list.extend(p);
-            self.start.push(self.list.len());
+        let mut at = 0;
+        for &c in &self.count {
+            at += c;
+            self.start.push(at);
         }
-        self.built = Some(Snapshot {
-            q,
+        self.list.clear();
+        for block in &self.blocks[..blocks] {
+            self.list.extend_from_slice(block);
+        }
+        self.built = Some(Built {
             strain: cell.strain,
             lengths: l,
+            particles: n,
         });
         self.rebuilds += 1;
     }

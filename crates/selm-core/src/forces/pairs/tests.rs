@@ -73,6 +73,29 @@ fn the_cell_list_finds_the_pairs_of_a_brute_force_search_over_images() {
 }
 
 #[test]
+fn the_list_of_many_blocks_is_the_brute_force_one_and_a_rebuild_reuses_its_buffers() {
+    // 1300 particles (the build's blocks of 512: two full, one partial), then 700, then
+    // 1300 again, each against the brute-force search; rebuilt at the same positions the
+    // list keeps its buffers where they were (the step loop allocates nothing)
+    let cell = Cell::new([40.0, 36.0, 38.0], 0.37);
+    let excluded = Exclusions::new(1300, &[[0, 1], [511, 512], [1023, 1299]]);
+    let (cutoff, skin) = (3.0, 0.8);
+    let mut list = NeighbourList::new(cutoff, skin);
+    for (k, n) in [1300, 700, 1300].into_iter().enumerate() {
+        let pos = configuration(&cell, 40 + k as u64, n);
+        assert!(list.update(&pos, &cell, &excluded));
+        let want = brute_force_pairs(&pos, &cell, cutoff + skin, &excluded);
+        assert!(want.len() > n, "{} pairs: too few to test", want.len());
+        assert_eq!(listed_pairs(&list, n), want, "{n} particles");
+    }
+    let pos = configuration(&cell, 42, 1300);
+    let before = list.buffers();
+    list.invalidate();
+    assert!(list.update(&pos, &cell, &excluded));
+    assert_eq!(list.buffers(), before);
+}
+
+#[test]
 fn the_list_stays_valid_under_motion_shear_and_remaps_and_rebuilds_rarely() {
     // particles diffusing a little each step while the frame strain grows through +1/2,
     // where the frame remaps to -1/2 (positions rewrapped): at every step each pair within
