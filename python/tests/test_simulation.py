@@ -150,8 +150,14 @@ def test_the_gil_is_released_while_it_steps():
 
 
 def test_ctrl_c_stops_at_a_step_boundary_with_a_checkpoint(tmp_path):
+    # The child takes Ctrl-C as an interactive Python does even where the test runs with
+    # SIGINT ignored (a background job of a non-interactive shell inherits SIG_IGN, which
+    # Python keeps: the run then never stopped). A hang prints the Python stacks
+    # (faulthandler) and ends the child before the test gives up.
     script = textwrap.dedent(f"""
-        import selm, sys
+        import faulthandler, selm, signal, sys
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        faulthandler.dump_traceback_later(100, exit=True)
         sim = selm.Simulation.from_case({str(DIMERS)!r}, seed=3)
         print("ready", flush=True)
         try:
@@ -164,13 +170,18 @@ def test_ctrl_c_stops_at_a_step_boundary_with_a_checkpoint(tmp_path):
             sim.run(3)
             print("continued to", sim.step, flush=True)
     """)
-    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True,
-                         cwd=tmp_path)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     assert p.stdout.readline().strip() == "ready"
     time.sleep(1.0)
     p.send_signal(signal.SIGINT)
-    out, _ = p.communicate(timeout=30)
-    assert p.returncode == 0, out
+    try:
+        out, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        out, err = p.communicate()
+        pytest.fail(f"no end 120 s after Ctrl-C; stdout: {out!r}; stderr: {err[-4000:]}")
+    assert p.returncode == 0, f"{out}\n{err}"
     n = int(out.split("interrupted at step")[1].split()[0])
     assert n > 0
     # the outputs were checkpointed at the interrupted step: a resume starts there
