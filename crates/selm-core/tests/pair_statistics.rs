@@ -1,8 +1,9 @@
-//! Equilibrium statistics of non-bonded pairs under the method's dynamics (tier 2: about a
-//! minute): a dilute WCA gas has the pair-virial pressure n^2 k_B T B2 of the second virial
-//! coefficient (B2 from quadrature of the Mayer function), and a WCA fluid at a moderate
+//! Equilibrium statistics of pairs under the method's dynamics (tier 2: about five
+//! minutes): a dilute WCA gas has the pair-virial pressure n^2 k_B T B2 of the second virial
+//! coefficient (B2 from quadrature of the Mayer function), a WCA fluid at a moderate
 //! density has the radial distribution g(r) of a Metropolis Monte Carlo of the same
-//! potential written here (independent of the dynamics).
+//! potential written here (independent of the dynamics), and free particles are uniform in
+//! their separations (g = 1) with the thermal drift, and not without it.
 
 use selm_core::geom::{dot, Cell, Vec3};
 use selm_core::model::{
@@ -52,20 +53,37 @@ fn lattice(n: usize, l: f64, seed: u64) -> Vec<Vec3> {
 /// over [1.2, 2.5] sigma, z up to 2.8 in the test below), and the midpoint scheme showed a
 /// bias of the same sign, not yet understood (docs/physics.md, known limits).
 fn simulation(n: usize, cells: i64, dx: f64, dt: f64, seed: u64) -> Simulation {
-    let l = cells as f64 * dx;
+    let positions = lattice(n, cells as f64 * dx, seed);
+    let dynamics = (SchemeKind::EulerMaruyama, Drift::Rfd);
+    build(positions, cells, dx, dt, seed, dynamics, true)
+}
+
+/// Particles at `positions` on a cubic mesh of `cells` nodes a side, spacing `dx`, water
+/// at 300 K, with the scheme and drift of `dynamics`, and the WCA pairs if `wca`.
+fn build(
+    positions: Vec<Vec3>,
+    cells: i64,
+    dx: f64,
+    dt: f64,
+    seed: u64,
+    (scheme, drift): (SchemeKind, Drift),
+    wca: bool,
+) -> Simulation {
     let mut pairs = BTreeMap::new();
-    pairs.insert(
-        "wca".to_string(),
-        PairType::Wca(WcaPairs {
-            epsilon: Some(kt()),
-            sigma: Some(SIGMA),
-            species: BTreeMap::new(),
-            between: BTreeMap::new(),
-            mixing: Default::default(),
-            exclude: Default::default(),
-            skin: None,
-        }),
-    );
+    pairs.extend(wca.then(|| {
+        (
+            "wca".to_string(),
+            PairType::Wca(WcaPairs {
+                epsilon: Some(kt()),
+                sigma: Some(SIGMA),
+                species: BTreeMap::new(),
+                between: BTreeMap::new(),
+                mixing: Default::default(),
+                exclude: Default::default(),
+                skin: None,
+            }),
+        )
+    }));
     let model = Model {
         seed,
         mesh: MeshSpec {
@@ -76,15 +94,15 @@ fn simulation(n: usize, cells: i64, dx: f64, dt: f64, seed: u64) -> Simulation {
         fluid: FluidSpec::default(),
         integrator: IntegratorSpec {
             regime: RegimeName::QuasiSteady,
-            scheme: SchemeKind::EulerMaruyama,
-            drift: Some(Drift::Rfd),
+            scheme,
+            drift: Some(drift),
             dt,
         },
         bonds: BTreeMap::new(),
         angles: BTreeMap::new(),
         pairs,
         particles: vec![Group::Explicit(Explicit {
-            positions: lattice(n, l, seed),
+            positions,
             bonds: None,
             bond: None,
             triples: None,
@@ -266,4 +284,65 @@ fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
     };
     assert!(peak(&frames) > 1.05 && peak(&mc) > 1.05);
     eprintln!("largest |z| = {worst:.2}");
+}
+
+/// Free particles (no forces; the ideal gas, g = 1 at every separation). The mobility of a
+/// pair depends on its separation on the scale of the mesh, and the pair part of the
+/// thermal drift, k_B T J_i L^-1 div_X_j S_j (the random finite difference, in both
+/// schemes), is what keeps pairs from gathering where their relative mobility is low.
+/// Measured with 30000 steps (seed 5, g by bins of dx/4): without the drift g = 1.165,
+/// 1.079, 1.045, 1.019 at r = 0.375, 0.625, 0.875, 1.125 dx (z = 7.7, 8.4, 8.2, 4.7), with
+/// it 0.990, 0.997, 1.002, 0.998 (Euler-Maruyama) and 1.014, 1.019, 1.008, 0.997
+/// (midpoint), all within 2 s.e.; over [0.5, 3] dx all three are within 0.4 % of 1.
+///
+/// This test (30000 steps): e = 0.0425 +- 0.0040 without the drift, -0.0041 +- 0.0033
+/// (Euler-Maruyama) and -0.0001 +- 0.0046 (midpoint) with it.
+///
+/// The statistic: the excess e = g - 1 of the pairs within [0.25, 1.5] dx (one shell),
+/// per frame every 4 steps, its mean and standard error by blocking; 30000 steps each,
+/// from uniform positions (the equilibrium of the ideal gas: nothing to discard).
+/// Accepted: without the drift e > 4 se (the bias is resolved: a first run of 20000 steps
+/// measured e = 0.044 +- 0.0053, so some 7-10 se expected at 30000 steps; a shortfall to
+/// 4 se is a 3-s.d. event); with it |e| < 4 se + 0.2 e_none for Euler-Maruyama and the
+/// midpoint scheme (a false alarm below 1e-4 each for a normal error; the allowance of a
+/// fifth of the bias is for the drift's O(dt) error, 5 % of the drift at this rms step of
+/// 0.1 dx per axis (docs/physics.md); a scheme without the pair drift would exceed the
+/// bound by some 4 se).
+#[test]
+#[ignore = "tier 2 (.ci/tier2): free particles under three schemes, 90000 steps, 4 minutes"]
+fn free_particles_are_uniform_in_their_separations_with_the_drift_and_not_without() {
+    let (n, cells, dx, dt) = (512, 16, 5.0, 5.0);
+    let l = cells as f64 * dx;
+    let excess = |dynamics: (SchemeKind, Drift)| {
+        let mut d = Draws::from_key(77);
+        let positions = (0..n)
+            .map(|_| [d.uniform() * l, d.uniform() * l, d.uniform() * l])
+            .collect();
+        let mut sim = build(positions, cells, dx, dt, 5, dynamics, false);
+        let mut frames = Vec::new();
+        for _ in 0..7500 {
+            for _ in 0..4 {
+                sim.step().expect("stable");
+            }
+            frames.push(rdf(sim.positions(), sim.cell(), 0.25 * dx, 1.25 * dx, 1)[0] - 1.0);
+        }
+        let e = blocking(&frames);
+        eprintln!(
+            "{:?}, drift {:?}: g - 1 over [0.25, 1.5] dx = {:.4} +- {:.4}",
+            dynamics.0, dynamics.1, e.mean, e.se
+        );
+        e
+    };
+    let none = excess((SchemeKind::EulerMaruyama, Drift::None));
+    assert!(
+        none.mean > 4.0 * none.se,
+        "without the drift the pairs should gather at short range: {none:?}"
+    );
+    for scheme in [SchemeKind::EulerMaruyama, SchemeKind::Midpoint] {
+        let e = excess((scheme, Drift::Rfd));
+        assert!(
+            e.mean.abs() < 4.0 * e.se + 0.2 * none.mean,
+            "{scheme:?} with the drift: {e:?} (without: {none:?})"
+        );
+    }
 }
