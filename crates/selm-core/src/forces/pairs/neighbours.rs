@@ -103,8 +103,9 @@ struct Built {
 /// Particles per block of the build: each block collects its particles' neighbours into a
 /// buffer of its own, kept between builds, so that a rebuild allocates nothing once the
 /// buffers have grown to the list's size (the step loop allocates nothing), and the list
-/// is the same whatever the thread count.
-const BLOCK: usize = 512;
+/// is the same whatever the thread count. Small enough that 10^4 particles make some 80
+/// blocks to share among the threads.
+const BLOCK: usize = 128;
 
 /// A Verlet list built by a cell list in the deforming frame.
 pub struct NeighbourList {

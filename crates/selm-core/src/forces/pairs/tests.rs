@@ -74,7 +74,7 @@ fn the_cell_list_finds_the_pairs_of_a_brute_force_search_over_images() {
 
 #[test]
 fn the_list_of_many_blocks_is_the_brute_force_one_and_a_rebuild_reuses_its_buffers() {
-    // 1300 particles (the build's blocks of 512: two full, one partial), then 700, then
+    // 1300 particles (the build's blocks of 128: ten full, one partial), then 700, then
     // 1300 again, each against the brute-force search; rebuilt at the same positions the
     // list keeps its buffers where they were (the step loop allocates nothing)
     let cell = Cell::new([40.0, 36.0, 38.0], 0.37);
