@@ -290,7 +290,8 @@ fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
 /// pair depends on its separation on the scale of the mesh, and the pair part of the
 /// thermal drift, k_B T J_i L^-1 div_X_j S_j (the random finite difference, in both
 /// schemes), is what keeps pairs from gathering where their relative mobility is low.
-/// Measured with 30000 steps (seed 5, g by bins of dx/4): without the drift g = 1.165,
+/// Measured in a probe run (30000 steps, seed 5, another uniform start, g by bins of
+/// dx/4): without the drift g = 1.165,
 /// 1.079, 1.045, 1.019 at r = 0.375, 0.625, 0.875, 1.125 dx (z = 7.7, 8.4, 8.2, 4.7), with
 /// it 0.990, 0.997, 1.002, 0.998 (Euler-Maruyama) and 1.014, 1.019, 1.008, 0.997
 /// (midpoint), all within 2 s.e.; over [0.5, 3] dx all three are within 0.4 % of 1.

@@ -123,8 +123,7 @@ pub struct NeighbourList {
     bin_start: Vec<usize>,
     bin_fill: Vec<usize>,
     bin_members: Vec<u32>,
-    /// Each particle's neighbour count, and each block's neighbours in index order.
-    count: Vec<usize>,
+    /// Each block's neighbours in index order.
     blocks: Vec<Vec<u32>>,
 }
 
@@ -142,7 +141,6 @@ impl NeighbourList {
             bin_start: Vec::new(),
             bin_fill: Vec::new(),
             bin_members: Vec::new(),
-            count: Vec::new(),
             blocks: Vec::new(),
         }
     }
@@ -167,7 +165,6 @@ impl NeighbourList {
             (self.q.as_ptr() as usize, self.q.capacity()),
             (self.start.as_ptr() as usize, self.start.capacity()),
             (self.list.as_ptr() as usize, self.list.capacity()),
-            (self.count.as_ptr() as usize, self.count.capacity()),
             (self.bin_fill.as_ptr() as usize, self.bin_fill.capacity()),
         ];
         out.extend(
@@ -268,15 +265,16 @@ impl NeighbourList {
         };
         let reach2 = reach * reach;
         let (q, bin_start, bin_members) = (&self.q, &self.bin_start, &self.bin_members);
-        self.count.clear();
-        self.count.resize(n, 0);
+        // each particle's neighbour count at start[i + 1], summed into offsets below
+        self.start.clear();
+        self.start.resize(n + 1, 0);
         let blocks = n.div_ceil(BLOCK);
         if self.blocks.len() < blocks {
             self.blocks.resize_with(blocks, Vec::new);
         }
         self.blocks[..blocks]
             .par_iter_mut()
-            .zip(self.count.par_chunks_mut(BLOCK))
+            .zip(self.start[1..].par_chunks_mut(BLOCK))
             .enumerate()
             .for_each(|(k, (mine, counts))| {
                 mine.clear();
@@ -307,12 +305,8 @@ impl NeighbourList {
                     *c = mine.len() - from;
                 }
             });
-        self.start.clear();
-        self.start.push(0);
-        let mut at = 0;
-        for &c in &self.count {
-            at += c;
-            self.start.push(at);
+        for i in 0..n {
+            self.start[i + 1] += self.start[i];
         }
         self.list.clear();
         for block in &self.blocks[..blocks] {
