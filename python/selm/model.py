@@ -12,7 +12,7 @@ of the case-file table of the same name (docs/case-file.md), in the units of the
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Optional, Sequence, Tuple, Union
+from typing import Any, Mapping, Optional, Sequence, Tuple, Union, get_args
 
 from ._selm import BOLTZMANN, WATER_DENSITY, WATER_VISCOSITY
 
@@ -122,6 +122,9 @@ class SteadyShear(_Table):
 
     rate: float
     start: float = 0.0
+    #: the flow and gradient directions: "x1" and "x3", the only ones (None: those)
+    flow: Optional[str] = None
+    gradient: Optional[str] = None
     _tag = ("protocol", "steady")
 
 
@@ -133,6 +136,9 @@ class OscillatoryShear(_Table):
     amplitude: float
     omega: float
     start: float = 0.0
+    #: the flow and gradient directions: "x1" and "x3", the only ones (None: those)
+    flow: Optional[str] = None
+    gradient: Optional[str] = None
     _tag = ("protocol", "oscillatory")
 
 
@@ -396,19 +402,14 @@ class Model:
             "fluid": table(self.fluid, "fluid", (Fluid,)),
             "integrator": table(self.integrator, "integrator", (Integrator,)),
             "guards": table(self.guards, "guards", (Guards,)),
-            "bonds": {n: table(b, f"bonds[{n!r}]", (Fene, Harmonic, GaussianWell)) for n, b in self.bonds.items()},
-            "angles": {n: table(a, f"angles[{n!r}]", (Bending, Cosine)) for n, a in self.angles.items()},
-            "pairs": {
-                n: table(p, f"pairs[{n!r}]", (Wca, LennardJones, SoftRepulsion, Yukawa)) for n, p in self.pairs.items()
-            },
-            "particles": [
-                table(g, f"particles[{i}]", (RandomDimers, Explicit, Vesicle, Gel, Structure))
-                for i, g in enumerate(self.particles)
-            ],
+            "bonds": {n: table(b, f"bonds[{n!r}]", get_args(BondType)) for n, b in self.bonds.items()},
+            "angles": {n: table(a, f"angles[{n!r}]", get_args(AngleType)) for n, a in self.angles.items()},
+            "pairs": {n: table(p, f"pairs[{n!r}]", get_args(PairType)) for n, p in self.pairs.items()},
+            "particles": [table(g, f"particles[{i}]", get_args(Group)) for i, g in enumerate(self.particles)],
             "external_force": [
                 table(e, f"external_force[{i}]", (ExternalForce,)) for i, e in enumerate(self.external_force)
             ],
         }
         if self.shear is not None:
-            t["shear"] = table(self.shear, "shear", (SteadyShear, OscillatoryShear))
+            t["shear"] = table(self.shear, "shear", get_args(Shear))
         return t

@@ -75,7 +75,11 @@ def test_radius_and_properties():
     assert m.kernel == "peskin4" and m.frame_strain == pytest.approx(0.3)
     # a large strain is remapped into the frame, as a run does
     assert selm.Mobility((12, 12, 12), 2.0, 0.7, strain=1.25).frame_strain == pytest.approx(0.25)
-    assert set(selm.KERNELS) == {"peskin4", "peskin3", "bkp6", "es4", "es5", "es6"}
+    # every registered kernel makes an operator, with its radius
+    assert "peskin4" in selm.KERNELS
+    for k in selm.KERNELS:
+        op = selm.Mobility(kernel=k, **ARGS)
+        assert op.kernel == k and 0.5 < op.hydrodynamic_radius() / ARGS["dx"] < 2.0
 
 
 def test_bad_input_is_named():

@@ -3,6 +3,8 @@
 writers chosen in Python; checkpoints and restore of a model; forces written in Python with
 a virial; the mesh velocity."""
 
+from dataclasses import fields
+
 import numpy as np
 import pytest
 
@@ -369,21 +371,55 @@ def test_pulled_dimer_model_stops_with_the_diagnosis():
     assert 0 < sim.step < 1000
 
 
-def test_every_registry_entry_has_a_class():
-    # a builder, bond or angle type or shear protocol added to the core needs its
-    # dataclass in python/selm/model.py (docs/ARCHITECTURE.md, "how to add")
+def test_every_registry_entry_has_its_class_with_the_core_s_keys():
+    # a builder, bond, angle or pair type or shear protocol added to the core needs its
+    # dataclass in python/selm/model.py (docs/ARCHITECTURE.md, "how to add"): each
+    # registry's Union holds exactly one class per variant, tagged with the variant's name,
+    # whose fields are the keys the core's type takes (selm._selm._SCHEMA), and Model._tree
+    # accepts exactly the Union's classes
+    from typing import get_args
+
     from selm import _selm, model
 
-    tags = {}
-    for name in model.__all__:
-        cls = getattr(model, name)
-        key, tag = getattr(cls, "_tag", ("", ""))
-        if key:
-            tags.setdefault(key, set()).add(tag)
-    keys = {"builder": "builder", "bond type": "type", "angle type": "type", "shear protocol": "protocol",
-            "pair type": "type"}
+    unions = {"builder": model.Group, "bond type": model.BondType, "angle type": model.AngleType,
+              "shear protocol": model.Shear, "pair type": model.PairType}
+    assert set(unions) == set(_selm._REGISTRIES)
     for what, names in _selm._REGISTRIES.items():
-        for n in names:
-            if what == "shear protocol" and n == "none":
-                continue  # Model(shear=None)
-            assert n in tags[keys[what]], f"the {what} {n!r} has no class in selm.model"
+        classes = {c._tag[1]: c for c in get_args(unions[what])}
+        # Model(shear=None) is the protocol "none"
+        expected = {n for n in names if not (what == "shear protocol" and n == "none")}
+        assert set(classes) == expected, f"{what}: classes {sorted(classes)} for {sorted(expected)}"
+        for n, cls in classes.items():
+            tag_key = cls._tag[0]
+            keys = set(_selm._SCHEMA[what][n]) - {tag_key}
+            assert {f.name for f in fields(cls)} == keys, f"the {what} {n!r}: fields of selm.{cls.__name__}"
+            assert cls.__name__ in model.__all__
+    for cls, table in [(model.Mesh, "mesh"), (model.Fluid, "fluid"), (model.Integrator, "integrator"),
+                       (model.Guards, "guards"), (model.ExternalForce, "external_force")]:
+        assert {f.name for f in fields(cls)} == set(_selm._SCHEMA["tables"][table]), table
+
+
+def test_model_tree_refuses_a_class_of_another_registry():
+    m = selm.Model(seed=1, mesh=selm.Mesh(cells=(8, 8, 8), spacing=5.0), integrator=selm.Integrator(dt=1.0),
+                   particles=[selm.Fene(stiffness=1.0, max_extension=2.0)])
+    with pytest.raises(TypeError, match=r"particles\[0\].*selm.RandomDimers"):
+        m._tree()
+
+
+def test_every_writer_of_the_registry_has_its_class():
+    # selm.writers holds one class per writer of selm-io's registry, named by it, with its
+    # default interval, plus Checkpoint
+    from dataclasses import MISSING
+
+    from selm import _selm, writers
+
+    classes = {getattr(writers, n)._key: getattr(writers, n) for n in writers.__all__}
+    assert set(classes) == {name for name, _, _ in _selm._WRITERS} | {"checkpoint"}
+    for name, cls_name, default in _selm._WRITERS:
+        cls = classes[name]
+        assert cls.__name__ == cls_name
+        every = {f.name: f for f in fields(cls)}["every"]
+        if default > 0:
+            assert every.default == default, name
+        else:
+            assert every.default is MISSING, f"{name}: off by default, so every is required"

@@ -6,12 +6,13 @@
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, Throughput};
 use rustfft::num_complex::Complex64;
 use selm_core::coupling::Coupling;
+use selm_core::hydro::QuasiSteady;
 use selm_core::kernel::Peskin4;
 use selm_core::mesh::Fft3;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::stokes::{NoiseDraw, Stokes};
 use selm_core::timers::StageTimers;
-use selm_core::{Cell, Grid, QuasiSteady, Vec3};
+use selm_core::{Cell, Grid, Vec3};
 use std::hint::black_box;
 
 const SIZES: [usize; 2] = [36, 72];

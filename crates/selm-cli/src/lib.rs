@@ -1,15 +1,11 @@
-//! The `selm` command's library: case files (parsing, validation, build), outputs, the run
-//! loop with its analysis, and the validation and benchmark front ends. The binary
+//! The `selm` command's library: the run with its progress bar, replicas and dry run, sweeps
+//! and their studies and plots, and the validation, mobility and benchmark front ends, all
+//! on selm-io (case files, outputs, checkpoints, the record loop) and selm-core. The binary
 //! (`main.rs`) is only the argument parser; tests and fuzz targets use these modules
 //! directly.
 
-pub mod analysis;
 pub mod bench;
-pub mod case;
-pub mod checkpoint;
-pub mod host;
 pub mod mobility;
-pub mod output;
 pub mod plot;
 pub mod run;
 pub mod studies;

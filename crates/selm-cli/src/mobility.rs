@@ -48,18 +48,15 @@ pub struct Args {
     /// One JSON object with key "mobility" instead of a table.
     #[arg(long)]
     json: bool,
-    /// The immersed-boundary kernel (peskin4, peskin3, bkp6, es4, es5, es6; a study's mesh.kernel
-    /// otherwise, peskin4 by default).
+    /// The immersed-boundary kernel (a `mesh.kernel` name; a study's mesh.kernel otherwise,
+    /// peskin4 by default).
     #[arg(long, value_name = "NAME")]
     kernel: Option<String>,
 }
 
 /// The kernel a name gives, or an error listing the registered ones.
 fn kernel_named(name: &str) -> Result<KernelKind> {
-    KernelKind::from_name(name).with_context(|| {
-        let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
-        format!("--kernel {name}: not known; use one of {names:?}")
-    })
+    name.parse().map_err(|e| anyhow::anyhow!("--kernel: {e}"))
 }
 
 fn floats(s: &str, what: &str) -> Result<Vec<f64>> {
@@ -253,7 +250,7 @@ fn pair_study(
     }
     check_study(&s)
         .map_err(|e| anyhow::anyhow!("{src}{}: {e}", if quick { " (--quick)" } else { "" }))?;
-    crate::output::prepare_dir(out)?;
+    selm_io::output::prepare_dir(out)?;
     let p = &s.pair_mobility;
     let n = s.mesh.cells;
     let rs = crate::plot::grid(p.r_min, p.r_max, p.points, false);
@@ -309,7 +306,7 @@ fn pair_study(
             rpy.1
         ));
     }
-    crate::output::write_atomic(&out.join("pair_mobility.csv"), csv.as_bytes())?;
+    selm_io::atomic::write_atomic(&out.join("pair_mobility.csv"), csv.as_bytes())?;
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir)?;
     use crate::plot::Series;
@@ -354,7 +351,7 @@ fn pair_study(
         &series,
     )?;
     let wall = t0.elapsed().as_secs_f64();
-    crate::output::write_summary_as(
+    selm_io::summary::write_summary_as(
         out,
         "summary.json",
         &serde_json::json!({

@@ -302,7 +302,7 @@ pub fn write(stem: &Path, fig: &Figure, series: &[Series]) -> Result<()> {
         fig,
         series,
     )?;
-    crate::output::write_atomic_with(&png, |out| {
+    selm_io::atomic::write_atomic_with(&png, |out| {
         let mut enc = png::Encoder::new(out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
@@ -317,7 +317,7 @@ pub fn write(stem: &Path, fig: &Figure, series: &[Series]) -> Result<()> {
         fig,
         series,
     )?;
-    crate::output::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
+    selm_io::atomic::write_atomic(&stem.with_extension("svg"), svg.as_bytes())
 }
 
 /// Whether values call for a log axis: all positive and spanning more than a decade.

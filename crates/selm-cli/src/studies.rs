@@ -249,7 +249,7 @@ fn phase(out: &Path, dir: &Path, osc: &[&PointRuns]) -> Result<()> {
         &plot::grid(0.0, 2.0 * PI, 100, false),
         f64::sin,
     ));
-    crate::output::write_atomic(&out.join("sigma_xz_phase.csv"), csv.as_bytes())?;
+    selm_io::atomic::write_atomic(&out.join("sigma_xz_phase.csv"), csv.as_bytes())?;
     plot::write(
         &dir.join("sigma_xz_phase"),
         &Figure {
@@ -367,7 +367,7 @@ fn time_series(out: &Path, dir: &Path, steady: &[&PointRuns]) -> Result<()> {
     if eta_series.is_empty() {
         return Ok(());
     }
-    crate::output::write_atomic(&out.join("eta_p_t.csv"), csv.as_bytes())?;
+    selm_io::atomic::write_atomic(&out.join("eta_p_t.csv"), csv.as_bytes())?;
     let ys: Vec<f64> = eta_series
         .iter()
         .flat_map(|s| s.points.iter().map(|p| p.1))
@@ -450,7 +450,7 @@ fn fene_p(out: &Path, dir: &Path, steady: &[&PointRuns]) -> Result<()> {
             model.psi_1(*r)
         ));
     }
-    crate::output::write_atomic(&out.join("fene_p.csv"), csv.as_bytes())?;
+    selm_io::atomic::write_atomic(&out.join("fene_p.csv"), csv.as_bytes())?;
     let xs = plot::grid(pts[0].0 / 2.0, pts[pts.len() - 1].0 * 2.0, 80, true);
     let label = format!(
         "FENE-P, b = {b:.0}, lambda = {:.3e} ns (fit at lowest rate)",

@@ -5,7 +5,8 @@ mod common;
 use common::*;
 use std::path::Path;
 
-/// Every file in tests/bad/ states its expected error on a `#^` line (the lumol idiom).
+/// Every file in tests/bad/ states its expected error on a `#^` line (the lumol idiom); a
+/// list of a registry's names is written `{kernels}` or `{schemes}` there.
 #[test]
 fn every_documented_input_error_is_reported_with_its_message() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
@@ -18,6 +19,31 @@ fn every_documented_input_error_is_reported_with_its_message() {
             .lines()
             .find_map(|l| l.strip_prefix("#^ "))
             .unwrap_or_else(|| panic!("{} has no #^ line", path.display()));
+        // a message that lists a registry names every entry: `{kernels}`, `{schemes}`
+        let listed = |names: Vec<&str>| {
+            let quoted: Vec<String> = names.iter().map(|n| format!("\"{n}\"")).collect();
+            quoted.join(", ")
+        };
+        let expected = expected
+            .replace(
+                "{kernels}",
+                &listed(
+                    selm_core::KernelKind::ALL
+                        .iter()
+                        .map(|k| k.name())
+                        .collect(),
+                ),
+            )
+            .replace(
+                "{schemes}",
+                &listed(
+                    selm_core::SchemeKind::ALL
+                        .iter()
+                        .map(|k| k.name())
+                        .collect(),
+                ),
+            );
+        let expected = expected.as_str();
         let out = tmpdir(&format!("bad-{n}"));
         let o = selm()
             .arg("run")

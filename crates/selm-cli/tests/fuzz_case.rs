@@ -10,9 +10,9 @@
 //! docs/case-file.md) is the ignored `long_run`:
 //!   SELM_FUZZ_SECONDS=1800 cargo test --release -p selm-cli --test fuzz_case -- --ignored
 
-use selm_cli::case;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::Simulation;
+use selm_io::case;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

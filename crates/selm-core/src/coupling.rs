@@ -94,8 +94,8 @@ impl<K: Kernel<W>, const W: usize> Coupling<K, W> {
 
     /// Room for the stencils of `particles` particles (and their row index, where they
     /// are few enough to be indexed), reserved fallibly: the steps then allocate nothing.
-    pub fn reserve(&mut self, particles: usize) -> Result<(), crate::sim::SimError> {
-        let oom = |what: &'static str, bytes: usize| crate::sim::SimError::OutOfMemory {
+    pub fn reserve(&mut self, particles: usize) -> Result<(), crate::error::SimError> {
+        let oom = |what: &'static str, bytes: usize| crate::error::SimError::OutOfMemory {
             what,
             bytes: bytes as u64,
         };

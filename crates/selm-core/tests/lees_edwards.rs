@@ -499,7 +499,7 @@ fn bad_shear_parameters_are_refused_with_the_field_named() {
     ];
     for (p, field) in cases {
         match Simulation::new(System::new(p, vec![[1.0; 3]], Vec::new())) {
-            Err(SimError::Param { path, .. }) => assert_eq!(path, field),
+            Err(SimError::Param(k)) => assert_eq!(k.path, field),
             Err(e) => panic!("{field}: unexpected error {e}"),
             Ok(_) => panic!("{field}: accepted"),
         }

@@ -1,11 +1,10 @@
 //! Forces written in Python: a callable `f(positions)` as a term of the core's force list
 //! (the `Force` trait: it accumulates into the buffer and returns its energy; declared
-//! with a virial, it enters the stress of eq. 8.6), and `sim.forces`, the list of a
-//! simulation's terms that such a force is appended to.
+//! with a virial, it enters the stress of eq. 8.6). The `sim.forces` list it is appended to
+//! is the simulation's (`simulation::Forces`).
 
-use crate::simulation::Simulation;
-use crate::{array, vec3s};
-use numpy::{PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use crate::convert::{array, vec3s};
+use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -153,80 +152,5 @@ impl Force for PythonForce {
         let mut scratch = vec![[0.0; 3]; positions.len()];
         let r = self.evaluate(positions, &mut scratch)?;
         Ok(r.virial.unwrap_or([[0.0; 3]; 3]))
-    }
-}
-
-/// `sim.forces`: the simulation's force terms, by name, in the order they are evaluated;
-/// `append(f, name, virial=False)` adds a force written in Python; `total` (and
-/// `numpy.asarray(sim.forces)`) is the (N, 3) sum of all of them at the current positions.
-#[pyclass(module = "selm", name = "Forces", frozen)]
-pub(crate) struct Forces {
-    pub sim: Py<Simulation>,
-}
-
-#[pymethods]
-impl Forces {
-    /// Adds f(positions) -> forces, (forces, energy), or with virial=True (forces, energy,
-    /// virial): W = -sum_j f_j (x) x_j over the term's tuples [amu nm^2 ns^-2] (the stress
-    /// is W / V); with a virial the term enters stress() and stress.csv.
-    #[pyo3(signature = (f, name = "python", virial = false))]
-    fn append(&self, py: Python<'_>, f: Py<PyAny>, name: &str, virial: bool) -> PyResult<()> {
-        if !f.bind(py).is_callable() {
-            return Err(PyValueError::new_err(format!(
-                "forces.append: {} is not callable; give f(positions) -> forces",
-                f.bind(py).repr().map_or("?".into(), |r| r.to_string())
-            )));
-        }
-        let sim = self.sim.get();
-        if sim.term_names(py)?.iter().any(|n| n == name) {
-            return Err(PyValueError::new_err(format!(
-                "forces.append: a term named \"{name}\" exists; give name=\"...\" of its own \
-                 (stress columns and events are named by it)"
-            )));
-        }
-        sim.add_python_force(py, f, name, virial)
-    }
-
-    /// The terms' names.
-    #[getter]
-    fn names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
-        self.sim.get().term_names(py)
-    }
-
-    /// The total force at the current positions [amu nm ns^-2], (N, 3) (a copy).
-    #[getter]
-    fn total<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.sim.get().total_forces(py)
-    }
-
-    #[pyo3(signature = (dtype = None, copy = None))]
-    fn __array__<'py>(
-        &self,
-        py: Python<'py>,
-        dtype: Option<Bound<'py, PyAny>>,
-        copy: Option<bool>,
-    ) -> PyResult<Bound<'py, PyAny>> {
-        if copy == Some(false) {
-            return Err(PyValueError::new_err(
-                "sim.forces is computed into a new array; it cannot be viewed without a copy",
-            ));
-        }
-        let a = self.total(py)?.into_any();
-        match dtype {
-            Some(d) => a.call_method1("astype", (d,)),
-            None => Ok(a),
-        }
-    }
-
-    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
-        Ok(self.names(py)?.len())
-    }
-
-    fn __contains__(&self, py: Python<'_>, name: &str) -> PyResult<bool> {
-        Ok(self.names(py)?.iter().any(|n| n == name))
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        Ok(format!("selm.Forces({:?})", self.names(py)?))
     }
 }

@@ -2,7 +2,7 @@
 //! (libMobility's shape), on the core's `hydro::mobility::MobilityOperator` (paper eqs.
 //! 7.3, 7.14, 7.15): the same numbers as `selm mobility`.
 
-use crate::{array, kernel_named, thread_pool, vec3s};
+use crate::convert::{array, kernel_named, thread_pool, vec3s};
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -13,7 +13,7 @@ use std::sync::{Mutex, MutexGuard};
 ///
 /// Mobility(cells, dx, viscosity, kernel="peskin4", strain=0.0): `cells` nodes per axis
 /// (N1, N2, N3) of spacing `dx` [nm], fluid viscosity [amu nm^-1 ns^-1], the
-/// immersed-boundary kernel (peskin4, peskin3, bkp6, es4, es5, es6) and the Lees-Edwards
+/// immersed-boundary kernel (a name of `selm.KERNELS`) and the Lees-Edwards
 /// strain of the frame (|strain| > 1/2 is remapped as a run would). Positions and forces are
 /// (N, 3) float64 arrays; results are new arrays. The same numbers as `selm mobility`.
 #[pyclass(module = "selm", name = "Mobility")]

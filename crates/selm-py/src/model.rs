@@ -3,8 +3,8 @@
 //! the validation every front end shares: no TOML and none of the CLI's case code. Its
 //! identity (what a checkpoint is checked against) is the hash of its tables.
 
+use crate::errors::CaseError;
 use crate::value::data;
-use crate::CaseError;
 use pyo3::prelude::*;
 use selm_core::model::{Built, Model};
 
@@ -31,7 +31,7 @@ pub(crate) fn build(model: &Bound<'_, PyAny>) -> PyResult<FromModel> {
     let tables = data("", &tree)?;
     let hash = format!(
         "{:016x}",
-        selm_cli::checkpoint::fnv1a(tables.to_string().as_bytes())
+        selm_io::hash::fnv1a(tables.to_string().as_bytes())
     );
     let m = Model::read(tables).map_err(|e| CaseError::new_err(e.to_string()))?;
     let built = m.build().map_err(|e| CaseError::new_err(e.to_string()))?;

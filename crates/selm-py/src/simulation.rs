@@ -1,22 +1,24 @@
 //! `selm.Simulation`: a validated system (a TOML case read by selm-cli's case code, or a
 //! `selm.Model` read and built by the core) bound into the core's `Simulation` and stepped
 //! from Python with the GIL released; its state as numpy arrays; outputs through
-//! selm-cli's writers and checkpoints (`run::Recorder`), so that a run from Python writes
+//! selm-io's writers and checkpoints (`record::Recorder`), so that a run from Python writes
 //! the bytes `selm run` writes and resumes bit for bit.
 
-use crate::forces::{Forces, PythonForce, Raised};
+use crate::convert::{array, matrix, thread_pool, vec3s};
+use crate::errors::{CaseError, RunStopped};
+use crate::forces::{PythonForce, Raised};
 use crate::value::{data, toml_value};
-use crate::writers::{outputs, Outputs, MODEL_DEFAULT};
-use crate::{array, matrix, thread_pool, vec3s, CaseError, RunStopped};
+use crate::writers::{outputs, Outputs};
 use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use selm_cli::case;
-use selm_cli::checkpoint::Checkpoint;
-use selm_cli::run::Recorder;
 use selm_core::forces::ForceError;
 use selm_core::{SimError, Simulation as CoreSimulation, System};
+use selm_io::case;
+use selm_io::checkpoint::Checkpoint;
+use selm_io::output::WRITERS;
+use selm_io::record::{Recorder, Recording};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -152,7 +154,7 @@ impl Simulation {
             }
         }
         let has_seed = tree.get("seed").is_some();
-        let dir = selm_cli::run::case_dir(Some(&path));
+        let dir = case::case_dir(Some(&path));
         let mut c = case::from_tree_at(tree, Some(dir)).map_err(fail)?;
         match seed {
             Some(s) => c.seed = s,
@@ -204,7 +206,7 @@ impl Simulation {
     fn outputs_of(&self, writers: Option<&Bound<'_, PyAny>>) -> PyResult<Outputs> {
         match writers {
             Some(w) => outputs(w),
-            None => Ok(self.outputs),
+            None => Ok(self.outputs.clone()),
         }
     }
 
@@ -237,23 +239,28 @@ impl Simulation {
             }
             return Ok(());
         }
-        if o.every.spectrum > 0 && sim.unsteady_fluid().is_none() {
-            return Err(PyValueError::new_err(
-                "writers: Spectrum is the velocity spectrum of Regime I; use \
-                 integrator regime=\"time_dependent\", or leave it out",
-            ));
+        for k in WRITERS {
+            if let (Some(what), true) = (k.regime_one_only, o.every.get(k.name) > 0) {
+                if sim.unsteady_fluid().is_none() {
+                    return Err(PyValueError::new_err(format!(
+                        "writers: {} is {what} of Regime I; use integrator \
+                         regime=\"time_dependent\", or leave it out",
+                        k.class()
+                    )));
+                }
+            }
         }
         let _busy = Stepping::mark(&self.stepping);
-        let recorder = Recorder::open(
-            dir,
-            self.hash.clone(),
-            self.case_steps.unwrap_or(u64::MAX),
-            o.checkpoint_every,
-            &o.every,
-            &mut sim,
-            resume,
-        )
-        .map_err(output_error)?;
+        let recording = Recording {
+            steps: self.case_steps.unwrap_or(u64::MAX),
+            checkpoint_every: o.checkpoint_every,
+            every: o.every.clone(),
+            analysis_transient: None,
+            keep_stress: false,
+        };
+        let mut recorder = Recorder::open(dir, self.hash.clone(), &recording, &sim, resume)
+            .map_err(output_error)?;
+        recorder.first_record(&mut sim).map_err(output_error)?;
         *open = Some(Open {
             recorder,
             outputs: o,
@@ -373,7 +380,7 @@ impl Simulation {
             source,
             m.seed,
             m.hash,
-            MODEL_DEFAULT,
+            Outputs::model_default(),
             threads,
         )
     }
@@ -544,7 +551,7 @@ impl Simulation {
         let mut sim = self.held(py)?;
         let _stepping = Stepping::mark(&self.stepping);
         sim.set_positions(&x).map_err(|e| match e {
-            SimError::Param { .. } => PyValueError::new_err(e.to_string()),
+            SimError::Param(_) => PyValueError::new_err(e.to_string()),
             e => self.error(e),
         })
     }
@@ -676,5 +683,80 @@ impl Simulation {
             sim.step_count(),
             self.seed
         ))
+    }
+}
+
+/// `sim.forces`: the simulation's force terms, by name, in the order they are evaluated;
+/// `append(f, name, virial=False)` adds a force written in Python; `total` (and
+/// `numpy.asarray(sim.forces)`) is the (N, 3) sum of all of them at the current positions.
+#[pyclass(module = "selm", name = "Forces", frozen)]
+pub(crate) struct Forces {
+    pub sim: Py<Simulation>,
+}
+
+#[pymethods]
+impl Forces {
+    /// Adds f(positions) -> forces, (forces, energy), or with virial=True (forces, energy,
+    /// virial): W = -sum_j f_j (x) x_j over the term's tuples [amu nm^2 ns^-2] (the stress
+    /// is W / V); with a virial the term enters stress() and stress.csv.
+    #[pyo3(signature = (f, name = "python", virial = false))]
+    fn append(&self, py: Python<'_>, f: Py<PyAny>, name: &str, virial: bool) -> PyResult<()> {
+        if !f.bind(py).is_callable() {
+            return Err(PyValueError::new_err(format!(
+                "forces.append: {} is not callable; give f(positions) -> forces",
+                f.bind(py).repr().map_or("?".into(), |r| r.to_string())
+            )));
+        }
+        let sim = self.sim.get();
+        if sim.term_names(py)?.iter().any(|n| n == name) {
+            return Err(PyValueError::new_err(format!(
+                "forces.append: a term named \"{name}\" exists; give name=\"...\" of its own \
+                 (stress columns and events are named by it)"
+            )));
+        }
+        sim.add_python_force(py, f, name, virial)
+    }
+
+    /// The terms' names.
+    #[getter]
+    fn names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        self.sim.get().term_names(py)
+    }
+
+    /// The total force at the current positions [amu nm ns^-2], (N, 3) (a copy).
+    #[getter]
+    fn total<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.sim.get().total_forces(py)
+    }
+
+    #[pyo3(signature = (dtype = None, copy = None))]
+    fn __array__<'py>(
+        &self,
+        py: Python<'py>,
+        dtype: Option<Bound<'py, PyAny>>,
+        copy: Option<bool>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if copy == Some(false) {
+            return Err(PyValueError::new_err(
+                "sim.forces is computed into a new array; it cannot be viewed without a copy",
+            ));
+        }
+        let a = self.total(py)?.into_any();
+        match dtype {
+            Some(d) => a.call_method1("astype", (d,)),
+            None => Ok(a),
+        }
+    }
+
+    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
+        Ok(self.names(py)?.len())
+    }
+
+    fn __contains__(&self, py: Python<'_>, name: &str) -> PyResult<bool> {
+        Ok(self.names(py)?.iter().any(|n| n == name))
+    }
+
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("selm.Forces({:?})", self.names(py)?))
     }
 }

@@ -2,7 +2,7 @@
 //! `selm run --set` does) and the tables of a `selm.Model` (read by the core's
 //! `Model::read`). numpy arrays and scalars count as the lists and numbers they hold.
 
-use crate::CaseError;
+use crate::errors::CaseError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::Value;

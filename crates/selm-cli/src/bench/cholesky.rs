@@ -11,11 +11,12 @@ use super::{median, scaling::log_slope, Args};
 use crate::plot::{self, Figure, Series};
 use anyhow::{bail, Result};
 use nalgebra::{DMatrix, DVector};
+use selm_core::hydro::QuasiSteady;
 use selm_core::kernel::Peskin4;
 use selm_core::noise::{Purpose, Streams};
 use selm_core::stokes::NoiseDraw;
 use selm_core::timers::StageTimers;
-use selm_core::{units, Cell, Grid, QuasiSteady, Vec3};
+use selm_core::{units, Cell, Grid, Vec3};
 use std::time::Instant;
 
 fn positions(m: usize, l: f64, key: u64) -> Vec<Vec3> {
@@ -195,8 +196,8 @@ pub fn run(a: &Args) -> Result<()> {
          the routes {w_between:.2} s.e.",
         n * n
     );
-    crate::output::write_atomic(&a.out.join("cholesky.csv"), csv.as_bytes())?;
-    crate::output::write_summary_as(
+    selm_io::atomic::write_atomic(&a.out.join("cholesky.csv"), csv.as_bytes())?;
+    selm_io::summary::write_summary_as(
         &a.out,
         "cholesky.json",
         &serde_json::json!({

@@ -81,8 +81,8 @@ pub fn run(a: &Args) -> Result<()> {
         a.scaling_cells,
         a.scaling_particles,
     );
-    crate::output::write_atomic(&a.out.join("memory.csv"), csv.as_bytes())?;
-    crate::output::write_summary_as(
+    selm_io::atomic::write_atomic(&a.out.join("memory.csv"), csv.as_bytes())?;
+    selm_io::summary::write_summary_as(
         &a.out,
         "memory.json",
         &serde_json::json!({

@@ -25,7 +25,7 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The immersed-boundary kernel (peskin4, peskin3, bkp6, es4, es5, es6).
+    /// The immersed-boundary kernel (a `mesh.kernel` name).
     #[arg(long, default_value = "peskin4")]
     pub kernel: String,
     /// Mesh nodes per axis (cubic mesh).
@@ -315,7 +315,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         return memory::probe(a);
     }
     if a.scaling || a.cholesky || a.memory || a.pairs {
-        crate::output::prepare_dir(&a.out)?;
+        selm_io::output::prepare_dir(&a.out)?;
         if a.pairs {
             pairs::run(a)?;
         }
@@ -432,7 +432,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         let mut bytes = 0;
         for _ in 0..5 {
             let t0 = Instant::now();
-            crate::checkpoint::Checkpoint {
+            selm_io::checkpoint::Checkpoint {
                 case_hash: "bench".into(),
                 state: sims[0].state(),
                 offsets: Default::default(),
@@ -441,7 +441,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
             }
             .write(&dir)?;
             t_ck.push(t0.elapsed().as_secs_f64());
-            bytes = std::fs::metadata(dir.join(crate::checkpoint::FILE))?.len();
+            bytes = std::fs::metadata(dir.join(selm_io::checkpoint::FILE))?.len();
         }
         let _ = std::fs::remove_dir_all(&dir);
         Some((guards_off, median(&mut t_ck), bytes))

@@ -127,8 +127,8 @@ pub fn run(a: &Args) -> Result<()> {
         "fitted exponents: neighbour-list build ~ M^{k_build:.3}, pair forces ~ M^{k_eval:.3} \
          (at volume fraction {fraction:.3}, frame strain 0.3)"
     );
-    crate::output::write_atomic(&a.out.join("pairs.csv"), csv.as_bytes())?;
-    crate::output::write_summary_as(
+    selm_io::atomic::write_atomic(&a.out.join("pairs.csv"), csv.as_bytes())?;
+    selm_io::summary::write_summary_as(
         &a.out,
         "pairs.json",
         &serde_json::json!({

@@ -131,8 +131,8 @@ pub fn run(a: &Args) -> Result<()> {
                 .collect::<Vec<_>>()
         )
     );
-    crate::output::write_atomic(&a.out.join("scaling.csv"), csv.as_bytes())?;
-    crate::output::write_summary_as(
+    selm_io::atomic::write_atomic(&a.out.join("scaling.csv"), csv.as_bytes())?;
+    selm_io::summary::write_summary_as(
         &a.out,
         "scaling.json",
         &serde_json::json!({

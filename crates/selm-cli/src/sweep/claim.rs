@@ -14,7 +14,6 @@
 //! well within the stale time (NTP does). A finished run (summary.json completed, or
 //! failed.json) has no claim: its files are removed once the outcome is on disk.
 
-use crate::output;
 use crate::run::Watch;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -37,7 +36,7 @@ pub struct Holder {
 impl Holder {
     pub fn this_process(label: String) -> Holder {
         Holder {
-            host: crate::run::host_name(),
+            host: selm_io::host::host_name(),
             boot: std::fs::read_to_string("/proc/sys/kernel/random/boot_id")
                 .map(|s| s.trim().to_string())
                 .unwrap_or_default(),
@@ -255,7 +254,7 @@ impl Lease {
         info.step = self.watch.step.load(Ordering::Relaxed);
         let written = serde_json::to_vec_pretty(&*info)
             .map_err(anyhow::Error::from)
-            .and_then(|b| output::write_atomic(&self.path(), &b));
+            .and_then(|b| selm_io::atomic::write_atomic(&self.path(), &b));
         if written.is_ok() {
             self.watch.confirm();
         }

@@ -6,10 +6,9 @@
 
 use super::claim::{self, ClaimInfo, Holder, Liveness};
 use super::plan::{Plan, SweepRun};
-use crate::checkpoint::Checkpoint;
-use crate::output;
 use anyhow::Result;
 use selm_core::rheology::replica_mean;
+use selm_io::checkpoint::Checkpoint;
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -255,7 +254,7 @@ pub fn aggregate(plan: &Plan) -> Result<()> {
             "results": obj,
         }));
     }
-    output::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
+    selm_io::atomic::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
     // plots: each result against the first parameter, one curve per value of the others
     if let Some(first) = pts
         .first()
@@ -318,7 +317,7 @@ pub fn aggregate(plan: &Plan) -> Result<()> {
             )?;
         }
     }
-    output::write_summary_as(
+    selm_io::summary::write_summary_as(
         out,
         "sweep.json",
         &json!({

@@ -21,14 +21,13 @@ mod mpi;
 pub mod plan;
 mod status;
 
-use crate::case;
-use crate::output;
 use crate::run::{run_built, RunControl};
 use anyhow::{bail, Result};
 use claim::{Acquired, Beats, ClaimInfo, Holder};
 use collect::{State, Tally};
 use indicatif::{ProgressBar, ProgressStyle};
 use plan::{Balance, Plan};
+use selm_io::case;
 use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -253,7 +252,7 @@ impl Runner<'_> {
                 "host": self.me.host,
                 "time": claim::now(),
             });
-            let _ = output::write_summary_as(&run.dir, collect::FAILED, &record);
+            let _ = selm_io::summary::write_summary_as(&run.dir, collect::FAILED, &record);
         }
         lease.release();
         outcome

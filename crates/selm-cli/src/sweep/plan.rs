@@ -4,11 +4,10 @@
 //! the runs among shards.
 
 use super::Args;
-use crate::case;
-use crate::checkpoint;
-use crate::output;
 use anyhow::{bail, Context, Result};
 use selm_core::noise::Streams;
+use selm_io::case;
+use selm_io::output;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -74,7 +73,7 @@ impl Plan {
         let source = a.case.display().to_string();
         let fail = |e: case::CaseError| anyhow::anyhow!("{source}: {e}");
         let tree = case::parse_tree(&text, &a.set).map_err(fail)?;
-        let dir = crate::run::case_dir(Some(&a.case));
+        let dir = case::case_dir(Some(&a.case));
         let first = case::from_tree_at(tree.clone(), Some(dir)).map_err(fail)?;
         let Some(sw) = first.sweep.clone() else {
             bail!("{source}: no [sweep] table; add one (see docs/case-file.md) or use selm run");
@@ -200,7 +199,7 @@ fn longest_first(costs: &[f64]) -> Vec<usize> {
 /// Then records this sweep's plan (the same bytes from every shard: written atomically,
 /// any of them may write it).
 fn record_plan(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result<()> {
-    let fingerprint = format!("{:016x}", checkpoint::fnv1a(hashes.join(",").as_bytes()));
+    let fingerprint = format!("{:016x}", selm_io::hash::fnv1a(hashes.join(",").as_bytes()));
     let plan = out.join(PLAN);
     // the listing before the plan: a shard that started at the same moment writes its plan
     // before its first run directory, so point directories seen here mean a plan readable
@@ -258,7 +257,7 @@ fn record_plan(out: &Path, hashes: &[&str], source: &str, force: bool) -> Result
         // already recorded (by this task before, or by another shard)
         return Ok(());
     }
-    output::write_summary_as(
+    selm_io::summary::write_summary_as(
         out,
         PLAN,
         &json!({"fingerprint": fingerprint, "case_source": source, "runs": hashes}),

@@ -10,7 +10,6 @@ use crate::geom::{add, norm2, Cell, Vec3};
 
 /// A pair potential phi(r).
 pub trait BondPotential: Send + Sync {
-    const NAME: &'static str;
     /// Energy and dphi/dr / r at separation r (r2 = r^2); `None` where undefined.
     fn eval(&self, r2: f64) -> Option<(f64, f64)>;
     /// The length that `BondStats::max_ratio` divides by.
@@ -39,7 +38,6 @@ pub struct Harmonic {
 }
 
 impl BondPotential for Harmonic {
-    const NAME: &'static str = "harmonic";
     #[inline]
     fn eval(&self, r2: f64) -> Option<(f64, f64)> {
         let r = r2.sqrt();
@@ -75,7 +73,6 @@ pub struct Fene {
 }
 
 impl BondPotential for Fene {
-    const NAME: &'static str = "fene";
     const LIMITED: bool = true;
     #[inline]
     fn eval(&self, r2: f64) -> Option<(f64, f64)> {
@@ -114,7 +111,6 @@ fn three() -> f64 {
 }
 
 impl BondPotential for GaussianWell {
-    const NAME: &'static str = "gaussian_well";
     #[inline]
     fn eval(&self, r2: f64) -> Option<(f64, f64)> {
         let r = r2.sqrt();
@@ -161,13 +157,14 @@ impl<P: BondPotential> Bonds<P> {
         assert_eq!(pairs.len(), potentials.len(), "one potential per bond");
         let n = pairs.len();
         Bonds {
-            name: P::NAME.to_string(),
+            name: "bonds".to_string(),
             pairs,
             potentials,
             active: Active::all(n),
         }
     }
-    /// The name used in outputs (stress columns, events).
+    /// The name used in outputs (stress columns, events): a term is "bonds" until named
+    /// (the model names each after its type).
     pub fn named(mut self, name: &str) -> Self {
         self.name = name.to_string();
         self

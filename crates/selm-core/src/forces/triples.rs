@@ -12,7 +12,6 @@ use crate::geom::{add, dot, norm2, scale, sub, Cell, Vec3};
 
 /// A potential of the two arms a = X_i - X_j, c = X_k - X_j of a triple.
 pub trait TriplePotential: Send + Sync {
-    const NAME: &'static str;
     /// Energy and the forces on i and on k (the force on j is minus their sum).
     fn eval(&self, a: Vec3, c: Vec3) -> (f64, Vec3, Vec3);
 }
@@ -39,7 +38,6 @@ pub struct TangentBending {
 }
 
 impl TriplePotential for TangentBending {
-    const NAME: &'static str = "bending";
     #[inline]
     fn eval(&self, a: Vec3, c: Vec3) -> (f64, Vec3, Vec3) {
         let Some((ua, uc, la, lc, cos)) = arms(a, c) else {
@@ -63,7 +61,6 @@ pub struct CosineAngle {
 }
 
 impl TriplePotential for CosineAngle {
-    const NAME: &'static str = "angle";
     #[inline]
     fn eval(&self, a: Vec3, c: Vec3) -> (f64, Vec3, Vec3) {
         let Some((ua, uc, la, lc, cos)) = arms(a, c) else {
@@ -105,7 +102,7 @@ impl<P: TriplePotential> Triples<P> {
     pub fn new(triples: Vec<[usize; 3]>, potential: P) -> Self {
         let n = triples.len();
         Triples {
-            name: P::NAME.to_string(),
+            name: "triples".to_string(),
             triples,
             potential,
             active: Active::all(n),

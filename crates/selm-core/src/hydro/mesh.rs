@@ -6,11 +6,11 @@
 
 use super::{Axes, Sources};
 use crate::coupling::Coupling;
+use crate::error::filled;
+use crate::error::SimError;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::{Fft3, Grid};
-use crate::sim::memory::filled;
-use crate::sim::SimError;
 use crate::stokes::Stokes;
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;

@@ -26,7 +26,7 @@ fn bind_quasi_steady(
     kernel: KernelKind,
     grid: Grid,
     mu: f64,
-) -> Result<Box<dyn Hydrodynamics>, crate::SimError> {
+) -> Result<Box<dyn Hydrodynamics>, crate::error::SimError> {
     let fluid = FluidParams {
         viscosity: mu,
         density: 1.0,

@@ -22,12 +22,12 @@ mod time_dependent;
 pub use quasi_steady::QuasiSteady;
 pub use time_dependent::TimeDependent;
 
+use crate::error::SimError;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::{Kernel, KernelKind, KernelVisitor};
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::shear::ShearFrame;
-use crate::sim::SimError;
 use crate::timers::StageTimers;
 use rustfft::num_complex::Complex64;
 

@@ -4,11 +4,11 @@
 
 use super::mesh::Mesh;
 use super::{Axes, Hydrodynamics, Solve, StepNoise};
+use crate::error::SimError;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::Grid;
 use crate::shear::ShearFrame;
-use crate::sim::SimError;
 use crate::stokes::{NoiseDraw, Stokes};
 use crate::timers::{Stage, StageTimers};
 

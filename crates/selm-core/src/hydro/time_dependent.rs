@@ -5,12 +5,12 @@
 
 use super::mesh::Mesh;
 use super::{Axes, Hydrodynamics, Solve, StepNoise, UnsteadyFluid};
+use crate::error::filled;
+use crate::error::SimError;
 use crate::geom::{Cell, Vec3};
 use crate::kernel::Kernel;
 use crate::mesh::Grid;
 use crate::shear::ShearFrame;
-use crate::sim::memory::filled;
-use crate::sim::SimError;
 use crate::timers::{Stage, StageTimers};
 use rustfft::num_complex::Complex64;
 

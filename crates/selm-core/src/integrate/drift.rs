@@ -19,10 +19,10 @@
 //! varies on dx, the rounding error O(eps x / delta) with x up to the box length; at
 //! 1e-5 dx both are below 1e-8 of the drift for boxes up to 10^4 dx.
 
+use crate::error::SimError;
 use crate::geom::{Cell, Vec3};
 use crate::hydro::Sources;
 use crate::noise::{Purpose, Streams};
-use crate::sim::SimError;
 use rayon::prelude::*;
 
 /// Whether a scheme adds the thermal drift (`integrator.drift`).

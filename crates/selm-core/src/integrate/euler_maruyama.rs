@@ -11,11 +11,11 @@
 //! with the noise in U gives (div_X J) : (L^-1 S) k_B T dt (see [`super::drift`]); the
 //! forces stay those at X, so the scheme stays first order.
 
-use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, StepContext};
+use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
+use crate::error::SimError;
 use crate::forces::ForceError;
 use crate::geom::Vec3;
 use crate::hydro::Solve;
-use crate::sim::SimError;
 
 /// One solve per step at the start-of-step positions.
 #[derive(Debug, Default)]
@@ -26,11 +26,16 @@ pub struct EulerMaruyama {
     rfd: RandomFiniteDifference,
 }
 
-impl Scheme for EulerMaruyama {
-    fn name(&self) -> &'static str {
-        "euler_maruyama"
-    }
+impl SchemeFacts for EulerMaruyama {
+    /// None: the paper's scheme, so version-1 cases keep their numbers.
+    const DEFAULT_DRIFT: Drift = Drift::None;
+    const REGIME_ONE: bool = true;
+    /// Only with the drift (its predictor), which reserves the coupling anyway.
+    const SECOND_COUPLING: bool = false;
+    const HALF_STEP_NOISE: bool = false;
+}
 
+impl Scheme for EulerMaruyama {
     fn advance(
         &mut self,
         ctx: &mut StepContext<'_>,

@@ -17,11 +17,11 @@
 //! advanced exactly over the step with the forces frozen at its start, and the overdamped
 //! drift this scheme is built around is not a term of the inertial dynamics.
 
-use super::{reserve_all, sized, RandomFiniteDifference, Scheme, StepContext};
+use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
+use crate::error::SimError;
 use crate::forces::ForceError;
 use crate::geom::Vec3;
 use crate::hydro::{Solve, StepNoise};
-use crate::sim::SimError;
 
 /// Predictor-corrector with forces at the midpoint.
 #[derive(Debug, Default)]
@@ -32,11 +32,24 @@ pub struct Midpoint {
     rfd: RandomFiniteDifference,
 }
 
-impl Scheme for Midpoint {
-    fn name(&self) -> &'static str {
-        "midpoint"
-    }
+impl SchemeFacts for Midpoint {
+    /// The random finite difference: the scheme is built around it.
+    const DEFAULT_DRIFT: Drift = Drift::Rfd;
+    /// Its half-step solve needs the quasi-steady fluid.
+    const REGIME_ONE: bool = false;
+    /// The midpoint's interpolation.
+    const SECOND_COUPLING: bool = true;
+    const HALF_STEP_NOISE: bool = true;
+    const REFUSED_DRIFT: Option<(Drift, &'static str)> = Some((
+        Drift::None,
+        "the midpoint scheme re-interpolates at its midpoint, which carries half of the \
+         thermal drift; without the other half (the spread random finite difference) it \
+         samples a wrong distribution: use drift = \"rfd\" (or leave it out), or scheme = \
+         \"euler_maruyama\" for the paper's scheme without drift",
+    ));
+}
 
+impl Scheme for Midpoint {
     fn advance(
         &mut self,
         ctx: &mut StepContext<'_>,

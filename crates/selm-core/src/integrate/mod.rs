@@ -14,8 +14,9 @@
 //! Euler-Maruyama with it is Delong et al.'s simple midpoint scheme (one solve), and the
 //! [`Midpoint`] scheme (two solves, forces at the midpoint) always has it.
 //!
-//! Adding a scheme: a file beside `euler_maruyama.rs` with a type implementing [`Scheme`],
-//! and one line in the `schemes!` registry below.
+//! Adding a scheme: a file beside `euler_maruyama.rs` with a type implementing [`Scheme`]
+//! and [`SchemeFacts`] (its default drift, the regimes and drifts it takes, what it needs
+//! reserved), and one line in the `schemes!` registry below.
 
 pub mod drift;
 mod euler_maruyama;
@@ -25,10 +26,10 @@ pub use drift::{Drift, RandomFiniteDifference, RFD_SCALE};
 pub use euler_maruyama::EulerMaruyama;
 pub use midpoint::Midpoint;
 
+use crate::error::SimError;
 use crate::forces::{Force, ForceError};
 use crate::geom::{Cell, Vec3};
 use crate::hydro::{Hydrodynamics, Solve, StepNoise};
-use crate::sim::SimError;
 use crate::timers::{Stage, StageTimers};
 
 /// One step as a scheme sees it.
@@ -186,8 +187,6 @@ pub fn evaluate_forces(
 
 /// A time-stepping scheme.
 pub trait Scheme: Send {
-    /// The name in case files and outputs.
-    fn name(&self) -> &'static str;
     /// Writes into `displacement` how far each particle moves over the step, relative to
     /// the background flow (which the step loop adds exactly).
     fn advance(
@@ -200,6 +199,25 @@ pub trait Scheme: Send {
     fn reserve(&mut self, _particles: usize) -> Result<(), SimError> {
         Ok(())
     }
+}
+
+/// What a scheme is, besides how it steps: read from its type by the registry, so that the
+/// rules of the run (which regimes and drifts it takes, what it needs reserved) live in the
+/// scheme's own file.
+pub trait SchemeFacts {
+    /// The drift a case gets when it names none.
+    const DEFAULT_DRIFT: Drift;
+    /// Whether it runs in Regime I, whose fluid velocity is a state advanced over the whole
+    /// step with the forces at its start.
+    const REGIME_ONE: bool;
+    /// Whether it interpolates at positions other than the step's start, in a second
+    /// coupling as large as the drift's sources (reserved and estimated for it).
+    const SECOND_COUPLING: bool;
+    /// Whether its noise is two half steps' draws (keyed 2k and 2k + 1) summed, rather than
+    /// one draw keyed by the step.
+    const HALF_STEP_NOISE: bool;
+    /// A drift it refuses, and why (the message of the case's error).
+    const REFUSED_DRIFT: Option<(Drift, &'static str)> = None;
 }
 
 /// A buffer of `n` positions, sized within what was reserved.
@@ -233,6 +251,41 @@ macro_rules! schemes {
             /// Every registered scheme.
             pub const ALL: &'static [SchemeKind] = &[$(SchemeKind::$variant),+];
 
+            /// The drift a case gets when it names none ([`SchemeFacts::DEFAULT_DRIFT`]).
+            pub fn default_drift(self) -> Drift {
+                match self {
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::DEFAULT_DRIFT,)+
+                }
+            }
+
+            /// Whether it runs in Regime I ([`SchemeFacts::REGIME_ONE`]).
+            pub fn regime_one(self) -> bool {
+                match self {
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::REGIME_ONE,)+
+                }
+            }
+
+            /// Whether it needs a second coupling ([`SchemeFacts::SECOND_COUPLING`]).
+            pub fn second_coupling(self) -> bool {
+                match self {
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::SECOND_COUPLING,)+
+                }
+            }
+
+            /// Whether its noise is two half steps' ([`SchemeFacts::HALF_STEP_NOISE`]).
+            pub fn half_step_noise(self) -> bool {
+                match self {
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::HALF_STEP_NOISE,)+
+                }
+            }
+
+            /// The drift it refuses, and why ([`SchemeFacts::REFUSED_DRIFT`]).
+            pub fn refused_drift(self) -> Option<(Drift, &'static str)> {
+                match self {
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::REFUSED_DRIFT,)+
+                }
+            }
+
             /// A new instance of the scheme.
             pub fn make(self) -> Box<dyn Scheme> {
                 match self {
@@ -257,18 +310,6 @@ schemes! {
     /// The improved midpoint scheme of Delong et al. 2014 (two solves a step, forces at
     /// the midpoint, the thermal drift built in; Regime II).
     Midpoint = "midpoint" => Midpoint,
-}
-
-impl SchemeKind {
-    /// The drift a case gets when it names none: none for Euler-Maruyama (the paper's
-    /// scheme, so version-1 cases keep their numbers), the random finite difference for
-    /// the midpoint scheme (built around it).
-    pub fn default_drift(self) -> Drift {
-        match self {
-            SchemeKind::EulerMaruyama => Drift::None,
-            SchemeKind::Midpoint => Drift::Rfd,
-        }
-    }
 }
 
 #[cfg(test)]

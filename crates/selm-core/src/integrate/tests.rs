@@ -131,12 +131,13 @@ fn drift_slopes(kinds: &[SchemeKind], kernel: KernelKind, steps: u64, dt: f64) -
             for k in 0..steps {
                 let h = hydro.as_mut();
                 advance(scheme.as_mut(), h, &x, &cell, dt, k, Drift::Rfd, &mut d);
-                let ctrl = match kind {
-                    SchemeKind::EulerMaruyama => StepNoise::new(Streams::new(21), k, kt),
-                    SchemeKind::Midpoint => StepNoise {
+                let ctrl = if kind.half_step_noise() {
+                    StepNoise {
                         second_half: Some(2 * k + 1),
                         ..StepNoise::new(Streams::new(21), 2 * k, kt)
-                    },
+                    }
+                } else {
+                    StepNoise::new(Streams::new(21), k, kt)
                 };
                 h.displace(&x, &cell, None, dt, Some(ctrl), &mut c, &mut t);
                 let s: f64 = (0..m)
@@ -169,7 +170,7 @@ fn drift_slopes(kinds: &[SchemeKind], kernel: KernelKind, steps: u64, dt: f64) -
 fn the_drift_of_both_schemes_is_the_divergence_of_the_mobility() {
     // rms step about 0.1 dx (the self mobility of peskin4 on this mesh is 0.03-0.04)
     let dt = 0.1 * 0.1 / (2.0 * 0.0445);
-    let kinds = [SchemeKind::EulerMaruyama, SchemeKind::Midpoint];
+    let kinds = SchemeKind::ALL.to_vec();
     for (kind, (slope, se)) in kinds
         .iter()
         .zip(drift_slopes(&kinds, KernelKind::Peskin4, 2500, dt))

@@ -46,7 +46,9 @@ impl Bkp6 {
 }
 
 impl Kernel<6> for Bkp6 {
-    const NAME: &'static str = "bkp6";
+    // the Hasimoto fit of docs/physics.md's kernel table
+    const HYDRODYNAMIC_RADIUS: f64 = 1.4685;
+    const SELF_MOBILITY_VARIATION: f64 = 0.001;
     const MOMENTS: &'static [Moment] = &[
         Moment::Sum,
         Moment::First,

@@ -49,9 +49,10 @@ impl<const W: usize> Es<W> {
 }
 
 macro_rules! es_width {
-    ($w:literal, $name:literal) => {
+    ($w:literal, radius $radius:literal, variation $variation:literal) => {
         impl Kernel<$w> for Es<$w> {
-            const NAME: &'static str = $name;
+            const HYDRODYNAMIC_RADIUS: f64 = $radius;
+            const SELF_MOBILITY_VARIATION: f64 = $variation;
             const MOMENTS: &'static [Moment] = &[Moment::Sum];
 
             /// The normalised weight of a node at distance r (its stencil's weight).
@@ -75,9 +76,11 @@ macro_rules! es_width {
     };
 }
 
-es_width!(4, "es4");
-es_width!(5, "es5");
-es_width!(6, "es6");
+// the Hasimoto fit of docs/physics.md's kernel table; variation measured 1.3 %, 0.16 %,
+// 0.026 % (Quick)
+es_width!(4, radius 1.1393, variation 0.02);
+es_width!(5, radius 1.2842, variation 0.003);
+es_width!(6, radius 1.5024, variation 0.0005);
 
 #[cfg(test)]
 mod tests {

@@ -8,8 +8,9 @@
 //! it: the coupling's stencils and row index, the smallest mesh, the face cells per step
 //! under shear and the default step guard ([`KernelKind::width`]).
 //!
-//! Adding a kernel: a file beside `peskin4.rs` with a type implementing [`Kernel`], and one
-//! line in the `kernels!` registry below (its case name and type).
+//! Adding a kernel: a file beside `peskin4.rs` with a type implementing [`Kernel`] (its
+//! weights, moments and measured facts), and one line in the `kernels!` registry below (its
+//! case name and type).
 
 mod bkp6;
 mod es;
@@ -53,12 +54,17 @@ impl Moment {
 
 /// A 1-D immersed-boundary kernel with a support of `W` mesh nodes.
 pub trait Kernel<const W: usize>: Copy + Default + Send + Sync + 'static {
-    /// Name used in case files and outputs.
-    const NAME: &'static str;
     /// Nodes per axis that a particle touches.
     const WIDTH: usize = W;
     /// The moment conditions the weights satisfy at every offset.
     const MOMENTS: &'static [Moment];
+    /// R_h / dx: the hydrodynamic radius of the kernel's cell-averaged self mobility on the
+    /// infinite domain, from the Hasimoto fit over N = 16..64 of docs/physics.md's kernel
+    /// table (`kernel_table`, tier 2, checks it against the fit to 5e-4).
+    const HYDRODYNAMIC_RADIUS: f64;
+    /// The largest (max - min)/mean of tr H over positions in a cell at N = 32 that
+    /// `selm validate` accepts (the kernel's translation invariance, measured).
+    const SELF_MOBILITY_VARIATION: f64;
     /// phi(r), r in mesh units.
     fn phi(r: f64) -> f64;
     /// The first node a particle at t (mesh units) touches, and the weights of the nodes
@@ -141,6 +147,13 @@ macro_rules! kernels {
             /// Every registered kernel.
             pub const ALL: &'static [KernelKind] = &[$(KernelKind::$variant),+];
 
+            /// The name in case files.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(KernelKind::$variant => $name,)+
+                }
+            }
+
             /// Runs `v` with the kernel's type.
             pub fn visit<V: KernelVisitor>(self, v: V) -> V::Output {
                 match self {
@@ -168,30 +181,29 @@ kernels! {
 }
 
 impl KernelKind {
-    /// The name in case files.
-    pub fn name(self) -> &'static str {
-        struct Name;
-        impl KernelVisitor for Name {
-            type Output = &'static str;
-            fn visit<K: Kernel<W>, const W: usize>(self) -> &'static str {
-                K::NAME
+    /// R_h / dx of the kernel ([`Kernel::HYDRODYNAMIC_RADIUS`]).
+    pub fn hydrodynamic_radius(self) -> f64 {
+        struct Radius;
+        impl KernelVisitor for Radius {
+            type Output = f64;
+            fn visit<K: Kernel<W>, const W: usize>(self) -> f64 {
+                K::HYDRODYNAMIC_RADIUS
             }
         }
-        self.visit(Name)
+        self.visit(Radius)
     }
 
-    /// R_h / dx: the hydrodynamic radius of the kernel's cell-averaged self mobility on the
-    /// infinite domain, from the Hasimoto fit over N = 16..64 of docs/physics.md's kernel
-    /// table (`kernel_table`, tier 2, checks these against the fit to 5e-4).
-    pub fn hydrodynamic_radius(self) -> f64 {
-        match self {
-            KernelKind::Peskin4 => 1.2546,
-            KernelKind::Peskin3 => 0.9068,
-            KernelKind::Bkp6 => 1.4685,
-            KernelKind::Es4 => 1.1393,
-            KernelKind::Es5 => 1.2842,
-            KernelKind::Es6 => 1.5024,
+    /// The self-mobility variation `selm validate` accepts
+    /// ([`Kernel::SELF_MOBILITY_VARIATION`]).
+    pub fn self_mobility_variation(self) -> f64 {
+        struct Variation;
+        impl KernelVisitor for Variation {
+            type Output = f64;
+            fn visit<K: Kernel<W>, const W: usize>(self) -> f64 {
+                K::SELF_MOBILITY_VARIATION
+            }
         }
+        self.visit(Variation)
     }
 
     /// The kernel of a case-file name.
@@ -226,6 +238,20 @@ impl KernelKind {
     }
 }
 
+impl std::str::FromStr for KernelKind {
+    type Err = String;
+    /// A kernel by its case-file name; the error lists the registered names.
+    fn from_str(name: &str) -> Result<Self, String> {
+        Self::from_name(name).ok_or_else(|| {
+            let names: Vec<String> = Self::ALL
+                .iter()
+                .map(|k| format!("{:?}", k.name()))
+                .collect();
+            format!("\"{name}\" is not known; use one of {}", names.join(", "))
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -247,7 +273,8 @@ mod tests {
         #[derive(Clone, Copy, Default)]
         struct Hat;
         impl Kernel<2> for Hat {
-            const NAME: &'static str = "hat";
+            const HYDRODYNAMIC_RADIUS: f64 = 1.0;
+            const SELF_MOBILITY_VARIATION: f64 = 0.1;
             const MOMENTS: &'static [Moment] =
                 &[Moment::Sum, Moment::First, Moment::SquareSum(0.375)];
             fn phi(r: f64) -> f64 {

@@ -11,7 +11,9 @@ use super::{Kernel, Moment};
 pub struct Peskin3;
 
 impl Kernel<3> for Peskin3 {
-    const NAME: &'static str = "peskin3";
+    // the Hasimoto fit of docs/physics.md's kernel table
+    const HYDRODYNAMIC_RADIUS: f64 = 0.9068;
+    const SELF_MOBILITY_VARIATION: f64 = 0.06;
     const MOMENTS: &'static [Moment] = &[Moment::Sum, Moment::First, Moment::SquareSum(0.5)];
 
     fn phi(r: f64) -> f64 {

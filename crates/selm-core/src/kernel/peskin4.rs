@@ -8,7 +8,9 @@ use super::{Kernel, Moment};
 pub struct Peskin4;
 
 impl Kernel<4> for Peskin4 {
-    const NAME: &'static str = "peskin4";
+    // the Hasimoto fit of docs/physics.md's kernel table
+    const HYDRODYNAMIC_RADIUS: f64 = 1.2546;
+    const SELF_MOBILITY_VARIATION: f64 = 0.02;
     const MOMENTS: &'static [Moment] = &[
         Moment::Sum,
         Moment::First,

@@ -19,19 +19,22 @@ pub(crate) mod tagged;
 mod types;
 
 #[cfg(feature = "serde")]
-pub use read::schema_error;
+pub use read::{schema_error, table_keys};
 
 pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Structure, Vesicle};
 pub use pairs::{
     Exclude, LennardJonesPairs, Mixing, PairSpec, PairType, SoftPairs, SpeciesMap, WcaPairs,
     YukawaPairs,
 };
+#[cfg(feature = "serde")]
+pub use tagged::fields_of;
 pub use tagged::{clean, split_path};
 pub use types::{
     AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatoryShear,
     ShearSpec, ShearSpecification, SteadyShear,
 };
 
+use crate::error::KeyError;
 use crate::forces::{ConstantForce, Force};
 use crate::geom::Cell;
 use crate::hydro::{FluidParams, Regime};
@@ -39,7 +42,8 @@ use crate::integrate::{Drift, SchemeKind};
 use crate::kernel::KernelKind;
 use crate::mesh::Grid;
 use crate::noise::Streams;
-use crate::sim::{Guards, MemoryEstimate, SimError, SimulationParams};
+use crate::sim::MemoryEstimate;
+use crate::system::{Guards, SimulationParams};
 use crate::system::{Particles, System};
 use crate::units;
 use groups::BuildContext;
@@ -55,38 +59,15 @@ pub const MAX_CELLS_PER_AXIS: i64 = 2048;
 /// Most mesh nodes in all (about 10 GiB of fields).
 pub const MAX_NODES: usize = 512 * 512 * 512;
 
-/// A description that cannot be built, with the key path it concerns.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{path}: {message}")]
-pub struct ModelError {
-    pub path: String,
-    pub message: String,
-}
+/// A description that cannot be built, with the key path it concerns: the core's one
+/// key-path error ([`KeyError`]).
+pub type ModelError = KeyError;
 
 pub(crate) fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, ModelError> {
     Err(ModelError {
         path: path.into(),
         message: message.into(),
     })
-}
-
-impl From<SimError> for ModelError {
-    fn from(e: SimError) -> Self {
-        match e {
-            SimError::Param {
-                path,
-                value,
-                reason,
-            } => ModelError {
-                path,
-                message: format!("{value} is not allowed: {reason}"),
-            },
-            other => ModelError {
-                path: "particles".into(),
-                message: other.to_string(),
-            },
-        }
-    }
 }
 
 /// A finite number > 0, or an error naming the path and the fix.
@@ -98,7 +79,7 @@ pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), ModelError> 
             path,
             format!(
                 "{} is not allowed: must be a finite number > 0; {fix}",
-                crate::sim::show(v)
+                crate::error::show(v)
             ),
         )
     }
@@ -107,22 +88,15 @@ pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), ModelError> 
 /// A quantity derived from the input at `path` (its value `value`) finite and in the normal
 /// range (not inf, 0 or subnormal), or an error naming the input, the quantity and the fix.
 pub(crate) fn derived(path: &str, value: f64, what: &str, q: f64) -> Result<(), ModelError> {
-    if q.is_normal() {
+    let Some(how) = crate::error::abnormal(q) else {
         return Ok(());
-    }
-    let how = if q.is_nan() {
-        "is not a number"
-    } else if q.is_infinite() {
-        "overflows"
-    } else {
-        "underflows"
     };
     err(
         path,
         format!(
             "{} is not allowed: {what} {how} ({q:e}); give a value whose square and \
              products with the other parameters stay within double precision",
-            crate::sim::show(value)
+            crate::error::show(value)
         ),
     )
 }
@@ -325,13 +299,11 @@ impl Model {
         let estimate = MemoryEstimate::of(grid, regime, particles, threads);
         let scheme = self.integrator.scheme;
         let drift = self.integrator.drift.unwrap_or(scheme.default_drift());
-        Ok(
-            if drift == Drift::Rfd || scheme != SchemeKind::EulerMaruyama {
-                estimate.with_drift(grid, particles)
-            } else {
-                estimate
-            },
-        )
+        Ok(if drift == Drift::Rfd || scheme.second_coupling() {
+            estimate.with_drift(grid, particles)
+        } else {
+            estimate
+        })
     }
 
     /// The particles the groups will make (checked against the limit).
@@ -378,7 +350,7 @@ impl Model {
                          use a coarser mesh or fewer particles, or run where more memory is \
                          available",
                         need.describe(),
-                        crate::sim::memory::bytes(b.bytes),
+                        crate::error::bytes(b.bytes),
                         b.source
                     ),
                 );

@@ -36,6 +36,20 @@ struct Tables {
     guards: GuardsSpec,
 }
 
+/// The keys of a model's plain tables (`mesh`, `fluid`, `integrator`, `guards`,
+/// `external_force`; `None` for another name), for front ends that mirror them.
+pub fn table_keys(table: &str) -> Option<&'static [&'static str]> {
+    use super::tagged::fields_of;
+    Some(match table {
+        "mesh" => fields_of::<MeshSpec>(),
+        "fluid" => fields_of::<FluidSpec>(),
+        "integrator" => fields_of::<IntegratorTable>(),
+        "guards" => fields_of::<GuardsSpec>(),
+        "external_force" => fields_of::<ExternalForce>(),
+        _ => return None,
+    })
+}
+
 /// `[integrator]` without the run's length (a front end steps as far as it likes).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

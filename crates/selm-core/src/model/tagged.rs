@@ -47,6 +47,51 @@ pub fn clean(message: &str) -> String {
         .to_string()
 }
 
+/// The keys a table of type `T` takes (the fields serde's derive names), read without a
+/// value: the schema as data, for front ends that mirror it (the Python classes' test) and
+/// for tests that iterate it.
+#[cfg(feature = "serde")]
+pub fn fields_of<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::Visitor;
+    #[derive(Debug)]
+    struct Found(&'static [&'static str]);
+    impl std::fmt::Display for Found {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "{:?}", self.0)
+        }
+    }
+    impl std::error::Error for Found {}
+    impl serde::de::Error for Found {
+        fn custom<M: std::fmt::Display>(_: M) -> Self {
+            Found(&[])
+        }
+    }
+    struct Lister;
+    impl<'de> serde::Deserializer<'de> for Lister {
+        type Error = Found;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Found> {
+            Err(Found(&[]))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Found> {
+            Err(Found(fields))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+    match T::deserialize(Lister) {
+        Err(Found(fields)) => fields,
+        Ok(_) => &[],
+    }
+}
+
 /// Reads a tagged table: the tag picks the variant, `variant(name, deserializer)` reads its
 /// keys (`None` for a name it does not know).
 #[cfg(feature = "serde")]
@@ -169,6 +214,15 @@ macro_rules! tagged {
                     $(Self::$variant(_) => $vname,)+
                 }
             }
+            /// The keys the variant `name` takes besides the tag (`None`: no such variant).
+            #[cfg(feature = "serde")]
+            pub fn keys_of(name: &str) -> Option<&'static [&'static str]> {
+                match name {
+                    $($vname => Some($crate::model::tagged::fields_of::<$ty>()),)+
+                    _ => None,
+                }
+            }
+
             /// The variant's value through the choice's trait.
             pub fn spec(&self) -> &dyn $trait {
                 match self {

@@ -1,8 +1,7 @@
-//! What a run holds in memory, estimated before anything large is allocated, and the
-//! fallible allocation of the large buffers (an allocation that fails is an error, not an
-//! abort).
+//! What a run holds in memory, estimated before anything large is allocated (the fallible
+//! allocation of the large buffers is [`crate::error::filled`]).
 
-use super::SimError;
+use crate::error::bytes;
 use crate::hydro::Regime;
 use crate::mesh::Grid;
 
@@ -84,47 +83,9 @@ impl MemoryEstimate {
     }
 }
 
-/// A byte count for people.
-pub fn bytes(b: u64) -> String {
-    let b = b as f64;
-    if b >= 1024f64.powi(3) {
-        format!("{:.2} GiB", b / 1024f64.powi(3))
-    } else if b >= 1024f64.powi(2) {
-        format!("{:.1} MiB", b / 1024f64.powi(2))
-    } else {
-        format!("{:.0} kiB", (b / 1024.0).max(1.0))
-    }
-}
-
-/// `n` copies of `v`, or an error naming `what` if the memory cannot be had.
-pub fn filled<T: Clone>(n: usize, v: T, what: &'static str) -> Result<Vec<T>, SimError> {
-    let mut out = Vec::new();
-    out.try_reserve_exact(n)
-        .map_err(|_| SimError::OutOfMemory {
-            what,
-            bytes: (n as u64).saturating_mul(std::mem::size_of::<T>() as u64),
-        })?;
-    out.resize(n, v);
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn an_allocation_that_cannot_be_had_is_an_error_not_an_abort() {
-        let e = filled(usize::MAX / 64, [0.0f64; 3], "a test buffer").unwrap_err();
-        match e {
-            SimError::OutOfMemory { what, bytes } => {
-                assert_eq!(what, "a test buffer");
-                assert!(bytes > 1 << 60);
-            }
-            other => panic!("{other:?}"),
-        }
-        assert!(e.to_string().contains("cannot allocate a test buffer"));
-        assert_eq!(filled(3, 1u8, "small").unwrap(), vec![1, 1, 1]);
-    }
 
     #[test]
     fn the_estimate_follows_the_mesh_the_regime_and_the_particles() {

@@ -22,17 +22,18 @@
 mod guards;
 pub mod memory;
 mod observe;
-mod params;
 
-pub use guards::{GuardKind, GuardWarning, Guards, WARNINGS_PER_KIND};
+pub use guards::{GuardWarning, WARNINGS_PER_KIND};
 pub use memory::MemoryEstimate;
 pub use observe::{Observables, SimState, TopologyEvent};
-pub use params::{show, SimError, SimulationParams};
+
+use crate::error::SimError;
+use crate::system::{GuardKind, Guards, SimulationParams};
 
 use crate::forces::{BondStats, BrokenTuple, Force};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
 use crate::hydro::{Hydrodynamics, StepNoise, UnsteadyFluid};
-use crate::integrate::{advect, evaluate_forces, Drift, Scheme, SchemeKind, StepContext};
+use crate::integrate::{advect, evaluate_forces, Drift, Scheme, StepContext};
 use crate::noise::Streams;
 use crate::shear::ShearFrame;
 use crate::stress::Stress;
@@ -93,7 +94,7 @@ impl Simulation {
         // whole in the unwrapped positions, whichever faces it straddles
         let origin = std::mem::take(&mut particles.positions);
         let m = origin.len();
-        let mut positions = memory::filled(0, [0.0; 3], "the particles' positions")?;
+        let mut positions = crate::error::filled(0, [0.0; 3], "the particles' positions")?;
         positions
             .try_reserve_exact(m)
             .map_err(|_| SimError::OutOfMemory {
@@ -106,7 +107,7 @@ impl Simulation {
             .bind(params.kernel, params.grid, &params.fluid)?;
         // the drift's sources (two a particle) and the re-interpolated positions share a
         // second coupling
-        let extra = if params.drift == Drift::Rfd || params.scheme != SchemeKind::EulerMaruyama {
+        let extra = if params.drift == Drift::Rfd || params.scheme.second_coupling() {
             2 * m
         } else {
             0
@@ -124,9 +125,9 @@ impl Simulation {
             particles,
             origin,
             positions,
-            displacement: memory::filled(m, [0.0; 3], "the particles' displacements")?,
-            forces: memory::filled(m, [0.0; 3], "the particles' forces")?,
-            delta: memory::filled(m, [0.0; 3], "the particles' step displacements")?,
+            displacement: crate::error::filled(m, [0.0; 3], "the particles' displacements")?,
+            forces: crate::error::filled(m, [0.0; 3], "the particles' forces")?,
+            delta: crate::error::filled(m, [0.0; 3], "the particles' step displacements")?,
             terms,
             step: 0,
             energy: 0.0,
@@ -192,7 +193,7 @@ impl Simulation {
     }
     /// The name of the scheme that advances the particles.
     pub fn scheme_name(&self) -> &'static str {
-        self.scheme.name()
+        self.params.scheme.name()
     }
     /// Whether the mesh may work row by row where the particles are few (on by default;
     /// the same bits either way): off, every step spreads, transforms and interpolates whole
@@ -499,12 +500,12 @@ impl Simulation {
     /// restored positions, as the uninterrupted run has them.
     pub fn restore(&mut self, s: SimState) -> Result<(), SimError> {
         let m = self.positions.len();
-        let bad = |what: &str, got: usize, want: usize| SimError::Param {
-            path: "checkpoint".into(),
-            value: format!("{what}: {got}"),
-            reason: format!(
-                "does not match this case ({want}); resume with the case that wrote it"
-            ),
+        let bad = |what: &str, got: usize, want: usize| {
+            SimError::param(
+                "checkpoint",
+                format!("{what}: {got}"),
+                format!("does not match this case ({want}); resume with the case that wrote it"),
+            )
         };
         for (what, len) in [
             ("positions", s.positions.len()),
@@ -568,22 +569,22 @@ impl Simulation {
     pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), SimError> {
         let m = self.positions.len();
         if positions.len() != m {
-            return Err(SimError::Param {
-                path: "positions".into(),
-                value: format!("{} particles", positions.len()),
-                reason: format!("this system has {m}; give one position per particle"),
-            });
+            return Err(SimError::param(
+                "positions",
+                format!("{} particles", positions.len()),
+                format!("this system has {m}; give one position per particle"),
+            ));
         }
         if let Some((i, p)) = positions
             .iter()
             .enumerate()
             .find(|(_, p)| !p.iter().all(|x| x.is_finite()))
         {
-            return Err(SimError::Param {
-                path: format!("positions[{i}]"),
-                value: format!("{p:?}"),
-                reason: "must be finite".into(),
-            });
+            return Err(SimError::param(
+                &format!("positions[{i}]"),
+                format!("{p:?}"),
+                "must be finite",
+            ));
         }
         self.positions = positions.iter().map(|&p| self.cell.wrap(p)).collect();
         self.origin = positions.to_vec();

@@ -31,8 +31,9 @@ use crate::integrate::{Drift, SchemeKind};
 use crate::kernel::KernelKind;
 use crate::mesh::Grid;
 use crate::noise::Streams;
-use crate::sim::{Guards, Simulation, SimulationParams};
+use crate::sim::Simulation;
 use crate::system::System;
+use crate::system::{Guards, SimulationParams};
 use std::f64::consts::PI;
 
 const BATCHES: usize = 32;

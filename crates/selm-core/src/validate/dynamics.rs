@@ -11,7 +11,8 @@ use crate::kernel::KernelKind;
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::shear::ShearProtocol;
-use crate::sim::{Simulation, SimulationParams};
+use crate::sim::Simulation;
+use crate::system::SimulationParams;
 use crate::system::System;
 use std::f64::consts::PI;
 
@@ -312,7 +313,7 @@ pub fn tracer_in_steady_shear_with(
         kernel,
         scheme,
         drift,
-        guards: crate::sim::Guards::for_kernel(kernel),
+        guards: crate::system::Guards::for_kernel(kernel),
         ..SimulationParams::new(grid, unit_fluid(kt), dt, 11)
     };
     let label = if (kernel, scheme, drift)

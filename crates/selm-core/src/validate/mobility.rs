@@ -268,15 +268,7 @@ pub fn kernel_checks(size: Size) -> Vec<Check> {
                 p.self_mobility.iter().map(|x| x.0).collect::<Vec<_>>()
             ),
         ));
-        let bound = match k {
-            KernelKind::Peskin3 => 0.06,
-            KernelKind::Peskin4 => 0.02,
-            KernelKind::Bkp6 => 0.001,
-            // measured 1.3 %, 0.16 %, 0.026 % (Quick)
-            KernelKind::Es4 => 0.02,
-            KernelKind::Es5 => 0.003,
-            KernelKind::Es6 => 0.0005,
-        };
+        let bound = k.self_mobility_variation();
         out.push(Check::below(
             &format!("{name}: self-mobility variation in a cell"),
             p.variation,

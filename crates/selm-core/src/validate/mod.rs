@@ -201,7 +201,7 @@ mod tests {
     #[test]
     #[ignore = "tier 2 (.ci/tier2): 9 tracer runs of 30k steps, a minute"]
     fn tracer_in_steady_shear_with_every_kernel_and_scheme() {
-        for kernel in crate::KernelKind::ALL {
+        for kernel in crate::kernel::KernelKind::ALL {
             for (scheme, drift) in [
                 (SchemeKind::EulerMaruyama, Drift::None),
                 (SchemeKind::EulerMaruyama, Drift::Rfd),
@@ -288,7 +288,7 @@ mod tests {
     #[test]
     #[ignore = "tier 2 (.ci/tier2): the kernel table, minutes"]
     fn kernel_table() {
-        for k in crate::KernelKind::ALL {
+        for k in crate::kernel::KernelKind::ALL {
             let p = mobility::kernel_properties(*k, Size::Full);
             eprintln!("{p}");
             // the radius the mobility operator reports is this fit's

@@ -28,7 +28,6 @@ impl LennardJones {
 }
 
 impl PairPotential for LennardJones {
-    const NAME: &'static str = "lennard_jones";
     fn cutoff(&self) -> f64 {
         self.cutoff
     }

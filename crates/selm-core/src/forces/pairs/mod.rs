@@ -27,7 +27,6 @@ use std::sync::Mutex;
 
 /// A pair potential phi(r), zero from its cutoff on.
 pub trait PairPotential: Send + Sync + Clone {
-    const NAME: &'static str;
     /// r_c [nm]: phi = 0 for r >= r_c.
     fn cutoff(&self) -> f64;
     /// phi and dphi/dr / r at r < r_c (r2 = r^2 > 0).

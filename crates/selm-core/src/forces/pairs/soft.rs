@@ -16,7 +16,6 @@ pub struct SoftRepulsion {
 }
 
 impl PairPotential for SoftRepulsion {
-    const NAME: &'static str = "soft";
     fn cutoff(&self) -> f64 {
         self.diameter
     }

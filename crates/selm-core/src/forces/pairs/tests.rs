@@ -173,7 +173,7 @@ fn potentials_test<P: PairPotential + 'static>(p: P, r_min: f64) {
     assert!(
         e_in.abs() < 1e-6 * p.eval(r_min * r_min).0.abs().max(1.0),
         "{}: phi(r_c-) = {e_in}",
-        P::NAME
+        std::any::type_name::<P>()
     );
     // -dphi/dr by central differences at a few separations
     for t in [0.0, 0.3, 0.6, 0.9] {
@@ -184,7 +184,7 @@ fn potentials_test<P: PairPotential + 'static>(p: P, r_min: f64) {
         assert!(
             (fd - d * r).abs() < 1e-5 * (d * r).abs().max(1e-3),
             "{} at {r}: {fd} vs {}",
-            P::NAME,
+            std::any::type_name::<P>(),
             d * r
         );
     }
@@ -227,6 +227,13 @@ fn potentials_test<P: PairPotential + 'static>(p: P, r_min: f64) {
 
 #[test]
 fn every_pair_potential_is_the_gradient_of_its_energy_and_continuous() {
+    // one case below per registered pair type: a new one fails here until it has its own
+    let tested = ["wca", "lennard_jones", "soft", "yukawa"];
+    assert_eq!(
+        &tested[..],
+        crate::model::PairType::NAMES,
+        "give the new pair potential a case in this test"
+    );
     potentials_test(
         Wca {
             epsilon: 2.0,

@@ -16,7 +16,6 @@ pub struct Wca {
 }
 
 impl PairPotential for Wca {
-    const NAME: &'static str = "wca";
     fn cutoff(&self) -> f64 {
         2f64.powf(1.0 / 6.0) * self.sigma
     }

@@ -24,7 +24,6 @@ impl Yukawa {
 }
 
 impl PairPotential for Yukawa {
-    const NAME: &'static str = "yukawa";
     fn cutoff(&self) -> f64 {
         self.cutoff
     }

@@ -140,7 +140,7 @@ impl<'a> BuildContext<'a> {
     }
 
     /// Adds particles of one species; returns the index of the first.
-    pub fn add_particles(&mut self, positions: &[crate::Vec3], species: Species) -> usize {
+    pub fn add_particles(&mut self, positions: &[crate::geom::Vec3], species: Species) -> usize {
         let start = self.particles.len();
         self.particles.positions.extend_from_slice(positions);
         self.particles

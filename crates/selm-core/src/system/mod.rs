@@ -4,9 +4,15 @@
 //! build it (the CLI from a TOML case, a script through [`crate::model::Model`]); a
 //! [`crate::Simulation`] is bound from it.
 
+use crate::error::SimError;
 use crate::forces::Force;
 use crate::geom::{is_finite, Vec3};
-use crate::sim::{SimError, SimulationParams};
+
+mod guards;
+mod params;
+
+pub use guards::{GuardKind, Guards};
+pub use params::SimulationParams;
 use std::ops::Range;
 
 /// What a particle is, by the builder that made it (outputs give each an element symbol

@@ -172,7 +172,7 @@ pub fn read_structures(tree: &mut Value, base: Option<&Path>) -> Result<Option<V
         {
             it.insert(
                 "file_fnv".into(),
-                Value::String(format!("{:016x}", crate::checkpoint::fnv1a(&bytes))),
+                Value::String(format!("{:016x}", crate::hash::fnv1a(&bytes))),
             );
         }
     }

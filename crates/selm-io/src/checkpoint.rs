@@ -13,7 +13,10 @@
 //! File: one line `selm-checkpoint 1 <FNV-1a 64 of the payload, hex>`, then the payload
 //! (JSON). Written atomically: temporary file, fsync, rename, fsync of the directory.
 
+use crate::hash::fnv1a;
+use crate::output::Resume;
 use anyhow::{bail, Context, Result};
+use selm_core::analysis::Samples;
 use selm_core::{SimState, Vec3};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -22,9 +25,6 @@ use std::path::Path;
 pub const FILE: &str = "checkpoint.selm";
 pub const FORMAT: &str = "selm-checkpoint";
 pub const VERSION: u64 = 1;
-
-/// The samples an analysis keeps: (time, stress Voigt, extension Voigt).
-pub type Samples = (Vec<f64>, Vec<[f64; 6]>, Vec<[f64; 6]>);
 
 /// A checkpoint's content.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,16 +37,6 @@ pub struct Checkpoint {
     /// (`None` in a checkpoint of a build that kept no such list).
     pub snapshots: Option<BTreeMap<String, Vec<u64>>>,
     pub analysis: Option<Samples>,
-}
-
-/// 64-bit FNV-1a: enough to catch a torn or edited file (not an adversary).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 fn bits(v: &[f64]) -> Value {
@@ -94,6 +84,18 @@ fn sixes(v: &Value, what: &str) -> Result<Vec<[f64; 6]>> {
 }
 
 impl Checkpoint {
+    /// Where the writers of a run continue from this checkpoint.
+    pub fn resume(&self) -> Resume {
+        Resume {
+            offsets: self.offsets.clone(),
+            listed: self.snapshots.is_some(),
+            snapshots: self.snapshots.clone().unwrap_or_default(),
+            step: self.state.step,
+        }
+    }
+}
+
+impl Checkpoint {
     fn payload(&self) -> Value {
         let s = &self.state;
         json!({
@@ -122,7 +124,7 @@ impl Checkpoint {
         let body = serde_json::to_vec(&self.payload())?;
         let mut bytes = format!("{FORMAT} {VERSION} {:016x}\n", fnv1a(&body)).into_bytes();
         bytes.extend_from_slice(&body);
-        crate::output::write_atomic(&dir.join(FILE), &bytes)
+        crate::atomic::write_atomic(&dir.join(FILE), &bytes)
     }
 
     /// Reads and checks `DIR/checkpoint.selm`.

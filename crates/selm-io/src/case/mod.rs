@@ -10,12 +10,14 @@ pub mod overrides;
 
 use selm_core::model::{
     AngleType, BondType, ExternalForce, FluidSpec, Group, GuardsSpec, IntegratorSpec, MeshSpec,
-    Model, ModelError, PairType, RegimeName, ShearSpec,
+    Model, PairType, RegimeName, ShearSpec,
 };
 use selm_core::{Drift, SchemeKind, System};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
+
+use crate::output::{Intervals, WRITERS};
 
 pub use overrides::{apply_override, apply_value};
 pub use selm_core::model::MAX_PARTICLES;
@@ -23,33 +25,10 @@ pub use selm_core::model::MAX_PARTICLES;
 /// The case-file format version this build reads.
 pub const CASE_VERSION: i64 = 1;
 
-/// An error in a case, with the key path it concerns.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{path}: {message}")]
-pub struct CaseError {
-    pub path: String,
-    pub message: String,
-}
+/// An error in a case, with the key path it concerns: the core's one key-path error.
+pub type CaseError = selm_core::error::KeyError;
 
-impl From<ModelError> for CaseError {
-    fn from(e: ModelError) -> Self {
-        CaseError {
-            path: bounded(&e.path, 200),
-            message: bounded(&e.message, 600),
-        }
-    }
-}
-
-/// At most `max` characters of `s`: a longer text (a value or key quoted from a huge input)
-/// keeps its start and says how much was left out.
-pub fn bounded(s: &str, max: usize) -> String {
-    let n = s.chars().count();
-    if n <= max {
-        return s.to_string();
-    }
-    let keep: String = s.chars().take(max.saturating_sub(40)).collect();
-    format!("{keep}... ({} more characters)", n - keep.chars().count())
-}
+pub use selm_core::error::bounded;
 
 /// Line, column and a short excerpt around byte `at` of `text`, control characters shown
 /// escaped: what a syntax error quotes of an input of any size.
@@ -232,61 +211,65 @@ pub struct AnalysisConfig {
     pub transient: f64,
 }
 
-/// `[output]`: steps between records of each output (0: off).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OutputConfig {
-    #[serde(default = "hundred")]
-    pub thermo_every: i64,
-    #[serde(default = "thousand")]
-    pub trajectory_every: i64,
-    /// stress.csv record interval in steps (0 = off).
-    #[serde(default)]
-    pub stress_every: i64,
-    /// Steps between VTK snapshots of the mesh velocity (0 = off).
-    #[serde(default)]
-    pub velocity_every: i64,
-    /// Regime I: steps between records of the velocity's shell spectrum (0 = off).
-    #[serde(default)]
-    pub spectrum_every: i64,
-    /// Steps between VTK PolyData snapshots of particles, bonds and triangles (0 = off).
-    #[serde(default)]
-    pub snapshot_every: i64,
-    /// Steps between frames of trajectory.h5, the H5MD file (0 = off; needs a selm built
-    /// with the cargo feature `h5md`).
-    #[serde(default)]
-    pub h5md_every: i64,
+/// `[output]`: `NAME_every`, the steps between records of each writer of the registry
+/// ([`crate::output::WRITERS`]; 0: off), as given (the others take their defaults).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct OutputConfig(BTreeMap<String, i64>);
+
+/// The keys `[output]` takes, one per writer.
+pub(crate) fn output_keys() -> &'static [&'static str] {
+    static KEYS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| {
+        WRITERS
+            .iter()
+            .map(|k| &*Box::leak(k.key().into_boxed_str()))
+            .collect()
+    })
 }
-fn hundred() -> i64 {
-    100
-}
-fn thousand() -> i64 {
-    1000
-}
-impl Default for OutputConfig {
-    fn default() -> Self {
-        OutputConfig {
-            thermo_every: 100,
-            trajectory_every: 1000,
-            stress_every: 0,
-            velocity_every: 0,
-            spectrum_every: 0,
-            snapshot_every: 0,
-            h5md_every: 0,
-        }
+
+impl OutputConfig {
+    /// The interval of writer `name` as given, or its default.
+    pub fn every(&self, name: &str) -> i64 {
+        let k = crate::output::kind(name).expect("a writer of the registry");
+        self.0
+            .get(&k.key())
+            .copied()
+            .unwrap_or(k.default_every as i64)
+    }
+    /// The keys given, with their values.
+    pub fn given(&self) -> &BTreeMap<String, i64> {
+        &self.0
+    }
+    /// Sets `NAME_every` (what `--set` and sweeps do through the tree; for code that
+    /// builds a case).
+    pub fn set(&mut self, name: &str, every: i64) {
+        let k = crate::output::kind(name).expect("a writer of the registry");
+        self.0.insert(k.key(), every);
     }
 }
 
-/// The output intervals, checked (0: off).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Intervals {
-    pub thermo: u64,
-    pub trajectory: u64,
-    pub stress: u64,
-    pub velocity: u64,
-    pub spectrum: u64,
-    pub snapshot: u64,
-    pub h5md: u64,
+impl<'de> Deserialize<'de> for OutputConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let given = BTreeMap::<String, i64>::deserialize(d)?;
+        for key in given.keys() {
+            if !output_keys().contains(&key.as_str()) {
+                return Err(serde::de::Error::unknown_field(key, output_keys()));
+            }
+        }
+        Ok(OutputConfig(given))
+    }
+}
+
+impl Serialize for OutputConfig {
+    /// Every writer's interval, given or default (summary.json's echo of the case).
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(WRITERS.len()))?;
+        for k in WRITERS {
+            m.serialize_entry(&k.key(), &self.every(k.name))?;
+        }
+        m.end()
+    }
 }
 
 /// A built case: the system the core binds, and what the run loop needs besides.
@@ -306,7 +289,15 @@ pub struct Built {
 /// The `path` and `message` of a serde error, with the fix a reader needs (the core's
 /// wording, shared with the other front ends).
 fn schema_error(path: String, inner: String) -> CaseError {
-    selm_core::model::schema_error(&path, &inner).into()
+    selm_core::model::schema_error(&path, &inner)
+}
+
+/// The directory a case's structure files are relative to: the case file's (the working
+/// directory for a case without a file, such as the embedded default).
+pub fn case_dir(path: Option<&Path>) -> &Path {
+    path.and_then(|p| p.parent())
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// Parses TOML text, applies `key.path=value` overrides, and reads the case (a case
@@ -414,7 +405,7 @@ pub fn outputs_memory(model: &Model, every: &Intervals) -> Result<u64, CaseError
     let nodes = est.mesh / 48;
     let particles = model.planned_particles()?;
     let unsteady = model.integrator.regime == RegimeName::TimeDependent;
-    let snapshot = if every.velocity > 0 {
+    let snapshot = if every.get("velocity") > 0 {
         if unsteady {
             40 * nodes
         } else {
@@ -441,56 +432,37 @@ pub fn build_within(
     budget: Option<&selm_core::model::Budget>,
     threads: usize,
 ) -> Result<Built, CaseError> {
-    let o = &case.output;
-    let mut every = [0u64; 7];
-    for (k, (key, v)) in [
-        ("output.thermo_every", o.thermo_every),
-        ("output.trajectory_every", o.trajectory_every),
-        ("output.stress_every", o.stress_every),
-        ("output.velocity_every", o.velocity_every),
-        ("output.spectrum_every", o.spectrum_every),
-        ("output.snapshot_every", o.snapshot_every),
-        ("output.h5md_every", o.h5md_every),
-    ]
-    .into_iter()
-    .enumerate()
-    {
+    let mut output = Intervals::off();
+    let spec = case.integrator.spec()?;
+    for k in WRITERS {
+        let key = format!("output.{}", k.key());
+        let v = case.output.every(k.name);
         if v < 0 {
             return err(
                 key,
                 format!("{v} is negative; use 0 to switch the output off"),
             );
         }
-        every[k] = v as u64;
-    }
-    let output = Intervals {
-        thermo: every[0],
-        trajectory: every[1],
-        stress: every[2],
-        velocity: every[3],
-        spectrum: every[4],
-        snapshot: every[5],
-        h5md: every[6],
-    };
-    if output.h5md > 0 && !cfg!(feature = "h5md") {
-        return err(
-            "output.h5md_every",
-            format!(
-                "{}: this selm was built without H5MD output; build it with the cargo \
-                 feature `h5md` (`cargo build --release --features h5md`, which needs the \
-                 HDF5 library: `apt-get install libhdf5-dev`), or set 0 and read \
-                 trajectory.xyz",
-                output.h5md
-            ),
-        );
-    }
-    let spec = case.integrator.spec()?;
-    if output.spectrum > 0 && spec.regime != RegimeName::TimeDependent {
-        return err(
-            "output.spectrum_every",
-            "the velocity spectrum is a state of Regime I: set integrator.regime = \
-             \"time_dependent\" or remove the key",
-        );
+        if v > 0 {
+            if let Some(why) = k.unavailable(false) {
+                return err(key, format!("{v}: {why}"));
+            }
+            match k.regime_one_only {
+                Some(what) if spec.regime != RegimeName::TimeDependent => {
+                    return err(
+                        key,
+                        format!(
+                            "{what} is a state of Regime I: set integrator.regime = \
+                             \"time_dependent\" or remove the key"
+                        ),
+                    )
+                }
+                _ => {}
+            }
+        }
+        output
+            .set(k.name, v as u64)
+            .expect("a writer of the registry");
     }
     if case.integrator.steps < 0 {
         return err(
@@ -526,7 +498,7 @@ pub fn build_within(
                     ),
                 );
             }
-            if output.stress == 0 {
+            if output.get("stress") == 0 {
                 return err(
                     "analysis",
                     "the rheology is computed from the stress series: set output.stress_every > 0 \

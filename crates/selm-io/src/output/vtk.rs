@@ -5,7 +5,8 @@
 //! appended block (header_type UInt64), streamed through a buffered writer; each file is
 //! written atomically.
 
-use super::{write_atomic_with, Needs, Record, Resume, Writer};
+use super::{Needs, Record, Resume, Writer};
+use crate::atomic::write_atomic_with;
 use anyhow::Result;
 use selm_core::Simulation;
 use std::io::Write;

@@ -2,8 +2,7 @@
 //! place the physical ranges are checked, with errors that name the case's key path.
 
 use super::guards::Guards;
-use crate::forces::ForceError;
-use crate::geom::Vec3;
+use crate::error::SimError;
 use crate::hydro::{FluidParams, Regime};
 use crate::integrate::{Drift, SchemeKind};
 use crate::kernel::KernelKind;
@@ -31,88 +30,6 @@ pub struct SimulationParams {
     pub shear: ShearProtocol,
     /// Per-step checks.
     pub guards: Guards,
-}
-
-/// Why parameters were refused or a run stopped.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SimError {
-    /// A parameter out of range; `path` is its key path in a case.
-    #[error("{path}: {value} is not allowed: {reason}")]
-    Param {
-        path: String,
-        value: String,
-        reason: String,
-    },
-    #[error(
-        "cannot allocate {what} ({}): the machine or the process's limit has no more \
-         memory; use a coarser mesh or fewer particles, or run where more is available",
-        super::memory::bytes(*bytes)
-    )]
-    OutOfMemory { what: &'static str, bytes: u64 },
-    #[error("step {step} (t = {time} ns): {source}")]
-    Force {
-        step: u64,
-        time: f64,
-        #[source]
-        source: ForceError,
-    },
-    #[error(
-        "step {step} (t = {time} ns): particle {particle} moved {cells:.3} dx in one step, \
-         past guards.step_stop = {limit} dx: the run is unstable (reduce dt, or check the \
-         forces on it)"
-    )]
-    Unstable {
-        step: u64,
-        time: f64,
-        particle: usize,
-        cells: f64,
-        limit: f64,
-    },
-    #[error(
-        "step {step} (t = {time} ns): {quantity} is not finite ({value}); the run stops \
-         before writing it. Check {hint}"
-    )]
-    NonFiniteOutput {
-        step: u64,
-        time: f64,
-        quantity: String,
-        value: f64,
-        hint: String,
-    },
-    #[error(
-        "step {step} (t = {time} ns): particle {particle} has a non-finite {what} {value:?}; \
-         the run is unstable (reduce dt, or check forces and parameters)"
-    )]
-    NonFinite {
-        step: u64,
-        time: f64,
-        particle: usize,
-        what: &'static str,
-        value: Vec3,
-    },
-}
-
-impl SimError {
-    pub(crate) fn param(path: &str, value: impl ToString, reason: impl Into<String>) -> Self {
-        SimError::Param {
-            path: path.to_string(),
-            value: compact(value.to_string()),
-            reason: reason.into(),
-        }
-    }
-}
-
-/// A number as a message shows it: as written when short, else in exponent form (1e308
-/// is not three hundred digits).
-pub fn show(v: f64) -> String {
-    compact(v.to_string())
-}
-
-fn compact(s: String) -> String {
-    match s.parse::<f64>() {
-        Ok(v) if s.len() > 16 => format!("{v:e}"),
-        _ => s,
-    }
 }
 
 impl SimulationParams {
@@ -198,17 +115,17 @@ impl SimulationParams {
         if self.shear.is_sheared() {
             let [n1, _, n3] = self.grid.n;
             if n1 % n3 != 0 {
-                return Err(SimError::Param {
-                    path: "mesh.cells".into(),
-                    value: format!("{:?}", self.grid.n),
-                    reason: format!(
+                return Err(SimError::param(
+                    "mesh.cells",
+                    format!("{:?}", self.grid.n),
+                    format!(
                         "under shear N1 must be a multiple of N3 (row m3 of a field moves by \
                          m3 N1/N3 cells at a remap, which must be whole); use mesh.cells[0] = \
                          {} or {}",
                         (n1 / n3).max(1) * n3,
                         (n1 / n3 + 1) * n3
                     ),
-                });
+                ));
             }
             let cells = self.face_cells_per_step();
             let limit = self.max_face_cells_per_step();
@@ -235,14 +152,22 @@ impl SimulationParams {
     /// (Regime II); the midpoint scheme carries the drift in its construction.
     fn check_integrator(&self) -> Result<(), SimError> {
         let inertial = matches!(self.regime, Regime::TimeDependent { .. });
-        if inertial && self.scheme != SchemeKind::EulerMaruyama {
+        if inertial && !self.scheme.regime_one() {
+            let takes: Vec<String> = SchemeKind::ALL
+                .iter()
+                .filter(|s| s.regime_one())
+                .map(|s| format!("scheme = \"{}\"", s.name()))
+                .collect();
             return Err(SimError::param(
                 "integrator.scheme",
                 format!("\"{}\"", self.scheme.name()),
-                "Regime I (integrator.regime = \"time_dependent\") advances the fluid \
-                 velocity as a state over the whole step with the forces at its start, so \
-                 it takes only scheme = \"euler_maruyama\"; the midpoint scheme needs \
-                 integrator.regime = \"quasi_steady\"",
+                format!(
+                    "Regime I (integrator.regime = \"time_dependent\") advances the fluid \
+                     velocity as a state over the whole step with the forces at its start, so \
+                     it takes only {}; the {} scheme needs integrator.regime = \"quasi_steady\"",
+                    takes.join(" or "),
+                    self.scheme.name()
+                ),
             ));
         }
         if inertial && self.drift == Drift::Rfd {
@@ -255,16 +180,14 @@ impl SimulationParams {
                  drift = \"none\" (supported: \"none\", \"rfd\" with \"quasi_steady\")",
             ));
         }
-        if self.scheme == SchemeKind::Midpoint && self.drift == Drift::None {
-            return Err(SimError::param(
-                "integrator.drift",
-                "\"none\"",
-                "the midpoint scheme re-interpolates at its midpoint, which carries half of \
-                 the thermal drift; without the other half (the spread random finite \
-                 difference) it samples a wrong distribution: use drift = \"rfd\" (or \
-                 leave it out), or scheme = \"euler_maruyama\" for the paper's scheme \
-                 without drift",
-            ));
+        if let Some((refused, why)) = self.scheme.refused_drift() {
+            if self.drift == refused {
+                return Err(SimError::param(
+                    "integrator.drift",
+                    format!("\"{}\"", refused.name()),
+                    why,
+                ));
+            }
         }
         Ok(())
     }
@@ -395,14 +318,7 @@ impl SimulationParams {
             ));
         }
         for (path, value, what, q) in checks {
-            if !q.is_normal() {
-                let how = if q.is_nan() {
-                    "is not a number"
-                } else if q.is_infinite() {
-                    "overflows"
-                } else {
-                    "underflows"
-                };
+            if let Some(how) = crate::error::abnormal(q) {
                 return Err(SimError::param(
                     path,
                     value,

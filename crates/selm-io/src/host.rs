@@ -1,4 +1,4 @@
-//! What this machine lets a process use, read where Linux says it: the cgroup's memory
+//! The machine a run is on: its name, and what it lets a process use, read where Linux says it: the cgroup's memory
 //! limit (v2 `memory.max` less `memory.current`, or v1 `memory.limit_in_bytes`), the
 //! available memory (`MemAvailable` of /proc/meminfo), and the address-space limit
 //! (RLIMIT_AS, from /proc/self/limits, less what the process has mapped and what each
@@ -99,6 +99,15 @@ pub fn memory_budget(threads: usize) -> Option<Budget> {
         })
     })
     .min_by_key(|b| b.bytes)
+}
+
+/// The machine's name, for the record (Linux; "unknown" elsewhere).
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_else(|_| "unknown".into())
 }
 
 #[cfg(test)]

@@ -1,0 +1,114 @@
+//! `selm run --replicas R`: R replicas of a case (seeds from the case's streams), then the
+//! pointwise replica average of the stress response from each run's series in memory.
+
+use super::{read_case, run_built, RunControl};
+use anyhow::Result;
+use selm_io::case::case_dir;
+use selm_io::{atomic, case, output, summary};
+use std::path::Path;
+use std::process::ExitCode;
+
+/// R replicas of a case, then the pointwise replica average of the stress response:
+/// replicas.csv (time, strain, shear rate, sigma_13 and eta_p = sigma_13 / rate with their
+/// standard errors over replicas) and replicas.json (each replica's analysis, and the mean
+/// and error over replicas of its eta_p, Psi_1, G', G''). The stress series come from each
+/// replica's run in memory.
+pub fn run_replicas(
+    path: Option<&Path>,
+    out: &Path,
+    set: &[String],
+    seed: Option<u64>,
+    replicas: u64,
+) -> Result<ExitCode> {
+    let (text, source) = read_case(path)?;
+    let base =
+        case::parse_at(&text, set, case_dir(path)).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+    if base.output.every("stress") <= 0 {
+        anyhow::bail!(
+            "{source}: --replicas averages the stress response: set output.stress_every > 0"
+        );
+    }
+    let streams = selm_core::noise::Streams::new(seed.unwrap_or(base.seed));
+    output::prepare_dir(out)?;
+    let mut series: Vec<Vec<[f64; 4]>> = Vec::new();
+    let mut analyses = Vec::new();
+    let mut code = ExitCode::SUCCESS;
+    for k in 0..replicas {
+        let dir = out.join(format!("replica-{k}"));
+        let s = streams.replica_seed(k);
+        eprintln!("replica {k} of {replicas} (seed {s}) -> {}", dir.display());
+        let mut case = base.clone();
+        case.seed = s;
+        let built = case::build(&case).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
+        let control = RunControl {
+            keep_stress: true,
+            ..RunControl::default()
+        };
+        let done = run_built(&case, built, &source, &dir, control)?;
+        if done.code != ExitCode::SUCCESS {
+            code = ExitCode::FAILURE;
+            eprintln!("replica {k} stopped early; it enters the average up to where it stopped");
+        }
+        series.push(done.stress);
+        analyses.push(done.analysis);
+    }
+    let len = series.iter().map(|v| v.len()).min().unwrap_or(0);
+    let col = |c: usize| -> Vec<Vec<f64>> {
+        series
+            .iter()
+            .map(|v| v[..len].iter().map(|x| x[c]).collect())
+            .collect()
+    };
+    let s13 = selm_core::rheology::replica_mean(&col(3));
+    let eta: Vec<Vec<f64>> = series
+        .iter()
+        .map(|v| {
+            v[..len]
+                .iter()
+                .map(|x| if x[2] != 0.0 { x[3] / x[2] } else { f64::NAN })
+                .collect()
+        })
+        .collect();
+    let eta = selm_core::rheology::replica_mean(&eta);
+    let mut csv = String::from(
+        "time,strain,shear_rate,sigma_xz_mean,sigma_xz_se,eta_p_mean,eta_p_se,replicas\n",
+    );
+    for i in 0..len {
+        let x = series[0][i];
+        csv.push_str(&format!(
+            "{:.10e},{:.15e},{:.10e},{:.10e},{:.10e},{:.10e},{:.10e},{replicas}\n",
+            x[0], x[1], x[2], s13[i].mean, s13[i].se, eta[i].mean, eta[i].se
+        ));
+    }
+    atomic::write_atomic(&out.join("replicas.csv"), csv.as_bytes())?;
+    // a result over replicas: its mean and error, the replicas being the sample
+    let over = |key: &str| {
+        let xs: Vec<Vec<f64>> = analyses
+            .iter()
+            .filter_map(|a| a[key]["mean"].as_f64())
+            .map(|x| vec![x])
+            .collect();
+        if xs.len() < 2 {
+            return serde_json::Value::Null;
+        }
+        let e = selm_core::rheology::replica_mean(&xs)[0];
+        serde_json::json!({"mean": e.mean, "se": e.se, "replicas": xs.len()})
+    };
+    let json = serde_json::json!({
+        "case_source": source,
+        "replicas": replicas,
+        "seeds": (0..replicas).map(|k| streams.replica_seed(k)).collect::<Vec<_>>(),
+        "samples_in_common": len,
+        "eta_p": over("eta_p"),
+        "psi_1": over("psi_1"),
+        "storage_modulus": over("storage_modulus"),
+        "loss_modulus": over("loss_modulus"),
+        "per_replica": analyses,
+    });
+    summary::write_summary_as(out, "replicas.json", &json)?;
+    eprintln!(
+        "replica average of {replicas} runs ({len} stress samples each) in {}",
+        out.join("replicas.csv").display()
+    );
+    Ok(code)
+}

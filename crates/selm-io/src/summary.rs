@@ -1,0 +1,194 @@
+//! summary.json: what a run was (the case as read, its hash and seed, the build, the host,
+//! the regime, scheme, kernel and threads), how it ended (status, error, steps, time,
+//! the frame's shear state, the last observables, the guards' warnings), what it cost (wall
+//! time per step and per stage), its `[analysis]` and the files it wrote.
+
+use crate::atomic::write_atomic;
+use crate::case::Case;
+use anyhow::Result;
+use selm_core::analysis::AnalysisResults;
+use selm_core::rheology::Estimate;
+use selm_core::{GuardKind, GuardWarning, Observables, ShearProtocol, Simulation};
+use std::path::Path;
+
+/// How a run ended and what it did, for [`run_summary`].
+pub struct RunReport<'a> {
+    pub case: &'a Case,
+    /// Where the case came from (a path, or the embedded default).
+    pub source: &'a str,
+    pub hash: &'a str,
+    /// "completed", "interrupted" or "stopped".
+    pub status: &'a str,
+    pub error: Option<String>,
+    pub steps_requested: u64,
+    /// The last step whose state was valid.
+    pub steps_completed: u64,
+    pub resumed_from_step: Option<u64>,
+    /// Steps this invocation made, and its wall time [s].
+    pub this_run: u64,
+    pub wall_seconds: f64,
+    /// The last state's observables (`None` after a stop).
+    pub last: Option<&'a Observables>,
+    /// The guards' warnings reported in full.
+    pub warnings: &'a [GuardWarning],
+    pub analysis: serde_json::Value,
+    /// The files written.
+    pub outputs: Vec<String>,
+}
+
+/// summary.json's content for a run of `sim`.
+pub fn run_summary(r: &RunReport<'_>, sim: &Simulation) -> Result<serde_json::Value> {
+    let per_step = |d: f64| {
+        if r.this_run > 0 {
+            d / r.this_run as f64
+        } else {
+            0.0
+        }
+    };
+    let timers = sim.timers();
+    let breakdown: serde_json::Map<String, serde_json::Value> = selm_core::timers::Stage::ALL
+        .iter()
+        .map(|s| {
+            (
+                s.name().to_string(),
+                serde_json::json!(per_step(timers.get(*s).as_secs_f64())),
+            )
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "selm_version": env!("CARGO_PKG_VERSION"),
+        "git_commit": env!("SELM_GIT_COMMIT"),
+        "host": crate::host::host_name(),
+        "units": selm_core::units::UNIT_SYSTEM,
+        "status": r.status,
+        "error": r.error,
+        "case_source": r.source,
+        "case_hash": r.hash,
+        "case": serde_json::to_value(r.case)?,
+        "seed": r.case.seed,
+        "regime": sim.params().regime.name(),
+        "scheme": sim.scheme_name(),
+        "drift": sim.params().drift.name(),
+        "kernel": sim.params().kernel.name(),
+        "threads": rayon::current_num_threads(),
+        "particles": sim.positions().len(),
+        "steps_requested": r.steps_requested,
+        "steps_completed": r.steps_completed,
+        "resumed_from_step": r.resumed_from_step,
+        "time": sim.time(),
+        "shear": shear_json(sim),
+        "wall_seconds": r.wall_seconds,
+        "seconds_per_step": per_step(r.wall_seconds),
+        "stage_seconds_per_step": breakdown,
+        "final": r.last.map_or(serde_json::Value::Null, observables_json),
+        "broken_tuples": sim.observables().broken,
+        "guard_warnings": {
+            "counts": GuardKind::ALL
+                .iter()
+                .map(|k| (k.name().to_string(), serde_json::json!(sim.warning_count(*k))))
+                .collect::<serde_json::Map<_, _>>(),
+            "first": r.warnings.iter().map(|w| serde_json::json!({
+                "step": w.step, "time": w.time, "kind": w.kind.name(), "message": w.message
+            })).collect::<Vec<_>>(),
+        },
+        "analysis": r.analysis,
+        "outputs": r.outputs,
+    }))
+}
+
+fn estimate(e: Estimate) -> serde_json::Value {
+    serde_json::json!({"mean": e.mean, "se": e.se})
+}
+
+/// An `[analysis]`'s results as summary.json holds them (errors: one standard error).
+pub fn analysis_json(r: &AnalysisResults) -> serde_json::Value {
+    let names = ["xx", "yy", "zz", "xy", "xz", "yz"];
+    let six = |v: &[Estimate; 6]| -> serde_json::Value {
+        names
+            .iter()
+            .zip(v)
+            .map(|(n, e)| (n.to_string(), estimate(*e)))
+            .collect::<serde_json::Map<_, _>>()
+            .into()
+    };
+    let mut out = serde_json::json!({
+        "from_time": r.from_time,
+        "samples": r.samples,
+        "stress": six(&r.stress),
+        "extension_moments": six(&r.extension_moments),
+        "errors": "one standard error; Flyvbjerg-Petersen blocking of the time series",
+    });
+    if r.samples < AnalysisResults::FEW_SAMPLES {
+        out["warning"] = serde_json::json!(
+            "fewer than 16 samples after the transient: lengthen the run or sample stress more often"
+        );
+    }
+    if let Some(s) = &r.steady {
+        out["eta_p"] = estimate(s.eta_p);
+        out["psi_1"] = estimate(s.psi_1);
+    }
+    if let Some(m) = &r.oscillatory {
+        out["storage_modulus"] = estimate(m.storage);
+        out["loss_modulus"] = estimate(m.loss);
+        out["periods"] = serde_json::json!(m.periods);
+    }
+    out
+}
+
+/// Writes `summary.json` atomically.
+pub fn write_summary(dir: &Path, value: &serde_json::Value) -> Result<()> {
+    write_summary_as(dir, "summary.json", value)
+}
+
+/// Writes pretty JSON to `dir/name` atomically.
+pub fn write_summary_as(dir: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
+    let mut bytes = serde_json::to_vec_pretty(value)?;
+    bytes.push(b'\n');
+    write_atomic(&dir.join(name), &bytes)
+}
+
+pub fn observables_json(o: &Observables) -> serde_json::Value {
+    serde_json::json!({
+        "step": o.step,
+        "time": o.time,
+        "strain": o.strain,
+        "shear_rate": o.shear_rate,
+        "frame_strain": o.frame_strain,
+        "remaps": o.remaps,
+        "potential_energy": o.potential_energy,
+        "energy_per_particle_kT": o.energy_per_particle_kt,
+        "bonds": o.bonds.count,
+        "mean_bond_length_sq": o.bonds.mean_length_sq,
+        "max_bond_ratio": o.bonds.max_ratio,
+        "msd": o.msd,
+        "extension_moments": o.extension,
+        "broken_tuples": o.broken,
+        "fluid_kinetic_energy": o.fluid_kinetic_energy,
+    })
+}
+
+/// The shear protocol and the frame's state at the current step (kept even when a run
+/// stops, so a stopped run still says how far it was sheared).
+pub fn shear_json(sim: &Simulation) -> serde_json::Value {
+    let o = sim.observables();
+    let protocol = match sim.params().shear {
+        ShearProtocol::None => serde_json::json!({"protocol": "none"}),
+        ShearProtocol::Steady { rate, start } => {
+            serde_json::json!({"protocol": "steady", "rate": rate, "start": start})
+        }
+        ShearProtocol::Oscillatory {
+            amplitude,
+            omega,
+            start,
+        } => serde_json::json!({
+            "protocol": "oscillatory", "amplitude": amplitude, "omega": omega, "start": start
+        }),
+    };
+    let mut v = protocol;
+    v["time"] = serde_json::json!(o.time);
+    v["strain"] = serde_json::json!(o.strain);
+    v["frame_strain"] = serde_json::json!(o.frame_strain);
+    v["shear_rate"] = serde_json::json!(o.shear_rate);
+    v["remaps"] = serde_json::json!(o.remaps);
+    v
+}
