@@ -16,33 +16,6 @@ from typing import Any, Mapping, Optional, Sequence, Tuple, Union, get_args
 
 from ._selm import BOLTZMANN, WATER_DENSITY, WATER_VISCOSITY
 
-__all__ = [
-    "BOLTZMANN",
-    "WATER_DENSITY",
-    "WATER_VISCOSITY",
-    "Mesh",
-    "Fluid",
-    "Integrator",
-    "Guards",
-    "SteadyShear",
-    "OscillatoryShear",
-    "Fene",
-    "Harmonic",
-    "GaussianWell",
-    "Bending",
-    "Cosine",
-    "Wca",
-    "LennardJones",
-    "SoftRepulsion",
-    "Yukawa",
-    "RandomDimers",
-    "Explicit",
-    "Vesicle",
-    "Gel",
-    "Structure",
-    "ExternalForce",
-    "Model",
-]
 
 
 def _plain(v: Any) -> Any:
@@ -413,3 +386,10 @@ class Model:
         if self.shear is not None:
             t["shear"] = table(self.shear, "shear", get_args(Shear))
         return t
+
+
+# the constants and every public class of this module: a new table's class is exported by
+# being defined
+__all__ = ["BOLTZMANN", "WATER_DENSITY", "WATER_VISCOSITY"] + [
+    n for n, v in list(globals().items()) if isinstance(v, type) and v.__module__ == __name__ and not n.startswith("_")
+]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Thermo", "Trajectory", "Stress", "Velocity", "Spectrum", "Snapshot", "H5md", "Checkpoint"]
 
 
 class _Writer:
@@ -87,3 +86,7 @@ class Checkpoint(_Writer):
 
     every: int
     _key = "checkpoint"
+
+
+# every writer class of this module: a new writer's class is exported by being defined
+__all__ = [c.__name__ for c in _Writer.__subclasses__()]
