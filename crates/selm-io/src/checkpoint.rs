@@ -93,9 +93,7 @@ impl Checkpoint {
             step: self.state.step,
         }
     }
-}
 
-impl Checkpoint {
     fn payload(&self) -> Value {
         let s = &self.state;
         json!({

@@ -119,9 +119,11 @@ pub fn analysis_json(r: &AnalysisResults) -> serde_json::Value {
         "errors": "one standard error; Flyvbjerg-Petersen blocking of the time series",
     });
     if r.samples < AnalysisResults::FEW_SAMPLES {
-        out["warning"] = serde_json::json!(
-            "fewer than 16 samples after the transient: lengthen the run or sample stress more often"
-        );
+        out["warning"] = serde_json::json!(format!(
+            "fewer than {} samples after the transient: lengthen the run or sample stress more \
+             often",
+            AnalysisResults::FEW_SAMPLES
+        ));
     }
     if let Some(s) = &r.steady {
         out["eta_p"] = estimate(s.eta_p);

@@ -340,6 +340,7 @@ mod tests {
     //! (the typed case as serialized: every field, `null` where not given) changed in turn.
     use super::*;
     use serde_json::Value as Json;
+    use std::path::Path;
     use toml::Value as Toml;
 
     /// The variants the examples do not use, one case each (read, not built).
@@ -589,8 +590,6 @@ energy_jump_warn = 5.0
         }
         out
     }
-
-    use std::path::Path;
 
     #[test]
     fn changing_any_key_of_any_table_changes_the_identity() {

@@ -236,16 +236,6 @@ impl OutputConfig {
             .copied()
             .unwrap_or(k.default_every as i64)
     }
-    /// The keys given, with their values.
-    pub fn given(&self) -> &BTreeMap<String, i64> {
-        &self.0
-    }
-    /// Sets `NAME_every` (what `--set` and sweeps do through the tree; for code that
-    /// builds a case).
-    pub fn set(&mut self, name: &str, every: i64) {
-        let k = crate::output::kind(name).expect("a writer of the registry");
-        self.0.insert(k.key(), every);
-    }
 }
 
 impl<'de> Deserialize<'de> for OutputConfig {
