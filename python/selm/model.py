@@ -12,7 +12,7 @@ of the case-file table of the same name (docs/case-file.md), in the units of the
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Optional, Sequence, Tuple, Union, get_args
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence, Tuple, Union, get_args
 
 from ._selm import BOLTZMANN, WATER_DENSITY, WATER_VISCOSITY
 
@@ -333,7 +333,13 @@ class Yukawa(_Pairs):
 
 
 Group = Union[RandomDimers, Explicit, Vesicle, Gel, Structure]
-PairType = Union[Wca, LennardJones, SoftRepulsion, Yukawa]
+if TYPE_CHECKING:
+    PairType = _Pairs
+else:
+    # every pair type's class, in the order of definition: a new potential's class joins by
+    # being defined (test_every_registry_entry_has_its_class_with_the_core_s_keys checks them
+    # against the core's registry)
+    PairType = Union[tuple(_Pairs.__subclasses__())]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
 Shear = Union[SteadyShear, OscillatoryShear]

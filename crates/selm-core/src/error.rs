@@ -1,11 +1,11 @@
 //! The core's errors, below every module that returns them: [`KeyError`] (the one
 //! key-path error of the model, the parameters and the front ends' case readers: a key path
-//! and what is wrong there), [`SimError`] (a parameter refused, a run stopped with its
-//! diagnosis, memory that cannot be had),
+//! and what is wrong there, with `err` and `positive` to raise it), [`ForceError`] (a
+//! term that cannot give its forces), [`SimError`] (a parameter refused, a run stopped with
+//! its diagnosis, memory that cannot be had),
 //! the fallible allocation of the large buffers ([`filled`]: an allocation that fails is an
 //! error, not an abort) and how numbers and sizes are shown in messages.
 
-use crate::forces::ForceError;
 use crate::geom::Vec3;
 
 /// An input that cannot be used, with the key path it concerns (`particles[0].count`): what
@@ -38,6 +38,35 @@ impl From<SimError> for KeyError {
     }
 }
 
+/// An error at `path`.
+pub(crate) fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, KeyError> {
+    Err(KeyError {
+        path: path.into(),
+        message: message.into(),
+    })
+}
+
+/// A finite number > 0, or an error naming the path and the fix.
+pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), KeyError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        err(
+            path,
+            format!(
+                "{} is not allowed: must be a finite number > 0; {fix}",
+                show(v)
+            ),
+        )
+    }
+}
+
+/// [`positive`] for each `(key, value, fix)` of a table at `path`, in order.
+pub(crate) fn positive_keys(path: &str, keys: &[(&str, f64, &str)]) -> Result<(), KeyError> {
+    keys.iter()
+        .try_for_each(|&(key, v, fix)| positive(&format!("{path}.{key}"), v, fix))
+}
+
 /// At most `max` characters of `s`: a longer text (a value or key quoted from a huge input)
 /// keeps its start and says how much was left out.
 pub fn bounded(s: &str, max: usize) -> String {
@@ -47,6 +76,27 @@ pub fn bounded(s: &str, max: usize) -> String {
     }
     let keep: String = s.chars().take(max.saturating_sub(40)).collect();
     format!("{keep}... ({} more characters)", n - keep.chars().count())
+}
+
+/// A force term could not be evaluated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ForceError {
+    #[error(
+        "FENE bond {bond} (particles {i} and {j}) has length {length:.6} >= its maximum \
+         extension r0 = {r0}: the energy is infinite there. Reduce dt or the force on it, \
+         or raise r0"
+    )]
+    FeneOverstretched {
+        bond: usize,
+        i: usize,
+        j: usize,
+        length: f64,
+        r0: f64,
+    },
+    /// A term supplied from outside the library (a front end's own force: a Python
+    /// callable) that could not give its forces.
+    #[error("the force term \"{term}\" failed: {message}")]
+    External { term: String, message: String },
 }
 
 /// Why parameters were refused or a run stopped.

@@ -34,6 +34,7 @@ pub(crate) mod simd;
 pub mod stokes;
 pub mod stress;
 pub mod system;
+pub(crate) mod tagged;
 pub mod theory;
 #[doc(hidden)]
 pub mod timers;

@@ -18,9 +18,11 @@ mod triples;
 
 pub use bonds::{BondPotential, Bonds, Fene, GaussianWell, Harmonic};
 pub use external::ConstantForce;
-pub use pairs::{LennardJones, PairPotential, PairTable, Pairs, SoftRepulsion, Wca, Yukawa};
+pub use pairs::potentials::*;
+pub use pairs::{PairPotential, PairTable, Pairs};
 pub use triples::{CosineAngle, TangentBending, TriplePotential, Triples};
 
+pub use crate::error::ForceError;
 use crate::geom::{Cell, Vec3};
 
 /// Called with (member indices, member positions unwrapped within the tuple, member forces)
@@ -29,27 +31,6 @@ pub type TupleVisitor<'a> = &'a mut dyn FnMut(&[usize], &[Vec3], &[Vec3]);
 
 /// A 3x3 tensor, row index first.
 pub type Mat3 = [[f64; 3]; 3];
-
-/// A force term could not be evaluated.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ForceError {
-    #[error(
-        "FENE bond {bond} (particles {i} and {j}) has length {length:.6} >= its maximum \
-         extension r0 = {r0}: the energy is infinite there. Reduce dt or the force on it, \
-         or raise r0"
-    )]
-    FeneOverstretched {
-        bond: usize,
-        i: usize,
-        j: usize,
-        length: f64,
-        r0: f64,
-    },
-    /// A term supplied from outside the library (a front end's own force: a Python
-    /// callable) that could not give its forces.
-    #[error("the force term \"{term}\" failed: {message}")]
-    External { term: String, message: String },
-}
 
 /// A tuple that left its term because it broke.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,29 +12,26 @@
 //! type or a protocol is one type with its trait impl and one registry line.
 
 mod groups;
-mod pairs;
 #[cfg(feature = "serde")]
 mod read;
-pub(crate) mod tagged;
 mod types;
 
 #[cfg(feature = "serde")]
 pub use read::{schema_error, table_keys};
 
-pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Structure, Vesicle};
-pub use pairs::{
-    Exclude, LennardJonesPairs, Mixing, PairSpec, PairType, SoftPairs, SpeciesMap, WcaPairs,
-    YukawaPairs,
-};
+pub use crate::forces::pairs::tables::*;
+pub use crate::forces::pairs::{Exclude, Mixing, PairSpec, PairType, SpeciesMap};
 #[cfg(feature = "serde")]
-pub use tagged::fields_of;
-pub use tagged::{clean, split_path};
+pub use crate::tagged::fields_of;
+pub use crate::tagged::{clean, split_path};
+pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Structure, Vesicle};
 pub use types::{
     AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatoryShear,
     ShearSpec, ShearSpecification, SteadyShear,
 };
 
 use crate::error::KeyError;
+pub(crate) use crate::error::{err, positive};
 use crate::forces::{ConstantForce, Force};
 use crate::geom::Cell;
 use crate::hydro::{FluidParams, Regime};
@@ -62,28 +59,6 @@ pub const MAX_NODES: usize = 512 * 512 * 512;
 /// A description that cannot be built, with the key path it concerns: the core's one
 /// key-path error ([`KeyError`]).
 pub type ModelError = KeyError;
-
-pub(crate) fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, ModelError> {
-    Err(ModelError {
-        path: path.into(),
-        message: message.into(),
-    })
-}
-
-/// A finite number > 0, or an error naming the path and the fix.
-pub(crate) fn positive(path: &str, v: f64, fix: &str) -> Result<(), ModelError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        err(
-            path,
-            format!(
-                "{} is not allowed: must be a finite number > 0; {fix}",
-                crate::error::show(v)
-            ),
-        )
-    }
-}
 
 /// A quantity derived from the input at `path` (its value `value`) finite and in the normal
 /// range (not inf, 0 or subnormal), or an error naming the input, the quantity and the fix.
@@ -420,8 +395,15 @@ impl Model {
         terms.extend(self.external_terms(&mut particles)?);
         if !self.pairs.is_empty() {
             // the non-bonded terms last (older descriptions keep their order), in name order
-            let species = pairs::SpeciesMap::new(&particles);
-            let bonds = pairs::bonded_pairs(&terms, &particles.positions, &Self::rest_cell(grid))?;
+            let species = SpeciesMap {
+                names: particles.kinds.clone(),
+                of: particles.kind.clone(),
+            };
+            let bonds = crate::forces::pairs::bonded_pairs(
+                &terms,
+                &particles.positions,
+                &Self::rest_cell(grid),
+            )?;
             for (name, p) in &self.pairs {
                 let path = format!("pairs.{name}");
                 terms.push(

@@ -39,7 +39,7 @@ struct Tables {
 /// The keys of a model's plain tables (`mesh`, `fluid`, `integrator`, `guards`,
 /// `external_force`; `None` for another name), for front ends that mirror them.
 pub fn table_keys(table: &str) -> Option<&'static [&'static str]> {
-    use super::tagged::fields_of;
+    use crate::tagged::fields_of;
     Some(match table {
         "mesh" => fields_of::<MeshSpec>(),
         "fluid" => fields_of::<FluidSpec>(),

@@ -2,7 +2,6 @@
 //! shear protocol (`[shear]`): registries of their variants, each a type with the keys it
 //! takes and the behaviour its trait states.
 
-use super::tagged::tagged;
 use super::{derived, err, positive, ModelError};
 use crate::forces::{
     Bonds, CosineAngle, Fene, Force, GaussianWell, Harmonic, TangentBending, Triples,
@@ -10,6 +9,7 @@ use crate::forces::{
 use crate::geom::{Cell, Vec3};
 use crate::noise::Streams;
 use crate::shear::ShearProtocol;
+use crate::tagged::tagged;
 
 #[cfg(feature = "serde")]
 use serde::{Deserialize, Serialize};

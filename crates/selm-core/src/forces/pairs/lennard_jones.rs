@@ -2,6 +2,8 @@
 //! jumps by phi'(r_c), small for the usual r_c = 2.5 sigma).
 
 use super::PairPotential;
+use super::spec::{arithmetic, pair_table, Mixing, PairParams};
+use crate::error::{positive_keys, KeyError};
 
 /// phi = 4 eps [(sigma/r)^12 - (sigma/r)^6] - phi_LJ(r_c) for r < r_c.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,4 +38,31 @@ impl PairPotential for LennardJones {
         let (e, f) = self.bare(r2);
         (e - self.bare(self.cutoff * self.cutoff).0, f)
     }
+}
+
+impl PairParams for LennardJones {
+    const EXAMPLE: (Self, f64) = (LennardJones { epsilon: 2.0, sigma: 1.5, cutoff: 3.75 }, 1.4);
+
+    fn check(&self, path: &str) -> Result<(), KeyError> {
+        positive_keys(
+            path,
+            &[
+                ("epsilon", self.epsilon, "give the energy eps [amu nm^2/ns^2]"),
+                ("sigma", self.sigma, "give sigma [nm]"),
+                ("cutoff", self.cutoff, "give r_c [nm] (2.5 sigma is usual)"),
+            ],
+        )
+    }
+    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, KeyError> {
+        Ok(LennardJones {
+            epsilon: (a.epsilon * b.epsilon).sqrt(),
+            sigma: arithmetic(a.sigma, b.sigma, rule),
+            cutoff: arithmetic(a.cutoff, b.cutoff, rule),
+        })
+    }
+}
+
+pair_table! {
+    /// `type = "lennard_jones"`: eps, sigma, cutoff (cut and shifted).
+    LennardJonesPairs => LennardJones { epsilon, sigma, cutoff }
 }

@@ -4,20 +4,70 @@
 //! with a Verlet skin ([`neighbours`]). Bonded neighbours are excluded as the description
 //! says. A pair term is a sum of internal pair forces, so its virial (eq. 8.6) and its
 //! column in the stress outputs come by themselves. Each potential is one file behind
-//! [`PairPotential`]: [`Wca`], [`LennardJones`] (cut and shifted), [`SoftRepulsion`]
-//! (harmonic overlap), [`Yukawa`] (screened Coulomb, cut and shifted).
+//! [`PairPotential`] and [`PairParams`], with its pair type's table, registered in one line
+//! of `pair_types!` below: [`Wca`], [`LennardJones`] (cut and shifted), [`SoftRepulsion`]
+//! (harmonic overlap), [`Yukawa`] (screened Coulomb, cut and shifted). The case's
+//! `[pairs.NAME]` tables (the machinery of spec.rs) are read into [`PairType`].
 
-mod lennard_jones;
 pub mod neighbours;
-mod soft;
-mod wca;
-mod yukawa;
+mod spec;
 
-pub use lennard_jones::LennardJones;
 pub use neighbours::{Exclusions, NeighbourList};
-pub use soft::SoftRepulsion;
-pub use wca::Wca;
-pub use yukawa::Yukawa;
+pub(crate) use spec::bonded_pairs;
+pub use spec::{arithmetic, Exclude, Mixing, PairParams, PairSpec, Parts, SpeciesMap};
+
+/// The registry of pair types: one line per potential (`Variant = "case name" in file =>
+/// Table(Potential)`), its file holding the potential, its [`PairParams`] and its table
+/// (`pair_table!`). Makes the modules, the re-exports ([`potentials`], [`tables`]) and
+/// [`PairType`], the choice a case's `[pairs.NAME] type = ...` makes.
+macro_rules! pair_types {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal in $file:ident => $table:ident($pot:ident)),+ $(,)?) => {
+        $(mod $file;)+
+
+        /// The pair potentials, one per pair type.
+        pub mod potentials {
+            $(pub use super::$file::$pot;)+
+        }
+
+        /// The tables of the pair types (`[pairs.NAME]`), one per potential.
+        pub mod tables {
+            $(pub use super::$file::$table;)+
+        }
+
+        pub use potentials::*;
+        pub use tables::*;
+
+        crate::tagged::tagged! {
+            /// A non-bonded pair type (`[pairs.NAME]`, `type = ...`).
+            pub enum PairType: PairSpec, tag "type", what "pair type" {
+                $($(#[$doc])* $variant = $name => $table,)+
+            }
+        }
+
+        /// Hands every registered potential to `visit`, in the registry's order.
+        #[cfg(test)]
+        pub(crate) fn visit_potentials(visit: &mut impl VisitPotential) {
+            $(visit.visit::<$pot>($name);)+
+        }
+    };
+}
+
+pair_types! {
+    /// Weeks-Chandler-Andersen (purely repulsive LJ).
+    Wca = "wca" in wca => WcaPairs(Wca),
+    /// Lennard-Jones, cut and shifted.
+    LennardJones = "lennard_jones" in lennard_jones => LennardJonesPairs(LennardJones),
+    /// A harmonic overlap penalty.
+    Soft = "soft" in soft => SoftPairs(SoftRepulsion),
+    /// Screened Coulomb (Debye-Hueckel), cut and shifted.
+    Yukawa = "yukawa" in yukawa => YukawaPairs(Yukawa),
+}
+
+/// What the tests run on every registered potential.
+#[cfg(test)]
+pub(crate) trait VisitPotential {
+    fn visit<P: PairParams>(&mut self, name: &'static str);
+}
 
 use super::{Force, ForceError, TupleVisitor};
 use crate::geom::{dot, Cell, Vec3};

@@ -3,6 +3,8 @@
 //! configurations (a "push-off" before WCA).
 
 use super::PairPotential;
+use super::spec::{arithmetic, pair_table, Mixing, PairParams};
+use crate::error::{positive_keys, KeyError};
 
 /// phi = K/2 (d - r)^2 for r < d.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,4 +32,29 @@ impl PairPotential for SoftRepulsion {
         }
         (e, -self.stiffness * overlap / r)
     }
+}
+
+impl PairParams for SoftRepulsion {
+    const EXAMPLE: (Self, f64) = (SoftRepulsion { stiffness: 5.0, diameter: 3.0 }, 0.5);
+
+    fn check(&self, path: &str) -> Result<(), KeyError> {
+        positive_keys(
+            path,
+            &[
+                ("stiffness", self.stiffness, "give K [amu/ns^2]"),
+                ("diameter", self.diameter, "give the diameter d [nm]"),
+            ],
+        )
+    }
+    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, KeyError> {
+        Ok(SoftRepulsion {
+            stiffness: (a.stiffness * b.stiffness).sqrt(),
+            diameter: arithmetic(a.diameter, b.diameter, rule),
+        })
+    }
+}
+
+pair_table! {
+    /// `type = "soft"`: stiffness, diameter.
+    SoftPairs => SoftRepulsion { stiffness, diameter }
 }

@@ -227,43 +227,27 @@ fn potentials_test<P: PairPotential + 'static>(p: P, r_min: f64) {
 
 #[test]
 fn every_pair_potential_is_the_gradient_of_its_energy_and_continuous() {
-    // one case below per registered pair type: a new one fails here until it has its own
-    let tested = ["wca", "lennard_jones", "soft", "yukawa"];
-    assert_eq!(
-        &tested[..],
-        crate::model::PairType::NAMES,
-        "give the new pair potential a case in this test"
-    );
-    potentials_test(
-        Wca {
-            epsilon: 2.0,
-            sigma: 2.0,
-        },
-        1.8,
-    );
-    potentials_test(
-        LennardJones {
-            epsilon: 2.0,
-            sigma: 1.5,
-            cutoff: 3.75,
-        },
-        1.4,
-    );
-    potentials_test(
-        SoftRepulsion {
-            stiffness: 5.0,
-            diameter: 3.0,
-        },
-        0.5,
-    );
-    potentials_test(
-        Yukawa {
-            strength: 10.0,
-            debye_length: 1.0,
-            cutoff: 4.0,
-        },
-        0.8,
-    );
+    // every registered potential, at its own example: a new one is tested by registering it
+    struct Gradient(Vec<&'static str>);
+    impl VisitPotential for Gradient {
+        fn visit<P: PairParams>(&mut self, name: &'static str) {
+            let (p, r_min) = P::EXAMPLE;
+            p.check(name)
+                .unwrap_or_else(|e| panic!("{name}'s example: {e}"));
+            assert!(r_min > 0.0 && r_min < p.cutoff(), "{name}: r_min {r_min}");
+            potentials_test(p.clone(), r_min);
+            // a species mixed with itself is itself, by either rule (where the potential mixes)
+            for rule in [Mixing::LorentzBerthelot, Mixing::Geometric] {
+                if let Ok(m) = P::mix(&p, &p, rule, name) {
+                    assert_eq!(m, p, "{name} mixed with itself by {rule:?}");
+                }
+            }
+            self.0.push(name);
+        }
+    }
+    let mut seen = Gradient(Vec::new());
+    visit_potentials(&mut seen);
+    assert_eq!(&seen.0[..], PairType::NAMES);
     // the force is continuous too where the potential says so (WCA, soft: zero at r_c)
     let w = Wca {
         epsilon: 2.0,
@@ -356,4 +340,44 @@ fn species_exclusions_and_thread_counts() {
         }
     }
     assert!(e > 0.0);
+}
+
+#[test]
+fn parameters_out_of_range_are_refused_naming_the_key() {
+    let refused = |r: Result<(), crate::error::KeyError>, key: &str| {
+        let e = r.expect_err(key).to_string();
+        assert!(e.contains(&format!("p.{key}")), "{key}: {e}");
+    };
+    refused(
+        Wca {
+            epsilon: -1.0,
+            sigma: 1.0,
+        }
+        .check("p"),
+        "epsilon",
+    );
+    let lj = LennardJones {
+        epsilon: 1.0,
+        sigma: 1.0,
+        cutoff: f64::NAN,
+    };
+    refused(lj.check("p"), "cutoff");
+    refused(
+        SoftRepulsion {
+            stiffness: 1.0,
+            diameter: 0.0,
+        }
+        .check("p"),
+        "diameter",
+    );
+    let y = |strength, debye_length| Yukawa {
+        strength,
+        debye_length,
+        cutoff: 3.0,
+    };
+    refused(y(0.0, 1.0).check("p"), "strength");
+    refused(y(f64::INFINITY, 1.0).check("p"), "strength");
+    refused(y(1.0, -1.0).check("p"), "debye_length");
+    // a negative strength is an attraction (unlike charges)
+    y(-2.0, 1.0).check("p").unwrap();
 }

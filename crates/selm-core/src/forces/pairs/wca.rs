@@ -3,6 +3,8 @@
 //! r_c (the force is zero there). The excluded volume of Kremer-Grest chains.
 
 use super::PairPotential;
+use super::spec::{arithmetic, pair_table, Mixing, PairParams};
+use crate::error::{positive_keys, KeyError};
 
 /// phi = 4 eps [(sigma/r)^12 - (sigma/r)^6] + eps for r < 2^(1/6) sigma.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -27,4 +29,29 @@ impl PairPotential for Wca {
         // dphi/dr = -(24 eps / r) (2 s^12 - s^6)
         (e, -24.0 * self.epsilon * (2.0 * s6 * s6 - s6) / r2)
     }
+}
+
+impl PairParams for Wca {
+    const EXAMPLE: (Self, f64) = (Wca { epsilon: 2.0, sigma: 2.0 }, 1.8);
+
+    fn check(&self, path: &str) -> Result<(), KeyError> {
+        positive_keys(
+            path,
+            &[
+                ("epsilon", self.epsilon, "give the energy eps [amu nm^2/ns^2]"),
+                ("sigma", self.sigma, "give the diameter sigma [nm]"),
+            ],
+        )
+    }
+    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, KeyError> {
+        Ok(Wca {
+            epsilon: (a.epsilon * b.epsilon).sqrt(),
+            sigma: arithmetic(a.sigma, b.sigma, rule),
+        })
+    }
+}
+
+pair_table! {
+    /// `type = "wca"`: eps, sigma.
+    WcaPairs => Wca { epsilon, sigma }
 }

@@ -4,19 +4,6 @@
 //! of its own (the vesicle's springs with their rest lengths, the gel's links) through the
 //! [`BuildContext`].
 
-mod dimers;
-mod explicit;
-mod gel;
-mod structure;
-mod vesicle;
-
-pub use dimers::RandomDimers;
-pub use explicit::Explicit;
-pub use gel::Gel;
-pub use structure::Structure;
-pub use vesicle::Vesicle;
-
-use super::tagged::tagged;
 use super::types::{AngleType, BondType};
 use super::{err, Model, ModelError};
 use crate::forces::Force;
@@ -24,6 +11,7 @@ use crate::geom::Cell;
 use crate::mesh::Grid;
 use crate::noise::Streams;
 use crate::system::{Particles, Species};
+use crate::tagged::tagged;
 use std::collections::BTreeMap;
 
 /// What a particle group does in a description.
@@ -48,21 +36,35 @@ pub trait GroupBuilder {
     }
 }
 
-tagged! {
-    /// A particle group (`[[particles]]`, `builder = ...`).
-    pub enum Group: GroupBuilder, tag "builder", what "builder" {
-        /// Dimers at equilibrium lengths with random positions and orientations.
-        RandomDimers = "random_dimers" => RandomDimers,
-        /// Positions, bonds and triples listed by hand.
-        Explicit = "explicit" => Explicit,
-        /// A triangulated vesicle (paper sec. 8.3).
-        Vesicle = "vesicle" => Vesicle,
-        /// Chains joined by breakable links (paper sec. 8.4).
-        Gel = "gel" => Gel,
-        /// Positions with a species each, bonds and triples of several types, and a box (a
-        /// structure read from a file by a front end).
-        Structure = "structure" => Structure,
-    }
+/// The registry of builders: one line per builder (`Variant = "case name" in file => Type`),
+/// its file holding the type and its [`GroupBuilder`]. Makes the modules, the re-exports
+/// and [`Group`], the choice a group's `builder = ...` makes.
+macro_rules! groups {
+    ($($(#[$doc:meta])* $variant:ident = $name:literal in $file:ident => $ty:ident),+ $(,)?) => {
+        $(mod $file;)+
+        $(pub use $file::$ty;)+
+
+        tagged! {
+            /// A particle group (`[[particles]]`, `builder = ...`).
+            pub enum Group: GroupBuilder, tag "builder", what "builder" {
+                $($(#[$doc])* $variant = $name => $ty,)+
+            }
+        }
+    };
+}
+
+groups! {
+    /// Dimers at equilibrium lengths with random positions and orientations.
+    RandomDimers = "random_dimers" in dimers => RandomDimers,
+    /// Positions, bonds and triples listed by hand.
+    Explicit = "explicit" in explicit => Explicit,
+    /// A triangulated vesicle (paper sec. 8.3).
+    Vesicle = "vesicle" in vesicle => Vesicle,
+    /// Chains joined by breakable links (paper sec. 8.4).
+    Gel = "gel" in gel => Gel,
+    /// Positions with a species each, bonds and triples of several types, and a box (a
+    /// structure read from a file by a front end).
+    Structure = "structure" in structure => Structure,
 }
 
 /// What the builders add to, in group order.

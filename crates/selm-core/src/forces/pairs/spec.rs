@@ -5,23 +5,18 @@
 //! wins); the bonded neighbours left out (`exclude = "none" | "bonds" | "angles"`: 1-2, or
 //! 1-2 and 1-3 along the bonds of every term); the Verlet skin. A species is a group's
 //! `species` key (by default its builder's name). One term per pair type, after every other
-//! term, in name order.
+//! term, in name order. A potential's table comes from its own file (`pair_table!`); the
+//! machinery it shares with every other lives here.
 
-use super::tagged::tagged;
-use super::{err, positive, ModelError};
-use crate::forces::pairs::NeighbourList;
-use crate::forces::pairs::{Exclusions, PairPotential, PairTable, Pairs};
-use crate::forces::{Force, LennardJones, SoftRepulsion, Wca, Yukawa};
+use super::{Exclusions, NeighbourList, PairPotential, PairTable, Pairs};
+use crate::error::{err, positive, KeyError};
+use crate::forces::Force;
 use crate::geom::{Cell, Vec3};
-use crate::system::Particles;
 use std::collections::BTreeMap;
-
-#[cfg(feature = "serde")]
-use serde::{Deserialize, Serialize};
 
 /// How per-species parameters combine for a pair of species.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Mixing {
     /// Lengths by the arithmetic mean, energies by the geometric mean.
@@ -33,7 +28,7 @@ pub enum Mixing {
 
 /// Which bonded neighbours do not interact through a pair type.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Exclude {
     /// Every pair interacts.
@@ -52,18 +47,11 @@ pub struct SpeciesMap {
 }
 
 impl SpeciesMap {
-    pub fn new(particles: &Particles) -> Self {
-        SpeciesMap {
-            names: particles.kinds.clone(),
-            of: particles.kind.clone(),
-        }
-    }
-
-    fn index(&self, path: &str, name: &str) -> Result<usize, ModelError> {
+    fn index(&self, path: &str, name: &str) -> Result<usize, KeyError> {
         self.names
             .iter()
             .position(|n| n == name)
-            .ok_or_else(|| ModelError {
+            .ok_or_else(|| KeyError {
                 path: path.to_string(),
                 message: format!(
                     "the species \"{name}\" is not in the system; the groups' species are {:?} \
@@ -77,7 +65,7 @@ impl SpeciesMap {
 /// What a pair type does in a description.
 pub trait PairSpec {
     /// Its parameters in range; errors name `path.key`.
-    fn check(&self, path: &str) -> Result<(), ModelError>;
+    fn check(&self, path: &str) -> Result<(), KeyError>;
     /// The term named `name` over `particles` (species by `species`), bonded pairs `bonds`
     /// excluded as it says, in a cell of these `lengths`.
     fn term(
@@ -87,124 +75,31 @@ pub trait PairSpec {
         species: &SpeciesMap,
         bonds: &[[usize; 2]],
         lengths: Vec3,
-    ) -> Result<Box<dyn Force>, ModelError>;
+    ) -> Result<Box<dyn Force>, KeyError>;
 }
 
-/// The parameters of one potential: their checks and their mixing.
-pub trait PairParams: PairPotential + Sized + 'static {
-    fn check(&self, path: &str) -> Result<(), ModelError>;
+/// The parameters of one potential: their checks, their mixing, and an example that the
+/// tests of every potential take (the gradient, continuity, the stress estimator).
+pub trait PairParams: PairPotential + PartialEq + std::fmt::Debug + Sized + 'static {
+    /// Parameters in range, and a distance below the cutoff [nm] down to which the
+    /// potential's forces stay moderate (the closest approach the tests place).
+    const EXAMPLE: (Self, f64);
+    fn check(&self, path: &str) -> Result<(), KeyError>;
     /// The parameters of a pair of species from theirs.
-    fn mix(a: &Self, b: &Self, rule: Mixing, path: &str) -> Result<Self, ModelError>;
+    fn mix(a: &Self, b: &Self, rule: Mixing, path: &str) -> Result<Self, KeyError>;
 }
 
-fn arithmetic(a: f64, b: f64, rule: Mixing) -> f64 {
+/// The mean of two lengths by the rule.
+pub fn arithmetic(a: f64, b: f64, rule: Mixing) -> f64 {
     match rule {
         Mixing::LorentzBerthelot => 0.5 * (a + b),
         Mixing::Geometric => (a * b).sqrt(),
     }
 }
 
-impl PairParams for Wca {
-    fn check(&self, path: &str) -> Result<(), ModelError> {
-        positive(
-            &format!("{path}.epsilon"),
-            self.epsilon,
-            "give the energy eps [amu nm^2/ns^2]",
-        )?;
-        positive(
-            &format!("{path}.sigma"),
-            self.sigma,
-            "give the diameter sigma [nm]",
-        )
-    }
-    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, ModelError> {
-        Ok(Wca {
-            epsilon: (a.epsilon * b.epsilon).sqrt(),
-            sigma: arithmetic(a.sigma, b.sigma, rule),
-        })
-    }
-}
-
-impl PairParams for LennardJones {
-    fn check(&self, path: &str) -> Result<(), ModelError> {
-        positive(
-            &format!("{path}.epsilon"),
-            self.epsilon,
-            "give the energy eps [amu nm^2/ns^2]",
-        )?;
-        positive(&format!("{path}.sigma"), self.sigma, "give sigma [nm]")?;
-        positive(
-            &format!("{path}.cutoff"),
-            self.cutoff,
-            "give r_c [nm] (2.5 sigma is usual)",
-        )
-    }
-    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, ModelError> {
-        Ok(LennardJones {
-            epsilon: (a.epsilon * b.epsilon).sqrt(),
-            sigma: arithmetic(a.sigma, b.sigma, rule),
-            cutoff: arithmetic(a.cutoff, b.cutoff, rule),
-        })
-    }
-}
-
-impl PairParams for SoftRepulsion {
-    fn check(&self, path: &str) -> Result<(), ModelError> {
-        positive(
-            &format!("{path}.stiffness"),
-            self.stiffness,
-            "give K [amu/ns^2]",
-        )?;
-        positive(
-            &format!("{path}.diameter"),
-            self.diameter,
-            "give the diameter d [nm]",
-        )
-    }
-    fn mix(a: &Self, b: &Self, rule: Mixing, _: &str) -> Result<Self, ModelError> {
-        Ok(SoftRepulsion {
-            stiffness: (a.stiffness * b.stiffness).sqrt(),
-            diameter: arithmetic(a.diameter, b.diameter, rule),
-        })
-    }
-}
-
-impl PairParams for Yukawa {
-    fn check(&self, path: &str) -> Result<(), ModelError> {
-        let a = self.strength;
-        if !(a.is_finite() && a != 0.0) {
-            return err(
-                format!("{path}.strength"),
-                format!(
-                    "{a} is not allowed: give A = k_B T l_B Z_i Z_j [amu nm^3/ns^2], finite and \
-                     not 0 (negative: attraction)"
-                ),
-            );
-        }
-        positive(
-            &format!("{path}.debye_length"),
-            self.debye_length,
-            "give lambda_D [nm]",
-        )?;
-        positive(
-            &format!("{path}.cutoff"),
-            self.cutoff,
-            "give r_c [nm] (a few lambda_D)",
-        )
-    }
-    fn mix(_: &Self, _: &Self, _: Mixing, path: &str) -> Result<Self, ModelError> {
-        // A_ij = k_B T l_B Z_i Z_j carries the signs of the charges, which A_ii = c Z_i^2 lost
-        err(
-            path,
-            "yukawa strengths are not mixed (A_ii = k_B T l_B Z_i^2 has lost the sign of the \
-             charge): give the unlike pair in between.\"A:B\"",
-        )
-    }
-}
-
 /// The key of an unordered species pair in `between`: "A:B".
-fn split_pair<'k>(path: &str, key: &'k str) -> Result<(&'k str, &'k str), ModelError> {
-    key.split_once(':').ok_or_else(|| ModelError {
+fn split_pair<'k>(path: &str, key: &'k str) -> Result<(&'k str, &'k str), KeyError> {
+    key.split_once(':').ok_or_else(|| KeyError {
         path: format!("{path}.between.\"{key}\""),
         message: "a pair of species is written \"A:B\"".into(),
     })
@@ -218,7 +113,7 @@ fn table<P: PairParams>(
     between: &BTreeMap<String, P>,
     mixing: Mixing,
     species: &SpeciesMap,
-) -> Result<PairTable<P>, ModelError> {
+) -> Result<PairTable<P>, KeyError> {
     let n = species.names.len();
     let mut own: Vec<Option<P>> = vec![defaults.clone(); n];
     for (s, p) in per_species {
@@ -291,7 +186,7 @@ fn make<P: PairParams>(
     exclude: Exclude,
     skin: Option<f64>,
     lengths: Vec3,
-) -> Result<Box<dyn Force>, ModelError> {
+) -> Result<Box<dyn Force>, KeyError> {
     let rc = table.max_cutoff();
     if rc == 0.0 {
         return err(
@@ -332,11 +227,71 @@ fn make<P: PairParams>(
     )))
 }
 
-macro_rules! pair_type {
-    ($(#[$doc:meta])* $table:ident => $pot:ident { $($field:ident),+ }) => {
+/// A pair type's table, read: its own parameters (if given), those per species and per
+/// pair, and how they are used; what every pair type checks and builds its term from.
+pub struct Parts<'a, P> {
+    pub defaults: Option<P>,
+    pub species: &'a BTreeMap<String, P>,
+    pub between: &'a BTreeMap<String, P>,
+    pub mixing: Mixing,
+    pub exclude: Exclude,
+    pub skin: Option<f64>,
+}
+
+impl<P: PairParams> Parts<'_, P> {
+    /// Every parameter set in range; errors name `path.key`.
+    pub fn check(&self, path: &str) -> Result<(), KeyError> {
+        if let Some(p) = &self.defaults {
+            p.check(path)?;
+        }
+        for (s, p) in self.species {
+            p.check(&format!("{path}.species.{s}"))?;
+        }
+        for (k, p) in self.between {
+            split_pair(path, k)?;
+            p.check(&format!("{path}.between.\"{k}\""))?;
+        }
+        Ok(())
+    }
+
+    /// The term (see [`PairSpec::term`]).
+    pub fn term(
+        self,
+        path: &str,
+        name: &str,
+        species: &SpeciesMap,
+        bonds: &[[usize; 2]],
+        lengths: Vec3,
+    ) -> Result<Box<dyn Force>, KeyError> {
+        let t = table(
+            path,
+            self.defaults,
+            self.species,
+            self.between,
+            self.mixing,
+            species,
+        )?;
+        make(
+            path,
+            name,
+            t,
+            species,
+            bonds,
+            self.exclude,
+            self.skin,
+            lengths,
+        )
+    }
+}
+
+/// `pair_table! { /// doc  NamePairs => Potential { field, ... } }`, in the potential's
+/// file: the table of its pair type (`[pairs.NAME]`): the potential's fields as the
+/// table's own parameters (all or none), `species`, `between`, `mixing`, `exclude`, `skin`.
+macro_rules! pair_table {
+    ($(#[$doc:meta])* $table:ident => $pot:ident { $($field:ident),+ $(,)? }) => {
         $(#[$doc])*
         #[derive(Clone, Debug, PartialEq)]
-        #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
         #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
         pub struct $table {
             $(
@@ -346,113 +301,77 @@ macro_rules! pair_type {
             )+
             /// Per species, combined by `mixing`.
             #[cfg_attr(feature = "serde", serde(default))]
-            pub species: BTreeMap<String, $pot>,
+            pub species: std::collections::BTreeMap<String, $pot>,
             /// Per pair of species ("A:B").
             #[cfg_attr(feature = "serde", serde(default))]
-            pub between: BTreeMap<String, $pot>,
+            pub between: std::collections::BTreeMap<String, $pot>,
             #[cfg_attr(feature = "serde", serde(default))]
-            pub mixing: Mixing,
+            pub mixing: $crate::forces::pairs::Mixing,
             #[cfg_attr(feature = "serde", serde(default))]
-            pub exclude: Exclude,
+            pub exclude: $crate::forces::pairs::Exclude,
             /// The Verlet skin [nm] (default a quarter of the largest cutoff).
             #[cfg_attr(feature = "serde", serde(default))]
             pub skin: Option<f64>,
         }
 
         impl $table {
-            /// The table's own parameters, if it gives them (all or none).
-            fn defaults(&self, path: &str) -> Result<Option<$pot>, ModelError> {
+            /// The table read: its own parameters if it gives them (all or none).
+            fn parts(
+                &self,
+                path: &str,
+            ) -> Result<$crate::forces::pairs::Parts<'_, $pot>, $crate::error::KeyError> {
                 let given = [$(self.$field.is_some()),+];
-                if given.iter().all(|g| !g) {
-                    return Ok(None);
-                }
                 let names = [$(stringify!($field)),+];
-                if let Some(k) = given.iter().position(|g| !g) {
-                    return err(
+                let defaults = if given.iter().all(|g| !g) {
+                    None
+                } else if let Some(k) = given.iter().position(|g| !g) {
+                    return Err($crate::error::KeyError::new(
                         format!("{path}.{}", names[k]),
                         format!(
                             "missing: the table's own parameters ({}) go together; give it too",
                             names.join(", ")
                         ),
-                    );
-                }
-                Ok(Some($pot { $($field: self.$field.unwrap_or_default()),+ }))
+                    ));
+                } else {
+                    Some($pot { $($field: self.$field.unwrap_or_default()),+ })
+                };
+                Ok($crate::forces::pairs::Parts {
+                    defaults,
+                    species: &self.species,
+                    between: &self.between,
+                    mixing: self.mixing,
+                    exclude: self.exclude,
+                    skin: self.skin,
+                })
             }
         }
 
-        impl PairSpec for $table {
-            fn check(&self, path: &str) -> Result<(), ModelError> {
-                if let Some(p) = self.defaults(path)? {
-                    p.check(path)?;
-                }
-                for (s, p) in &self.species {
-                    p.check(&format!("{path}.species.{s}"))?;
-                }
-                for (k, p) in &self.between {
-                    split_pair(path, k)?;
-                    p.check(&format!("{path}.between.\"{k}\""))?;
-                }
-                Ok(())
+        impl $crate::forces::pairs::PairSpec for $table {
+            fn check(&self, path: &str) -> Result<(), $crate::error::KeyError> {
+                self.parts(path)?.check(path)
             }
             fn term(
                 &self,
                 path: &str,
                 name: &str,
-                species: &SpeciesMap,
+                species: &$crate::forces::pairs::SpeciesMap,
                 bonds: &[[usize; 2]],
-                lengths: Vec3,
-            ) -> Result<Box<dyn Force>, ModelError> {
-                let t = table(
-                    path,
-                    self.defaults(path)?,
-                    &self.species,
-                    &self.between,
-                    self.mixing,
-                    species,
-                )?;
-                make(path, name, t, species, bonds, self.exclude, self.skin, lengths)
+                lengths: $crate::geom::Vec3,
+            ) -> Result<Box<dyn $crate::forces::Force>, $crate::error::KeyError> {
+                self.parts(path)?.term(path, name, species, bonds, lengths)
             }
         }
     };
 }
 
-pair_type! {
-    /// `type = "wca"`: eps, sigma.
-    WcaPairs => Wca { epsilon, sigma }
-}
-pair_type! {
-    /// `type = "lennard_jones"`: eps, sigma, cutoff (cut and shifted).
-    LennardJonesPairs => LennardJones { epsilon, sigma, cutoff }
-}
-pair_type! {
-    /// `type = "soft"`: stiffness, diameter.
-    SoftPairs => SoftRepulsion { stiffness, diameter }
-}
-pair_type! {
-    /// `type = "yukawa"`: strength, debye_length, cutoff (cut and shifted; not mixed).
-    YukawaPairs => Yukawa { strength, debye_length, cutoff }
-}
-
-tagged! {
-    /// A non-bonded pair type (`[pairs.NAME]`, `type = ...`).
-    pub enum PairType: PairSpec, tag "type", what "pair type" {
-        /// Weeks-Chandler-Andersen (purely repulsive LJ).
-        Wca = "wca" => WcaPairs,
-        /// Lennard-Jones, cut and shifted.
-        LennardJones = "lennard_jones" => LennardJonesPairs,
-        /// A harmonic overlap penalty.
-        Soft = "soft" => SoftPairs,
-        /// Screened Coulomb (Debye-Hueckel), cut and shifted.
-        Yukawa = "yukawa" => YukawaPairs,
-    }
-}
+pub(crate) use pair_table;
 
 /// The bonded pairs of every term (its tuples of two members) at the start.
 pub(crate) fn bonded_pairs(
     terms: &[Box<dyn Force>],
     positions: &[Vec3],
     cell: &Cell,
-) -> Result<Vec<[usize; 2]>, ModelError> {
+) -> Result<Vec<[usize; 2]>, KeyError> {
     let mut out = Vec::new();
     for t in terms.iter().filter(|t| t.bonded()) {
         t.for_each_tuple(positions, cell, &mut |m, _, _| {
@@ -460,7 +379,7 @@ pub(crate) fn bonded_pairs(
                 out.push([m[0], m[1]]);
             }
         })
-        .map_err(|e| ModelError {
+        .map_err(|e| KeyError {
             path: "particles".into(),
             message: e.to_string(),
         })?;

@@ -1,5 +1,5 @@
-//! Tagged choices of the description (builders, bond and angle types, shear protocols): one
-//! enum per choice, made by the `tagged!` registry macro, whose entries name a case tag
+//! Tagged choices of the description (builders, bond, angle and pair types, shear
+//! protocols), below every module that declares one: one enum per choice, made by the `tagged!` registry macro, whose entries name a case tag
 //! value and the type that holds that variant's keys. With the `serde` feature each enum is
 //! read from a table whose tag key (`builder = "gel"`, `type = "fene"`) picks the variant;
 //! the variant's own keys are read with their paths kept (serde's internally tagged enums
@@ -218,7 +218,7 @@ macro_rules! tagged {
             #[cfg(feature = "serde")]
             pub fn keys_of(name: &str) -> Option<&'static [&'static str]> {
                 match name {
-                    $($vname => Some($crate::model::tagged::fields_of::<$ty>()),)+
+                    $($vname => Some($crate::tagged::fields_of::<$ty>()),)+
                     _ => None,
                 }
             }
@@ -234,7 +234,7 @@ macro_rules! tagged {
         #[cfg(feature = "serde")]
         impl<'de> serde::Deserialize<'de> for $name {
             fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-                $crate::model::tagged::deserialize(d, $tag, $what, Self::NAMES, |name, de| {
+                $crate::tagged::deserialize(d, $tag, $what, Self::NAMES, |name, de| {
                     match name {
                         $($vname => Some(serde_path_to_error::deserialize(de).map(Self::$variant)),)+
                         _ => None,
