@@ -32,7 +32,8 @@ class Thermo(_Writer):
 
 @dataclass(frozen=True)
 class Trajectory(_Writer):
-    """trajectory.xyz: extended XYZ frames of the wrapped positions (ASE, OVITO read it)."""
+    """trajectory.xyz: extended XYZ frames of the wrapped positions (ASE, OVITO and MDAnalysis
+    read it)."""
 
     every: int = 1000
     _key = "trajectory"
@@ -72,7 +73,7 @@ class Snapshot(_Writer):
 
 @dataclass(frozen=True)
 class H5md(_Writer):
-    """trajectory.h5 (H5MD 1.1: h5py, MDAnalysis, OVITO): positions, the Lees-Edwards box,
+    """trajectory.h5 (H5MD 1.1: h5py; MDAnalysis with ``format="H5MD"``): positions, the Lees-Edwards box,
     species, bonds, energy, strain and the stress of each term. Needs a package built with
     the cargo feature ``h5md`` (``"h5md" in selm.FEATURES``)."""
 

@@ -88,7 +88,7 @@ def test_a_force_that_raises_stops_run_with_its_exception(tmp_path):
         sim.run(100)
     assert 0 < sim.step < 100
     sim = selm.Simulation.from_case(trap_case(tmp_path), seed=4)
-    with pytest.raises(ValueError, match=r'force "bad": returned'):
+    with pytest.raises(TypeError, match=r'force "bad": the forces returned: a str'):
         sim.forces.append(lambda x: "nonsense", name="bad")
     with pytest.raises(ValueError, match=r'force "short": 2 rows for 8 particles'):
         sim.forces.append(lambda x: np.zeros((2, 3)), name="short")

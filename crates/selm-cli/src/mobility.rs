@@ -109,6 +109,9 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         a.strain,
     )
     .map_err(|e| anyhow::anyhow!("--{}: {}", e.param, e.message))?;
+    if let Some((i, x, why)) = selm_core::geom::far_position(&pos, op.grid().lengths()) {
+        bail!("--at (position {}): {x:?} is not allowed: {why}", i + 1);
+    }
     let frame_strain = op.frame_strain();
     let h = op.matrix(&pos);
     if a.json {

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use std::path::Path;
-use std::process::Output;
+use std::process::{Command, Output};
 
 const RESTART_CASE_SETS: [&str; 14] = [
     "--set",
@@ -23,23 +23,21 @@ const RESTART_CASE_SETS: [&str; 14] = [
     "output.trajectory_every=20",
 ];
 
-fn restart_outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    ["thermo.csv", "trajectory.xyz", "stress.csv", "events.csv"]
-        .iter()
-        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
-        .collect()
+/// `selm run CASE SETS... --out DIR`, or `--resume DIR`.
+fn run_cmd(case: &Path, sets: &[&str], resume: bool, dir: &Path) -> Command {
+    let mut cmd = selm();
+    cmd.arg("run").arg(case).args(sets);
+    cmd.arg(if resume { "--resume" } else { "--out" }).arg(dir);
+    cmd
+}
+
+fn gel_case() -> std::path::PathBuf {
+    repo().join("examples/gel-shear.toml")
 }
 
 fn gel_run(dir: &Path, extra: &[&str]) -> Output {
-    selm()
-        .arg("run")
-        .arg(repo().join("examples/gel-shear.toml"))
-        .args(RESTART_CASE_SETS)
-        .args(extra)
-        .arg("--out")
-        .arg(dir)
-        .output()
-        .unwrap()
+    let sets = [RESTART_CASE_SETS.as_slice(), extra].concat();
+    run_cmd(&gel_case(), &sets, false, dir).output().unwrap()
 }
 
 /// A run stopped at any step (`--stop-after`) and resumed writes exactly the uninterrupted
@@ -54,25 +52,16 @@ fn resumed_runs_are_bit_identical() {
     assert!(s["shear"]["remaps"].as_u64().unwrap() >= 2);
     assert!(s["git_commit"].as_str().unwrap().len() >= 7);
     assert!(s["host"].is_string() && s["case_hash"].is_string());
-    let want = restart_outputs(&full);
     for stop in ["1", "37", "150"] {
         let d = tmpdir(&format!("restart-{stop}"));
         let o = gel_run(&d, &["--stop-after", stop]);
         assert!(o.status.success(), "{}", text(&o));
         assert_eq!(summary(&d)["status"], "interrupted");
-        let o = selm()
-            .arg("run")
-            .arg(repo().join("examples/gel-shear.toml"))
-            .args(RESTART_CASE_SETS)
-            .arg("--resume")
-            .arg(&d)
+        let o = run_cmd(&gel_case(), &RESTART_CASE_SETS, true, &d)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", text(&o));
-        let got = restart_outputs(&d);
-        for ((name, a), (_, b)) in got.iter().zip(&want) {
-            assert!(a == b, "stopped at {stop}: {name} differs");
-        }
+        assert_same_tree(&d, &full, &format!("stopped at {stop}"));
         let r = summary(&d);
         assert_eq!(r["status"], "completed");
         assert_eq!(r["resumed_from_step"], stop.parse::<u64>().unwrap());
@@ -81,76 +70,75 @@ fn resumed_runs_are_bit_identical() {
     }
 }
 
-/// kill -9 at random moments, resume from the last checkpoint each time: the outputs end up
-/// exactly those of the uninterrupted run (nothing lost, nothing duplicated).
+/// Runs `case` with `sets` uninterrupted, then again killed (kill -9) at 13 pseudo-random
+/// moments, a third of them inside atomic writes, and resumed from the last checkpoint each
+/// time: the directory ends up the uninterrupted run's, file for file (nothing lost,
+/// nothing duplicated, no temporary left behind).
+fn killed_and_resumed_equals_uninterrupted(label: &str, case: &Path, sets: &[&str]) {
+    let full = tmpdir(&format!("{label}-full"));
+    let o = run_cmd(case, sets, false, &full).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let d = tmpdir(&format!("{label}-killed"));
+    let k = kill_and_resume(
+        &d,
+        13,
+        |resume| run_cmd(case, sets, resume, &d),
+        || d.join("summary.json").exists() && summary(&d)["status"] == "completed",
+    );
+    eprintln!("{label}: {k:?}");
+    assert!(k.kills >= 3, "only {} kills landed", k.kills);
+    assert_same_tree(&d, &full, &format!("{label} after {k:?}"));
+}
+
+/// Regime II, the gel under shear (remaps, links breaking).
 #[test]
-fn killed_runs_resume_to_the_same_outputs() {
-    let full = tmpdir("kill-full");
+fn killed_runs_resume_to_the_same_directory() {
     // long enough (about half a second) for the kills to land in the middle of the run
-    let longer = [
+    let mut sets = RESTART_CASE_SETS.to_vec();
+    sets.extend([
         "--set",
         "checkpoint.every=10",
         "--set",
         "integrator.steps=1500",
-    ];
-    let o = gel_run(&full, &longer);
-    assert!(o.status.success(), "{}", text(&o));
-    let want = restart_outputs(&full);
-    let d = tmpdir("kill-run");
-    let mut kills = 0;
-    let mut rng = 12345u64;
-    for attempt in 0..40 {
-        let resume = d.join("checkpoint.selm").exists();
-        let mut cmd = selm();
-        cmd.arg("run")
-            .arg(repo().join("examples/gel-shear.toml"))
-            .args(RESTART_CASE_SETS)
-            .args(longer);
-        if resume {
-            cmd.arg("--resume").arg(&d);
-        } else {
-            cmd.arg("--out").arg(&d);
-        }
-        let mut child = cmd
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .unwrap();
-        // a pseudo-random moment (a fixed sequence, so the test is reproducible)
-        rng = rng
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let wait_ms = 20 + (rng >> 33) % 120;
-        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
-        // enough kills landed (or a loaded machine keeps every attempt short of a
-        // checkpoint): let this attempt finish
-        if kills >= 12 || attempt >= 30 {
-            let status = child.wait().unwrap();
-            assert!(status.success(), "attempt {attempt} failed");
-            assert_eq!(summary(&d)["status"], "completed");
-            break;
-        }
-        match child.try_wait().unwrap() {
-            Some(status) => {
-                assert!(status.success(), "attempt {attempt} failed");
-                if summary(&d)["status"] == "completed" {
-                    break;
-                }
-            }
-            None => {
-                child.kill().unwrap(); // SIGKILL
-                child.wait().unwrap();
-                kills += 1;
-            }
-        }
-    }
-    eprintln!("{kills} kills");
-    assert!(kills >= 3, "only {kills} kills landed");
-    assert_eq!(summary(&d)["status"], "completed", "did not finish");
-    let got = restart_outputs(&d);
-    for ((name, a), (_, b)) in got.iter().zip(&want) {
-        assert!(a == b, "{name} differs after {kills} kills");
-    }
+    ]);
+    killed_and_resumed_equals_uninterrupted(
+        "kill-gel",
+        &repo().join("examples/gel-shear.toml"),
+        &sets,
+    );
+}
+
+/// examples/dimers-time-dependent.toml small: a 16^3 mesh, the spectrum every 100 steps.
+const TD_SETS: [&str; 8] = [
+    "--set",
+    "output.spectrum_every=100",
+    "--set",
+    "output.thermo_every=50",
+    "--set",
+    "mesh.cells=[16, 16, 16]",
+    "--set",
+    "bonds.fene.max_extension=80.0",
+];
+
+/// Regime I, the fluid's state in every checkpoint (290 kB, synced: kills land inside).
+#[test]
+fn killed_time_dependent_runs_resume_to_the_same_directory() {
+    killed_and_resumed_equals_uninterrupted(
+        "kill-td",
+        &repo().join("examples/dimers-time-dependent.toml"),
+        &[
+            TD_SETS.as_slice(),
+            &[
+                "--set",
+                "integrator.steps=1500",
+                "--set",
+                "checkpoint.every=50",
+                "--set",
+                "output.velocity_every=500",
+            ],
+        ]
+        .concat(),
+    );
 }
 
 #[test]
@@ -159,15 +147,8 @@ fn resume_refuses_another_case_or_a_damaged_checkpoint() {
     let o = gel_run(&d, &["--stop-after", "5"]);
     assert!(o.status.success(), "{}", text(&o));
     let resume = |extra: &[&str]| {
-        selm()
-            .arg("run")
-            .arg(repo().join("examples/gel-shear.toml"))
-            .args(RESTART_CASE_SETS)
-            .args(extra)
-            .arg("--resume")
-            .arg(&d)
-            .output()
-            .unwrap()
+        let sets = [RESTART_CASE_SETS.as_slice(), extra].concat();
+        run_cmd(&gel_case(), &sets, true, &d).output().unwrap()
     };
     let o = resume(&["--set", "integrator.dt=1.0"]);
     assert!(!o.status.success());
@@ -211,30 +192,19 @@ fn resume_refuses_another_case_or_a_damaged_checkpoint() {
 fn time_dependent_runs_write_fluid_outputs_and_resume() {
     let case = repo().join("examples/dimers-time-dependent.toml");
     let sets = [
-        "--set",
-        "integrator.steps=300",
-        "--set",
-        "output.spectrum_every=100",
-        "--set",
-        "output.velocity_every=150",
-        "--set",
-        "output.thermo_every=50",
-        "--set",
-        "mesh.cells=[16, 16, 16]",
-        "--set",
-        "bonds.fene.max_extension=80.0",
-    ];
+        TD_SETS.as_slice(),
+        &[
+            "--set",
+            "integrator.steps=300",
+            "--set",
+            "output.velocity_every=150",
+        ],
+    ]
+    .concat();
     let full = tmpdir("td-full");
     // a snapshot an earlier run left: not this run's, so not in its index
     std::fs::write(full.join("velocity-0000000999.vti"), "stale").unwrap();
-    let o = selm()
-        .arg("run")
-        .arg(&case)
-        .args(sets)
-        .arg("--out")
-        .arg(&full)
-        .output()
-        .unwrap();
+    let o = run_cmd(&case, &sets, false, &full).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let s = summary(&full);
     let ke = s["final"]["fluid_kinetic_energy"].as_f64().unwrap();
@@ -262,23 +232,10 @@ fn time_dependent_runs_write_fluid_outputs_and_resume() {
     assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
     assert!(!pvd.contains("999"), "{pvd}");
     let d = tmpdir("td-resume");
-    let o = selm()
-        .arg("run")
-        .arg(&case)
-        .args(sets)
-        .args(["--stop-after", "120", "--out"])
-        .arg(&d)
-        .output()
-        .unwrap();
+    let stopped = [sets.as_slice(), &["--stop-after", "120"]].concat();
+    let o = run_cmd(&case, &stopped, false, &d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let o = selm()
-        .arg("run")
-        .arg(&case)
-        .args(sets)
-        .arg("--resume")
-        .arg(&d)
-        .output()
-        .unwrap();
+    let o = run_cmd(&case, &sets, true, &d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     for f in [
         "thermo.csv",

@@ -93,47 +93,37 @@ fn sweeps_run_in_parallel_aggregate_and_resume() {
     };
     assert_ne!(seed(0, 0), seed(0, 1));
     assert_ne!(seed(0, 0), seed(1, 0));
-    // interrupted: kill a second sweep once some runs are done, then restart it
+    // killed at 13 pseudo-random moments (a third inside atomic writes: checkpoints, claims,
+    // aggregates, plots) and restarted each time: it skips the runs already complete, resumes
+    // the others from their checkpoints, and ends with the uninterrupted sweep's directory,
+    // file for file
     let part = d.join("part");
-    let mut child = selm()
-        .args(["sweep"])
-        .arg(&case)
-        .args(["--jobs", "1", "--set", "integrator.steps=4000", "--out"])
-        .arg(&part)
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while t0.elapsed() < std::time::Duration::from_secs(60) {
-        let done = (0..4)
+    let runs_done = || {
+        (0..4)
             .flat_map(|p| (0..2).map(move |r| (p, r)))
             .filter(|(p, r)| {
-                part.join(format!("point-{p:03}/replica-{r}/summary.json"))
-                    .exists()
+                let run = part.join(format!("point-{p:03}/replica-{r}"));
+                run.join("summary.json").exists() && summary(&run)["status"] == "completed"
             })
-            .count();
-        if done >= 3 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    let _ = child.kill();
-    child.wait().unwrap();
-    let o = selm()
-        .args(["sweep"])
-        .arg(&case)
-        .args(["--set", "integrator.steps=4000", "--out"])
-        .arg(&part)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    // some runs were complete, not all
-    assert!(!text(&o).contains("(0 already complete)"), "{}", text(&o));
-    assert!(!text(&o).contains("(8 already complete)"), "{}", text(&o));
-    assert_eq!(
-        std::fs::read_to_string(part.join("sweep.csv")).unwrap(),
-        std::fs::read_to_string(full.join("sweep.csv")).unwrap()
+            .count()
+    };
+    let k = kill_and_resume(
+        &part,
+        13,
+        |_| {
+            let mut cmd = selm();
+            cmd.args(["sweep"])
+                .arg(&case)
+                .args(["--jobs", "2", "--set", "integrator.steps=4000", "--out"])
+                .arg(&part);
+            cmd
+        },
+        // (sweep.json is written last)
+        || runs_done() == 8 && part.join("sweep.json").exists(),
     );
+    eprintln!("sweep: {k:?}");
+    assert!(k.kills >= 3, "only {} kills landed", k.kills);
+    assert_same_tree(&part, &full, &format!("sweep after {k:?}"));
     // --quick applies the quick overrides
     let q = d.join("quick");
     let o = selm()

@@ -1,6 +1,6 @@
 //! Outputs read back by the clients users read them with (tier 2: .ci/tier2 installs ASE,
-//! MDAnalysis and VTK into a virtual environment and names its python in SELM_PYTHON):
-//! trajectory.xyz by `ase.io.read` and MDAnalysis, the velocity ImageData and the particle
+//! MDAnalysis, OVITO and VTK into a virtual environment and names its python in SELM_PYTHON):
+//! trajectory.xyz by `ase.io.read`, MDAnalysis and OVITO, the velocity ImageData and the particle
 //! PolyData by VTK's XML readers (what ParaView uses), trajectory.h5 by h5py and
 //! MDAnalysis's H5MD reader (written by the selm that .ci/tier2 builds with the feature
 //! `h5md` and names in SELM_H5MD_SELM). Each reader must see what selm wrote: frames,
@@ -15,7 +15,7 @@ fn python() -> String {
     std::env::var("SELM_PYTHON").unwrap_or_else(|_| {
         panic!(
             "SELM_PYTHON is not set: run the second tier with .ci/tier2, which installs the \
-             readers (ASE, MDAnalysis, VTK) and sets it"
+             readers (ASE, MDAnalysis, OVITO, VTK) and sets it"
         )
     })
 }
@@ -43,8 +43,8 @@ fn read_with(kind: &str, paths: &[&Path]) -> serde_json::Value {
 }
 
 #[test]
-#[ignore = "tier 2 (.ci/tier2): needs ASE and MDAnalysis"]
-fn ase_and_mdanalysis_read_the_sheared_trajectory() {
+#[ignore = "tier 2 (.ci/tier2): needs ASE, MDAnalysis and OVITO"]
+fn ase_mdanalysis_and_ovito_read_the_sheared_trajectory() {
     let d = tmpdir("client-xyz");
     let o = selm()
         .arg("run")
@@ -72,18 +72,24 @@ fn ase_and_mdanalysis_read_the_sheared_trajectory() {
     let s = summary(&d);
     let fs = s["shear"]["frame_strain"].as_f64().unwrap();
     let l = 36.0 * 11.25;
-    let cell: Vec<Vec<f64>> = serde_json::from_value(v["ase_cell"].clone()).unwrap();
-    for (got, want) in cell
-        .iter()
-        .flatten()
-        .zip([l, 0.0, 0.0, 0.0, l, 0.0, fs * l, 0.0, l])
-    {
-        assert!((got - want).abs() < 1e-9 * l, "{cell:?}");
+    for key in ["ase_cell", "ovito_cell"] {
+        let cell: Vec<Vec<f64>> = serde_json::from_value(v[key].clone()).unwrap();
+        for (got, want) in cell
+            .iter()
+            .flatten()
+            .zip([l, 0.0, 0.0, 0.0, l, 0.0, fs * l, 0.0, l])
+        {
+            assert!((got - want).abs() < 1e-9 * l, "{key}: {cell:?}");
+        }
     }
     assert_eq!(v["ase_info"]["Step"], 60.0);
     // the wrapped positions of the last frame's first three particles, as selm wrote them
     let want = xyz_frames(&d.join("trajectory.xyz")).pop().unwrap().2[..3].to_vec();
-    for key in ["ase_last_positions", "mda_last_positions"] {
+    for key in [
+        "ase_last_positions",
+        "mda_last_positions",
+        "ovito_last_positions",
+    ] {
         let got: Vec<[f64; 3]> = serde_json::from_value(v[key].clone()).unwrap();
         // MDAnalysis keeps single precision
         let tol = if key.starts_with("mda") { 1e-4 } else { 1e-9 };
@@ -99,6 +105,8 @@ fn ase_and_mdanalysis_read_the_sheared_trajectory() {
     assert_eq!(v["mda_frames"], 4);
     assert_eq!(v["mda_atoms"], 100);
     assert_eq!(v["mda_names"], serde_json::json!(["C"]));
+    assert_eq!(v["ovito_frames"], 4);
+    assert_eq!(v["ovito_particles"], 100);
 }
 
 #[test]
@@ -139,6 +147,23 @@ fn vtk_reads_the_velocity_and_particle_snapshots() {
         v["direction"],
         serde_json::json!([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     );
+    // the collections ParaView opens: the snapshots at their times, every file readable
+    let dt = summary(&d)["case"]["integrator"]["dt"].as_f64().unwrap();
+    for (name, points) in [("velocity.pvd", 24 * 24 * 24), ("particles.pvd", 0)] {
+        let c = read("pvd", &d.join(name));
+        let times: Vec<f64> = serde_json::from_value(c["timesteps"].clone()).unwrap();
+        assert_eq!(times.len(), 3, "{name}: {c}");
+        for (k, t) in times.iter().enumerate() {
+            assert!((t - 20.0 * k as f64 * dt).abs() < 1e-9, "{name}: {c}");
+        }
+        for p in c["points"].as_array().unwrap() {
+            if points > 0 {
+                assert_eq!(p, points, "{name}: {c}");
+            } else {
+                assert!(p.as_u64().unwrap() > 0, "{name}: {c}");
+            }
+        }
+    }
     // the vesicle's PolyData
     let d = tmpdir("client-vtp");
     let o = selm()

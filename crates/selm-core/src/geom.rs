@@ -30,6 +30,36 @@ pub fn is_finite(a: Vec3) -> bool {
     a.iter().all(|v| v.is_finite())
 }
 
+/// How far from the cell a position may lie, in lengths of the cell's longest side.
+/// Wrapping x into the cell keeps only the digits of x above its last bit, |x| 2^-52: at
+/// 10^6 cell lengths about 10 of the 16 significant digits of the wrapped position are left;
+/// farther (a position of 1e300 keeps none) a position is refused, not wrapped.
+pub const MAX_CELLS_AWAY: f64 = 1e6;
+
+/// The first position that is not finite or lies more than [`MAX_CELLS_AWAY`] cell lengths
+/// (of the longest side of `lengths`) from the origin on some axis: its index, the position
+/// and what is wrong, the check every front end's positions get before they are wrapped.
+pub fn far_position(positions: &[Vec3], lengths: Vec3) -> Option<(usize, Vec3, String)> {
+    let reach = MAX_CELLS_AWAY * lengths.iter().fold(0.0f64, |a, &l| a.max(l));
+    positions.iter().enumerate().find_map(|(i, &x)| {
+        if !is_finite(x) {
+            Some((i, x, "a coordinate is not finite".to_string()))
+        } else if x.iter().any(|c| c.abs() > reach) {
+            Some((
+                i,
+                x,
+                format!(
+                    "it lies more than {MAX_CELLS_AWAY:e} cell lengths ({reach:e} nm) from the \
+                     cell, and wrapping it would keep fewer than 10 significant digits; give \
+                     positions near the cell (in a data file: check the image flags)"
+                ),
+            ))
+        } else {
+            None
+        }
+    })
+}
+
 /// The periodic cell: lengths L_i = N_i dx in the sheared frame and the current strain s.
 /// Shear is along x1 with gradient along x3; s = 0 is the ordinary periodic box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -121,6 +151,26 @@ impl Cell {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Within 10^6 cell lengths (of the longest side) a position is taken, and its wrapped
+    /// image keeps 10 digits; beyond, or not finite, it is refused with its index.
+    #[test]
+    fn far_positions_are_refused_and_near_ones_kept() {
+        let l = [10.0, 20.0, 40.0];
+        let near = [[0.0, 0.0, 0.0], [-3.9e7, 3.9e7, 1.0]];
+        assert_eq!(far_position(&near, l), None);
+        let c = Cell::new(l, 0.0);
+        let w = c.wrap([3.9e7 + 1.234_567_891, 0.0, 0.0]);
+        assert!((w[0] - 1.234_567_891).abs() < 1e-8, "{w:?}");
+        let far = [[0.0; 3], [0.0; 3], [0.0, -4.1e7, 0.0]];
+        let (i, x, why) = far_position(&far, l).unwrap();
+        assert_eq!((i, x), (2, [0.0, -4.1e7, 0.0]));
+        assert!(why.contains("1e6 cell lengths (4e7 nm)"), "{why}");
+        let (i, _, why) = far_position(&[[0.0, f64::NAN, 0.0]], l).unwrap();
+        assert_eq!(i, 0);
+        assert!(why.contains("not finite"), "{why}");
+        assert!(far_position(&[[1e300, 0.0, 0.0]], l).is_some());
+    }
 
     /// A separation of 190 along x1 and 30 along x3 in a 405-wide box, at frame strains
     /// +1/2 and -1/2 (the two sides of a remap): the rounded q image at -1/2 would be

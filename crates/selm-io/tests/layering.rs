@@ -41,8 +41,8 @@ const LAYERS: &[(&str, &[&str])] = &[
         "selm-io",
         &[
             "hash",
-            "atomic",
             "host",
+            "atomic",
             "output",
             "case",
             "checkpoint",

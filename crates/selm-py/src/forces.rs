@@ -64,13 +64,7 @@ impl PythonForce {
                 )))
             }
         };
-        let f: PyReadonlyArray2<'_, f64> = f.extract().map_err(|_| {
-            PyValueError::new_err(format!(
-                "force \"{name}\": returned {} as forces; return an (N, 3) float64 array",
-                f.repr().map_or("?".into(), |r| r.to_string())
-            ))
-        })?;
-        let f = vec3s(&format!("force \"{name}\""), &f)?;
+        let f = vec3s(&format!("force \"{name}\": the forces returned"), &f)?;
         if f.len() != forces.len() {
             return Err(PyValueError::new_err(format!(
                 "force \"{name}\": {} rows for {} particles",

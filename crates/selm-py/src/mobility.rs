@@ -2,8 +2,8 @@
 //! (libMobility's shape), on the core's `hydro::mobility::MobilityOperator` (paper eqs.
 //! 7.3, 7.14, 7.15): the same numbers as `selm mobility`.
 
-use crate::convert::{array, kernel_named, thread_pool, vec3s};
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
+use crate::convert::{array, kernel_named, positions_in, thread_pool, vec3s, within_budget, Whole};
+use numpy::{PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use selm_core::hydro::mobility::MobilityOperator;
@@ -32,6 +32,12 @@ impl Mobility {
         py.detach(|| self.pool.install(|| self.op().map(|mut op| f(&mut op))))
     }
 
+    /// Positions as a simulation takes them: an (N, 3) array of finite numbers near the cell.
+    fn positions(&self, obj: &Bound<'_, PyAny>) -> PyResult<Vec<selm_core::Vec3>> {
+        let lengths = self.op()?.grid().lengths();
+        positions_in("positions", obj, lengths)
+    }
+
     fn op(&self) -> PyResult<MutexGuard<'_, MobilityOperator>> {
         self.op
             .lock()
@@ -44,14 +50,34 @@ impl Mobility {
     #[new]
     #[pyo3(signature = (cells, dx, viscosity, kernel = "peskin4", strain = 0.0, threads = None))]
     fn new(
-        cells: (usize, usize, usize),
+        py: Python<'_>,
+        cells: (Whole, Whole, Whole),
         dx: f64,
         viscosity: f64,
         kernel: &str,
         strain: f64,
-        threads: Option<usize>,
+        threads: Option<Whole>,
     ) -> PyResult<Self> {
-        let pool = thread_pool(threads)?;
+        let size = |w: Whole| usize::try_from(w.0).unwrap_or(usize::MAX);
+        let cells = (size(cells.0), size(cells.1), size(cells.2));
+        let pool = thread_pool(py, threads)?;
+        let grid = selm_core::mesh::Grid::new([cells.0, cells.1, cells.2], dx);
+        // the mesh buffers of a quasi-steady run (checked after the core's own checks of
+        // the arguments would be too late: they allocate)
+        if cells.0.max(cells.1).max(cells.2) <= 1 << 14 {
+            let need = selm_core::sim::MemoryEstimate::of(
+                grid,
+                selm_core::Regime::QuasiSteady,
+                0,
+                pool.current_num_threads(),
+            );
+            within_budget(
+                &format!("cells: {cells:?}: the operator's mesh"),
+                need.total(),
+                pool.current_num_threads(),
+                "use a coarser mesh, or run where more memory is available",
+            )?;
+        }
         let op = MobilityOperator::new(
             kernel_named(kernel)?,
             [cells.0, cells.1, cells.2],
@@ -70,11 +96,11 @@ impl Mobility {
     fn mdot<'py>(
         &self,
         py: Python<'py>,
-        positions: PyReadonlyArray2<'py, f64>,
-        forces: PyReadonlyArray2<'py, f64>,
+        positions: &Bound<'py, PyAny>,
+        forces: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let x = vec3s("positions", &positions)?;
-        let f = vec3s("forces", &forces)?;
+        let x = self.positions(positions)?;
+        let f = vec3s("forces", forces)?;
         if f.len() != x.len() {
             return Err(PyValueError::new_err(format!(
                 "forces: {} rows for {} positions; give one force per particle",
@@ -92,11 +118,12 @@ impl Mobility {
     fn sqrt_mdot_w<'py>(
         &self,
         py: Python<'py>,
-        positions: PyReadonlyArray2<'py, f64>,
-        seed: u64,
-        step: u64,
+        positions: &Bound<'py, PyAny>,
+        seed: Whole,
+        step: Whole,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let x = vec3s("positions", &positions)?;
+        let (seed, step) = (seed.0, step.0);
+        let x = self.positions(positions)?;
         let mut v = vec![[0.0; 3]; x.len()];
         self.with_op(py, |op| op.sqrt_mdot_w(&x, seed, step, &mut v))?;
         Ok(array(py, &v))
@@ -107,9 +134,9 @@ impl Mobility {
     fn div_m<'py>(
         &self,
         py: Python<'py>,
-        positions: PyReadonlyArray2<'py, f64>,
+        positions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let x = vec3s("positions", &positions)?;
+        let x = self.positions(positions)?;
         let mut v = vec![[0.0; 3]; x.len()];
         self.with_op(py, |op| op.div_m(&x, &mut v))?;
         Ok(array(py, &v))
@@ -119,9 +146,20 @@ impl Mobility {
     fn matrix<'py>(
         &self,
         py: Python<'py>,
-        positions: PyReadonlyArray2<'py, f64>,
+        positions: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let x = vec3s("positions", &positions)?;
+        let x = self.positions(positions)?;
+        // the matrix as the core builds it (rows) and its copy into the array: twice its size
+        let n = 3 * x.len() as u64;
+        within_budget(
+            &format!(
+                "positions: {} particles: the dense ({n}, {n}) matrix",
+                x.len()
+            ),
+            n.saturating_mul(n).saturating_mul(16),
+            self.pool.current_num_threads(),
+            "use mdot (H F) and sqrt_mdot_w for large systems, or fewer particles",
+        )?;
         let h = self.with_op(py, |op| op.matrix(&x))?;
         let n = h.len();
         let flat: Vec<f64> = h.into_iter().flatten().collect();

@@ -16,7 +16,9 @@ pub(crate) struct FromModel {
     pub hash: String,
 }
 
-pub(crate) fn build(model: &Bound<'_, PyAny>) -> PyResult<FromModel> {
+/// Reads and builds a model for `threads` threads, refused before anything large is
+/// allocated when it needs more memory than this process may use (the CLI's budget).
+pub(crate) fn build(model: &Bound<'_, PyAny>, threads: usize) -> PyResult<FromModel> {
     let tree = model.call_method0("_tree").map_err(|e| {
         if e.is_instance_of::<pyo3::exceptions::PyAttributeError>(model.py()) {
             CaseError::new_err(format!(
@@ -34,7 +36,10 @@ pub(crate) fn build(model: &Bound<'_, PyAny>) -> PyResult<FromModel> {
         selm_io::hash::fnv1a(tables.to_string().as_bytes())
     );
     let m = Model::read(tables).map_err(|e| CaseError::new_err(e.to_string()))?;
-    let built = m.build().map_err(|e| CaseError::new_err(e.to_string()))?;
+    let budget = selm_io::host::memory_budget(threads);
+    let built = m
+        .build_within(budget.as_ref(), threads, 0)
+        .map_err(|e| CaseError::new_err(e.to_string()))?;
     Ok(FromModel {
         built,
         seed: m.seed,

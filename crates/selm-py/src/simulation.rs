@@ -4,12 +4,12 @@
 //! selm-io's writers and checkpoints (`record::Recorder`), so that a run from Python writes
 //! the bytes `selm run` writes and resumes bit for bit.
 
-use crate::convert::{array, matrix, thread_pool, vec3s};
+use crate::convert::{array, matrix, thread_count, thread_pool, vec3s, Whole};
 use crate::errors::{CaseError, RunStopped};
 use crate::forces::{PythonForce, Raised};
 use crate::value::{data, toml_value};
 use crate::writers::{outputs, Outputs};
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2};
+use numpy::{PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -105,15 +105,16 @@ pub(crate) struct Simulation {
 impl Simulation {
     #[allow(clippy::too_many_arguments)]
     fn bind(
+        py: Python<'_>,
         system: System,
         case_steps: Option<u64>,
         source: String,
         seed: u64,
         hash: String,
         outputs: Outputs,
-        threads: Option<usize>,
+        threads: Option<Whole>,
     ) -> PyResult<Self> {
-        let pool = thread_pool(threads)?;
+        let pool = thread_pool(py, threads)?;
         let sim = CoreSimulation::new(system)
             .map_err(|e| CaseError::new_err(format!("{source}: {e}")))?;
         Ok(Simulation {
@@ -135,12 +136,12 @@ impl Simulation {
         py: Python<'_>,
         path: PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
-        seed: Option<u64>,
-        threads: Option<usize>,
+        seed: Option<Whole>,
+        threads: Option<Whole>,
     ) -> PyResult<Self> {
         let source = path.display().to_string();
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| CaseError::new_err(format!("cannot read case file {source}: {e}")))?;
+        let text =
+            case::read_text(&path).map_err(|e| CaseError::new_err(format!("case file {e}")))?;
         let fail = |e: case::CaseError| CaseError::new_err(format!("{source}: {e}"));
         let mut tree = case::parse_tree(&text, &[]).map_err(fail)?;
         if let Some(o) = overrides {
@@ -157,7 +158,7 @@ impl Simulation {
         let dir = case::case_dir(Some(&path));
         let mut c = case::from_tree_at(tree, Some(dir)).map_err(fail)?;
         match seed {
-            Some(s) => c.seed = s,
+            Some(s) => c.seed = s.0,
             None if has_seed => {}
             None => {
                 return Err(CaseError::new_err(format!(
@@ -165,7 +166,10 @@ impl Simulation {
                 )))
             }
         }
-        let built = case::build(&c).map_err(fail)?;
+        let n = thread_count(py, threads)?;
+        let threads = Some(Whole(n as u64));
+        let built =
+            case::build_within(&c, selm_io::host::memory_budget(n).as_ref(), n).map_err(fail)?;
         warn(py, &source, &built.warnings)?;
         let hash = c.hash().map_err(fail)?;
         let outputs = Outputs {
@@ -173,6 +177,7 @@ impl Simulation {
             checkpoint_every: built.checkpoint_every,
         };
         Self::bind(
+            py,
             built.system,
             Some(built.steps),
             source,
@@ -370,11 +375,14 @@ impl Simulation {
     /// simulation's own pool (all cores by default); the numbers do not depend on it.
     #[new]
     #[pyo3(signature = (model, *, threads = None))]
-    fn new(py: Python<'_>, model: &Bound<'_, PyAny>, threads: Option<usize>) -> PyResult<Self> {
-        let m = crate::model::build(model)?;
+    fn new(py: Python<'_>, model: &Bound<'_, PyAny>, threads: Option<Whole>) -> PyResult<Self> {
+        let n = thread_count(py, threads)?;
+        let threads = Some(Whole(n as u64));
+        let m = crate::model::build(model, n)?;
         let source = "selm.Model".to_string();
         warn(py, &source, &m.built.warnings)?;
         Self::bind(
+            py,
             m.built.system,
             None,
             source,
@@ -395,8 +403,8 @@ impl Simulation {
         py: Python<'_>,
         path: PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
-        seed: Option<u64>,
-        threads: Option<usize>,
+        seed: Option<Whole>,
+        threads: Option<Whole>,
     ) -> PyResult<Self> {
         Self::from_case_file(py, path, overrides, seed, threads)
     }
@@ -411,8 +419,8 @@ impl Simulation {
         path: PathBuf,
         out: PathBuf,
         overrides: Option<&Bound<'_, PyDict>>,
-        seed: Option<u64>,
-        threads: Option<usize>,
+        seed: Option<Whole>,
+        threads: Option<Whole>,
     ) -> PyResult<Self> {
         let s = Self::from_case_file(py, path, overrides, seed, threads)?;
         s.restore(py, out, None)?;
@@ -484,10 +492,11 @@ impl Simulation {
     fn run(
         &self,
         py: Python<'_>,
-        steps: u64,
+        steps: Whole,
         out: Option<PathBuf>,
         writers: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
+        let steps = steps.0;
         let o = self.outputs_of(writers)?;
         match out {
             Some(dir) => self.open_outputs(py, &dir, o, None)?,
@@ -546,8 +555,8 @@ impl Simulation {
     }
 
     #[setter]
-    fn set_positions(&self, py: Python<'_>, value: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
-        let x = vec3s("positions", &value)?;
+    fn set_positions(&self, py: Python<'_>, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let x = vec3s("positions", value)?;
         let mut sim = self.held(py)?;
         let _stepping = Stepping::mark(&self.stepping);
         sim.set_positions(&x).map_err(|e| match e {

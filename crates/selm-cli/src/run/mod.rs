@@ -13,7 +13,7 @@ pub use dry_run::{dry_run, expected_step_seconds};
 pub use replicas::run_replicas;
 pub use watch::Watch;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use selm_core::{GuardKind, Simulation};
 use selm_io::case::{self, case_dir, Built, Case};
@@ -33,8 +33,7 @@ pub const DEFAULT_CASE: &str = include_str!("../../../../examples/dimers.toml");
 pub fn read_case(path: Option<&Path>) -> Result<(String, String)> {
     Ok(match path {
         Some(p) => (
-            std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read case file {}", p.display()))?,
+            case::read_text(p).map_err(|e| anyhow::anyhow!("case file {e}"))?,
             p.display().to_string(),
         ),
         None => (
@@ -58,6 +57,9 @@ pub struct RunControl {
     pub keep_stress: bool,
     /// Publish the step here, and stop without writing more when it no longer holds.
     pub watch: Option<Arc<Watch>>,
+    /// The stale time for temporaries whose writer cannot be looked up (another host):
+    /// the sweep's `--stale-after`; [`selm_io::atomic::STALE_AFTER`] when `None`.
+    pub stale_after: Option<f64>,
 }
 
 /// What a finished invocation reports besides its files.
@@ -123,6 +125,20 @@ impl Stop {
     }
 }
 
+/// Removes what writers killed mid-write left in `dir` (their temporaries; see
+/// [`selm_io::atomic`]), saying so unless `quiet`: a resumed run's directory then holds what
+/// an uninterrupted run's does, file for file.
+pub fn remove_abandoned_temporaries(dir: &Path, stale_after: f64, quiet: bool) {
+    for (path, why) in selm_io::atomic::remove_abandoned_temporaries(dir, stale_after) {
+        if !quiet {
+            eprintln!(
+                "note: removed {}, the temporary of a writer that is gone ({why})",
+                path.display()
+            );
+        }
+    }
+}
+
 /// Runs a built case in `out` (or continues it, with `control.resume`): the simulation
 /// bound, the outputs opened on a [`Recorder`], the step loop with its progress bar, the
 /// claim watch and the guards' warnings, a checkpoint at the end, summary.json.
@@ -139,6 +155,11 @@ pub fn run_built(
         }
     }
     selm_io::output::prepare_dir(out)?;
+    remove_abandoned_temporaries(
+        out,
+        control.stale_after.unwrap_or(selm_io::atomic::STALE_AFTER),
+        control.quiet,
+    );
     let hash = case.hash().map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
     let Built {
         system,

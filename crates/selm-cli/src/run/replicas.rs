@@ -30,6 +30,7 @@ pub fn run_replicas(
     }
     let streams = selm_core::noise::Streams::new(seed.unwrap_or(base.seed));
     output::prepare_dir(out)?;
+    super::remove_abandoned_temporaries(out, selm_io::atomic::STALE_AFTER, false);
     let mut series: Vec<Vec<[f64; 4]>> = Vec::new();
     let mut analyses = Vec::new();
     let mut code = ExitCode::SUCCESS;

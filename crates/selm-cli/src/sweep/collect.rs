@@ -118,6 +118,7 @@ impl Tally {
 /// `--collect`: aggregates whatever is complete and lists what is not; fails while a run is
 /// not complete, unless `partial`.
 pub fn collect(plan: &Plan, partial: bool, me: &Holder, stale_after: f64) -> Result<bool> {
+    plan.remove_abandoned_temporaries(stale_after);
     let states: Vec<State> = plan
         .runs
         .iter()

@@ -227,6 +227,7 @@ impl Runner<'_> {
             quiet: true,
             resume,
             watch: Some(lease.watch.clone()),
+            stale_after: Some(self.stale_after),
             ..RunControl::default()
         };
         let res =
@@ -373,7 +374,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
              use --shard K/N"
         );
     }
-    plan.record(a.force)?;
+    plan.record(a.force, a.stale_after)?;
     let mine: Vec<usize> = match shard {
         Some(s) => {
             let shares = plan.shares(s.count, a.balance);

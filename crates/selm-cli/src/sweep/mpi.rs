@@ -46,7 +46,7 @@ pub fn run(plan: &Plan, a: &Args) -> Result<ExitCode> {
     // rank 0 records the plan (or refuses the directory) before any rank writes a run
     let mut recorded: i32 = 1;
     if rank == 0 {
-        if let Err(e) = plan.record(a.force) {
+        if let Err(e) = plan.record(a.force, a.stale_after) {
             eprintln!("error: {e:#}");
             recorded = 0;
         }

@@ -4,7 +4,7 @@
 //! the runs among shards.
 
 use super::Args;
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use selm_core::noise::Streams;
 use selm_io::case;
 use selm_io::output;
@@ -68,8 +68,7 @@ pub enum Balance {
 impl Plan {
     /// Reads the case, applies --set, --quick and --replicas, and builds every run.
     pub fn build(a: &Args) -> Result<Plan> {
-        let text = std::fs::read_to_string(&a.case)
-            .with_context(|| format!("cannot read case file {}", a.case.display()))?;
+        let text = case::read_text(&a.case).map_err(|e| anyhow::anyhow!("case file {e}"))?;
         let source = a.case.display().to_string();
         let fail = |e: case::CaseError| anyhow::anyhow!("{source}: {e}");
         let tree = case::parse_tree(&text, &a.set).map_err(fail)?;
@@ -154,9 +153,21 @@ impl Plan {
         longest_first(&costs)
     }
 
-    /// Checks the output directory and records this plan in it (see [`record_plan`]).
-    pub fn record(&self, force: bool) -> Result<()> {
+    /// Removes what killed writers left in the sweep's own files (the directory and its
+    /// plots; each run's directory is cleaned by the run that claims it): a writer of this
+    /// host that is gone, or one untouched for `stale_after` seconds.
+    pub fn remove_abandoned_temporaries(&self, stale_after: f64) {
+        for dir in [self.out.clone(), self.out.join("plots")] {
+            crate::run::remove_abandoned_temporaries(&dir, stale_after, false);
+        }
+    }
+
+    /// Checks the output directory, removes the temporaries of writers that are gone
+    /// ([`Plan::remove_abandoned_temporaries`]) and records this plan in it (see
+    /// [`record_plan`]).
+    pub fn record(&self, force: bool, stale_after: f64) -> Result<()> {
         output::prepare_dir(&self.out)?;
+        self.remove_abandoned_temporaries(stale_after);
         let hashes: Vec<&str> = self.runs.iter().map(|r| r.hash.as_str()).collect();
         record_plan(&self.out, &hashes, &self.source, force)
     }

@@ -1,9 +1,10 @@
 """Reads a run's outputs with the clients users read them with, and prints what they saw as
 JSON (tests/clients.rs compares it with what selm wrote). Usage:
 
-    read_outputs.py xyz TRAJECTORY
+    read_outputs.py xyz TRAJECTORY     (ASE, MDAnalysis, OVITO)
     read_outputs.py vti FILE
     read_outputs.py vtp FILE
+    read_outputs.py pvd FILE           (the collection's timesteps, each file by VTK)
     read_outputs.py h5md FILE          (h5py, then MDAnalysis's H5MD reader)
     read_outputs.py h5md_same FILE OTHER   (every dataset of FILE equal in OTHER)
 """
@@ -26,12 +27,22 @@ def xyz(path):
         "ase_last_positions": frames[-1].positions[:3].tolist(),
         "ase_info": {k: float(frames[-1].info[k]) for k in ("Step", "Strain", "FrameStrain")},
     }
-    u = MDAnalysis.Universe(path, format="XYZ")
+    u = MDAnalysis.Universe(path)  # as the docs say: the .xyz name is recognised
     out["mda_frames"] = len(u.trajectory)
     out["mda_atoms"] = len(u.atoms)
     u.trajectory[-1]
     out["mda_last_positions"] = u.atoms.positions[:3].astype(float).tolist()
     out["mda_names"] = sorted(set(u.atoms.names))
+    # OVITO (pip `ovito`): its cell matrix holds the cell vectors as columns, then the origin
+    from ovito.io import import_file
+
+    pipeline = import_file(path)
+    out["ovito_frames"] = pipeline.source.num_frames
+    last = pipeline.compute(pipeline.source.num_frames - 1)
+    out["ovito_particles"] = last.particles.count
+    cell = last.cell[...]
+    out["ovito_cell"] = [[float(cell[i][j]) for i in range(3)] for j in range(3)]
+    out["ovito_last_positions"] = last.particles.positions[:3].astype(float).tolist()
     return out
 
 
@@ -75,6 +86,28 @@ def vtp(path):
         "force_components": int(force.shape[1]),
         "first_point": list(p.GetPoint(0)),
     }
+
+
+def pvd(path):
+    """A ParaView collection (.pvd) read as ParaView's PVD reader reads it: the <DataSet
+    timestep= file=> entries in order, each file opened by VTK's XML reader of its kind
+    (ParaView itself is not pip-installable; its PVD reader is this collection reader)."""
+    import os
+    import xml.etree.ElementTree as ET
+
+    import vtk
+
+    root = ET.parse(path).getroot()
+    assert root.tag == "VTKFile" and root.get("type") == "Collection", root.attrib
+    out = {"timesteps": [], "points": []}
+    for ds in root.iter("DataSet"):
+        out["timesteps"].append(float(ds.get("timestep")))
+        f = os.path.join(os.path.dirname(path), ds.get("file"))
+        r = vtk.vtkXMLImageDataReader() if f.endswith(".vti") else vtk.vtkXMLPolyDataReader()
+        r.SetFileName(f)
+        r.Update()
+        out["points"].append(r.GetOutput().GetNumberOfPoints())
+    return out
 
 
 def h5md(path):
@@ -166,4 +199,4 @@ if __name__ == "__main__":
     if kind == "h5md_same":
         print(json.dumps(h5md_same(path, sys.argv[3])))
     else:
-        print(json.dumps({"xyz": xyz, "vti": vti, "vtp": vtp, "h5md": h5md}[kind](path)))
+        print(json.dumps({"xyz": xyz, "vti": vti, "vtp": vtp, "pvd": pvd, "h5md": h5md}[kind](path)))

@@ -575,15 +575,11 @@ impl Simulation {
                 format!("this system has {m}; give one position per particle"),
             ));
         }
-        if let Some((i, p)) = positions
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !p.iter().all(|x| x.is_finite()))
-        {
+        if let Some((i, x, why)) = crate::geom::far_position(positions, self.cell.lengths) {
             return Err(SimError::param(
                 &format!("positions[{i}]"),
-                format!("{p:?}"),
-                "must be finite",
+                format!("{x:?}"),
+                why,
             ));
         }
         self.positions = positions.iter().map(|&p| self.cell.wrap(p)).collect();

@@ -153,6 +153,15 @@ impl System {
                 });
             }
         }
+        if let Some((i, x, why)) =
+            crate::geom::far_position(&p.positions, self.params.grid.lengths())
+        {
+            return Err(SimError::param(
+                &format!("particles: the initial position of particle {i}"),
+                format!("{x:?}"),
+                why,
+            ));
+        }
         if p.species.len() != p.positions.len() {
             return Err(SimError::param(
                 "particles",

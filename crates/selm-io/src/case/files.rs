@@ -21,6 +21,32 @@ fn fail<T>(path: String, message: String) -> Result<T, CaseError> {
     Err(CaseError { path, message })
 }
 
+/// Text of a file as a message quotes it: control and other non-printable characters
+/// escaped (a binary file's bytes never reach the terminal raw: they can carry escape
+/// sequences) and at most [`QUOTED`] characters of it.
+fn shown(s: &str) -> String {
+    let escaped: String = s
+        .chars()
+        .flat_map(|c| {
+            if c.is_control() || c == '\u{feff}' || c == '\u{fffd}' {
+                c.escape_unicode().collect::<Vec<char>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect();
+    let n = escaped.chars().count();
+    if n <= QUOTED {
+        escaped
+    } else {
+        let keep: String = escaped.chars().take(QUOTED).collect();
+        format!("{keep}... ({} more characters)", n - QUOTED)
+    }
+}
+
+/// The most characters of a file's line a message quotes.
+pub const QUOTED: usize = 40;
+
 /// One structure read from a file: what the core's `structure` table holds.
 #[derive(Debug, Default, PartialEq)]
 pub struct Read {
@@ -137,7 +163,9 @@ pub fn read_structures(tree: &mut Value, base: Option<&Path>) -> Result<Option<V
             path: format!("{path}.file"),
             message: format!("cannot read {}: {e}", full.display()),
         })?;
-        let text = String::from_utf8_lossy(&bytes);
+        let lossy = String::from_utf8_lossy(&bytes);
+        // a byte-order mark (editors on Windows write one) is no part of the first line
+        let text = lossy.strip_prefix('\u{feff}').unwrap_or(&lossy);
         let scale = match t.get("scale") {
             None => 1.0,
             Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
@@ -152,9 +180,9 @@ pub fn read_structures(tree: &mut Value, base: Option<&Path>) -> Result<Option<V
         };
         let source = full.display().to_string();
         let read = if builder == "xyz" {
-            read_xyz(&text, &source, t, &path, scale)?
+            read_xyz(text, &source, t, &path, scale)?
         } else {
-            read_lammps(&text, &source, t, &path, scale)?
+            read_lammps(text, &source, t, &path, scale)?
         };
         let mut table = read.table(file);
         if builder == "xyz" {
@@ -217,10 +245,23 @@ fn numbers<T: std::str::FromStr>(
         .map(|w| {
             w.parse::<T>().map_err(|_| CaseError {
                 path: format!("{source}:{line}"),
-                message: format!("\"{w}\" is not a number ({what})"),
+                message: format!("\"{}\" is not a number ({what})", shown(w)),
             })
         })
         .collect()
+}
+
+/// Finite real numbers of a data line (coordinates, box bounds: "nan" and "inf" parse as
+/// numbers but are none of these), or the error naming the file and line.
+fn reals(words: &[&str], source: &str, line: usize, what: &str) -> Result<Vec<f64>, CaseError> {
+    let v: Vec<f64> = numbers(words, source, line, what)?;
+    if let Some((w, _)) = words.iter().zip(&v).find(|(_, x)| !x.is_finite()) {
+        return fail(
+            format!("{source}:{line}"),
+            format!("\"{}\" is not a finite number ({what})", shown(w)),
+        );
+    }
+    Ok(v)
 }
 
 fn read_lammps(
@@ -280,20 +321,23 @@ fn read_lammps(
                     "xlo" => 0,
                     "ylo" => 1,
                     "zlo" => 2,
-                    _ => return fail(at(n), format!("\"{l}\" is not a box line")),
+                    _ => return fail(at(n), format!("\"{}\" is not a box line", shown(l))),
                 };
-                let v: Vec<f64> = numbers(&[a, b], source, n, "a box bound")?;
+                let v: Vec<f64> = reals(&[a, b], source, n, "a box bound")?;
                 lo_hi[axis] = [v[0], v[1]];
                 have_box[axis] = true;
             }
             [a, b, c, "xy", "xz", "yz"] => {
-                let v: Vec<f64> = numbers(&[a, b, c], source, n, "a tilt factor")?;
+                let v: Vec<f64> = reals(&[a, b, c], source, n, "a tilt factor")?;
                 tilt = [v[0], v[1], v[2]];
             }
             _ => {
                 return fail(
                     at(n),
-                    format!("\"{l}\" is not a header line of a LAMMPS data file"),
+                    format!(
+                        "\"{}\" is not a header line of a LAMMPS data file",
+                        shown(l)
+                    ),
                 )
             }
         }
@@ -348,6 +392,17 @@ fn read_lammps(
                 ),
             );
         };
+        // the header's count sizes nothing before the body confirms it
+        let body = lines[(*first).min(lines.len())..]
+            .iter()
+            .take_while(|l| !l.trim().is_empty())
+            .count();
+        if body < count {
+            return fail(
+                format!("{source}:{}", first + body + 1),
+                format!("the {name} section ends after {body} of its {count} lines"),
+            );
+        }
         let mut out = Vec::with_capacity(count);
         for i in 0..count {
             let n = first + i;
@@ -400,14 +455,19 @@ fn read_lammps(
         s => {
             return fail(
                 format!("{path}.atom_style"),
-                format!("\"{s}\" is not supported; use atomic, bond, angle, molecular or full"),
+                format!(
+                    "\"{}\" (for {source}) is not supported; use atomic, bond, angle, \
+                     molecular or full",
+                    shown(s)
+                ),
             )
         }
     };
     let atom_types = names(t, "atom_types", path)?;
     let l = [0, 1, 2].map(|a| lo_hi[a][1] - lo_hi[a][0]);
-    let mut atoms: Vec<(i64, [f64; 3], String, usize)> = Vec::with_capacity(n_atoms);
-    for (n, w) in section_lines("Atoms", n_atoms)? {
+    let atom_lines = section_lines("Atoms", n_atoms)?;
+    let mut atoms: Vec<(i64, [f64; 3], String, usize)> = Vec::with_capacity(atom_lines.len());
+    for (n, w) in atom_lines {
         if w.len() < x_col + 3 {
             return fail(
                 format!("{source}:{n}"),
@@ -420,7 +480,7 @@ fn read_lammps(
         }
         let id: i64 = numbers(&w[..1], source, n, "an atom id")?[0];
         let ty = w[type_col].to_string();
-        let mut x: Vec<f64> = numbers(&w[x_col..x_col + 3], source, n, "a coordinate")?;
+        let mut x: Vec<f64> = reals(&w[x_col..x_col + 3], source, n, "a coordinate")?;
         let img: Vec<i64> = if w.len() >= x_col + 6 {
             numbers(&w[x_col + 3..x_col + 6], source, n, "an image flag")?
         } else {
@@ -438,7 +498,9 @@ fn read_lammps(
                 return fail(
                     format!("{source}:{n}"),
                     format!(
-                        "atom type {ty} has no entry in {path}.atom_types; add {ty} = \"NAME\""
+                        "atom type {} has no entry in {path}.atom_types; add {} = \"NAME\"",
+                        shown(&ty),
+                        shown(&ty)
                     ),
                 )
             }
@@ -496,7 +558,13 @@ fn read_lammps(
             let Some(name) = map.get(ty) else {
                 return fail(
                     format!("{source}:{n}"),
-                    format!("{kind} type {ty} has no entry in {path}.{key}; add {key} = {{ {ty} = \"NAME\" }} (a [{}s.NAME] of the case)", if arity == 2 { "bond" } else { "angle" }),
+                    format!(
+                        "{kind} type {} has no entry in {path}.{key}; add {key} = {{ {} = \"NAME\" }} \
+                         (a [{}s.NAME] of the case)",
+                        shown(ty),
+                        shown(ty),
+                        if arity == 2 { "bond" } else { "angle" }
+                    ),
                 );
             };
             let ids: Vec<i64> = numbers(&w[2..2 + arity], source, n, "an atom id")?;
@@ -552,14 +620,14 @@ fn read_xyz(
         };
         let n: usize = numbers(&[head.trim()], source, k + 1, "the atom count")?[0];
         if f < frame {
-            k += n + 2;
+            k = k.saturating_add(n).saturating_add(2);
             continue;
         }
         let comment = lines.get(k + 1).copied().unwrap_or("");
         let mut read = Read::default();
         // Lattice="a1 a2 a3 b1 b2 b3 c1 c2 c3": a = (L1,0,0), b = (0,L2,0), c = (xz,0,L3)
         if let Some(rest) = comment.split("Lattice=\"").nth(1) {
-            let v: Vec<f64> = numbers(
+            let v: Vec<f64> = reals(
                 &rest
                     .split('"')
                     .next()
@@ -601,6 +669,17 @@ fn read_xyz(
                     break;
                 }
                 let width: usize = p[2].parse().unwrap_or(1);
+                if width > 64 {
+                    return fail(
+                        format!("{source}:{}", k + 2),
+                        format!(
+                            "Properties: the column `{}` is {} wide; extended XYZ columns are \
+                             at most a few numbers wide",
+                            shown(p[0]),
+                            shown(p[2])
+                        ),
+                    );
+                }
                 match p[0] {
                     "species" => name_col = col,
                     "pos" => pos_col = col,
@@ -624,7 +703,7 @@ fn read_xyz(
                     format!("{} columns; a position needs {}", w.len(), pos_col + 3),
                 );
             }
-            let x: Vec<f64> = numbers(&w[pos_col..pos_col + 3], source, ln, "a coordinate")?;
+            let x: Vec<f64> = reals(&w[pos_col..pos_col + 3], source, ln, "a coordinate")?;
             read.positions
                 .push([x[0] * scale, x[1] * scale, x[2] * scale]);
             let e = w[name_col];
@@ -640,42 +719,9 @@ fn read_xyz(
 mod tests {
     use super::*;
 
-    const DATA: &str = "LAMMPS data file via write_data, two chains
-
-4 atoms
-2 atom types
-3 bonds
-1 bond types
-1 angles
-1 angle types
-
-0.0 30.0 xlo xhi
-0.0 20.0 ylo yhi
--5.0 25.0 zlo zhi
-0.0 6.0 0.0 xy xz yz
-
-Masses
-
-1 1.0
-2 1.0
-
-Atoms # molecular
-
-3 1 1 29.0 10.0 24.0 0 0 0
-1 1 1 1.0 10.0 -4.0 0 0 1
-2 1 2 2.0 10.0 -3.0 0 0 0
-4 2 2 15.0 5.0 5.0 0 0 0
-
-Bonds
-
-1 1 1 2
-2 1 2 3
-3 1 3 4
-
-Angles
-
-1 1 1 2 3
-";
+    /// Two chains in a tilted box, with bonds and an angle (tests/hostile_structures.rs
+    /// reads the same file).
+    const DATA: &str = include_str!("../../tests/data/two-chains.data");
 
     fn table(s: &str) -> toml::Table {
         s.parse().unwrap()

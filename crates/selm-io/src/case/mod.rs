@@ -58,6 +58,40 @@ pub fn excerpt(text: &str, at: usize) -> String {
     )
 }
 
+/// The text of a case file, or one message saying why not (the file named as given: a case
+/// may be read from anywhere the user can read): missing, a directory, unreadable, or not
+/// UTF-8 text (the line of the first bad byte), each with the fix.
+pub fn read_text(path: &Path) -> Result<String, CaseError> {
+    let at = |message: String| CaseError {
+        path: path.display().to_string(),
+        message,
+    };
+    if path.is_dir() {
+        return Err(at(
+            "is a directory; give a case file (TOML, e.g. examples/dimers.toml)".into(),
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(|e| {
+        at(if e.kind() == std::io::ErrorKind::NotFound {
+            "no such file; give the path of a case file (TOML; `selm run --print-default` \
+             prints one)"
+                .into()
+        } else {
+            format!("cannot be read: {e}")
+        })
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..good].iter().filter(|&&b| b == b'\n').count() + 1;
+        at(format!(
+            "line {line}: byte 0x{:02x} is not UTF-8 text; a case file is TOML (UTF-8): is \
+             this the right file?",
+            bytes[good]
+        ))
+    })
+}
+
 fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, CaseError> {
     Err(CaseError {
         path: path.into(),

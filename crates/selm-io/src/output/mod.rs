@@ -376,7 +376,8 @@ pub fn prepare_dir(dir: &Path) -> Result<()> {
             dir.display()
         )
     })?;
-    let probe = dir.join(".selm-write-test");
+    // a temporary of the atomic writer's kind: left by a kill, the next run removes it
+    let probe = crate::atomic::temporary_beside(&dir.join("selm-write-test"), "tmp");
     File::create(&probe).with_context(|| {
         format!(
             "output directory {} cannot be written; choose another with --out",
