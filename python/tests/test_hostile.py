@@ -209,3 +209,22 @@ def test_case_files_that_are_missing_binary_or_not_utf8(tmp_path):
     msg = str(e.value)
     assert "not valid TOML" in msg and "\x1b" not in msg and "\x00" not in msg, msg
     assert len(msg) < 400, msg
+
+
+def test_non_finite_and_non_positive_parameters_name_their_key():
+    def model(**change):
+        fields = dict(seed=1, mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(1.0),
+                      bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(5, "fene")])
+        fields.update(change)
+        return selm.Model(**fields)
+
+    for change, says in [
+        (dict(bonds={"fene": selm.Fene(float("nan"), 200.0)}), "bonds.fene.stiffness: NaN is not a finite number"),
+        (dict(mesh=selm.Mesh((16, 16, 16), float("inf"))), "mesh.spacing: inf is not a finite number"),
+        (dict(mesh=selm.Mesh((0, 16, 16), 11.25)), r"mesh.cells\[0\]: 0 is too small"),
+        (dict(particles=[selm.RandomDimers(-5, "fene")]), r"particles\[0\].count: -5 dimers: give count >= 1"),
+    ]:
+        with pytest.raises(selm.CaseError, match=says):
+            selm.Simulation(model(**change))
+    with pytest.raises(selm.CaseError, match=r'overrides\["integrator.dt"\]: NaN is not a finite number'):
+        selm.Simulation.from_case(DIMERS, {"integrator.dt": float("nan")}, seed=1)
