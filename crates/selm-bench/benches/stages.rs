@@ -201,9 +201,31 @@ fn rows(c: &mut Criterion) {
     g.finish();
 }
 
+/// The Green-Kubo correlator: one sample of the six stress channels into the standard
+/// multiple-tau correlator (p = 16, m = 2, 20 levels), after 10^6 samples (every level busy).
+fn correlator(c: &mut Criterion) {
+    use selm_core::correlator::Correlator;
+    let mut g = c.benchmark_group("correlator");
+    g.throughput(Throughput::Elements(1));
+    let mut k = Correlator::standard(6);
+    let mut x = 0.1f64;
+    for _ in 0..1_000_000 {
+        x = (x * 3.7).fract();
+        k.add(&[x, -x, 0.5 * x, x, 2.0 * x, -x]);
+    }
+    g.bench_function("standard_6_channels", |b| {
+        b.iter(|| {
+            x = (x * 3.7).fract();
+            k.add(black_box(&[x, -x, 0.5 * x, x, 2.0 * x, -x]));
+        })
+    });
+    black_box(k.samples());
+    g.finish();
+}
+
 criterion_group! {
     name = stages;
     config = Criterion::default().sample_size(20).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
-    targets = normals, fft, solve, coupling, rows
+    targets = normals, fft, solve, coupling, rows, correlator
 }
 criterion_main!(stages);

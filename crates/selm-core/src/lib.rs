@@ -12,6 +12,7 @@
 
 pub mod analysis;
 pub mod builders;
+pub mod correlator;
 #[doc(hidden)]
 pub mod coupling;
 pub mod error;

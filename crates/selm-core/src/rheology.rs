@@ -7,7 +7,12 @@
 //! - [`oscillatory_moduli`]: G' and G'' by the least-squares fit
 //!   sigma_13(t) = gamma0 [G' sin(w t) + G'' cos(w t)] after a transient;
 //! - [`replica_mean`]: a time-dependent response (eta_p(t)) averaged over replicas;
-//! - [`green_kubo_viscosity`]: eta_p = (V / k_B T) integral of <sigma_xy(t) sigma_xy(0)>.
+//! - [`green_kubo_viscosity`]: eta_p = (V / k_B T) integral of <sigma_xy(t) sigma_xy(0)>;
+//! - [`relaxation_modulus`]: G(t) from a multiple-tau [`Correlator`] of the six channels of
+//!   [`green_kubo_channels`] by the five-component estimator (Likhtman; Ramirez et al. 2010),
+//!   with eta0 = integral of G and Psi1,0 = 2 integral of t G.
+
+use crate::correlator::Correlation;
 
 /// A mean with its standard error.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -254,9 +259,165 @@ pub fn green_kubo_viscosity(
     }
 }
 
+/// The six series whose autocorrelations make G(t): the shear components s12, s13, s23 and
+/// the normal differences s11 - s22, s11 - s33, s22 - s33 of a stress tensor.
+pub fn green_kubo_channels(s: &[[f64; 3]; 3]) -> [f64; 6] {
+    [
+        s[0][1],
+        s[0][2],
+        s[1][2],
+        s[0][0] - s[1][1],
+        s[0][0] - s[2][2],
+        s[1][1] - s[2][2],
+    ]
+}
+
+/// G(t) on the correlator's lag grid and the model-free integrals of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelaxationModulus {
+    /// Lag times [ns] (lag x the sampling interval).
+    pub t: Vec<f64>,
+    /// G(t) [amu nm^-1 ns^-2].
+    pub g: Vec<f64>,
+    /// eta0 = integral of G dt (trapezoid over the lag grid).
+    pub eta0: f64,
+    /// Psi1,0 = 2 integral of t G dt.
+    pub psi1_0: f64,
+}
+
+/// The relaxation modulus from a correlator of the six [`green_kubo_channels`] sampled every
+/// `dt_sample` [ns] in a cell of `volume` at k_B T = `kt`: the five-component estimator
+/// G = V/(5 k_B T) sum over ab of <s_ab(t) s_ab(0)> + V/(30 k_B T) sum of <N(t) N(0)> over the
+/// three differences (under isotropy <N N> = 4 <s_ab s_ab>, so both parts estimate the same G
+/// and together use every traceless component) on every lag of the correlator
+/// ([`crate::correlator::Correlator`]). The integrals run over the lags up to `t_cut` [ns]:
+/// beyond a few relaxation times G is below its noise, whose integral grows without bound.
+pub fn relaxation_modulus(
+    c: &Correlation,
+    dt_sample: f64,
+    volume: f64,
+    kt: f64,
+    t_cut: f64,
+) -> RelaxationModulus {
+    let shear = volume / (5.0 * kt);
+    let normal = volume / (30.0 * kt);
+    let t: Vec<f64> = c.lags.iter().map(|&l| l as f64 * dt_sample).collect();
+    let g: Vec<f64> = c
+        .values
+        .iter()
+        .map(|v| shear * (v[0] + v[1] + v[2]) + normal * (v[3] + v[4] + v[5]))
+        .collect();
+    let (mut eta0, mut psi) = (0.0, 0.0);
+    for k in (1..t.len()).take_while(|&k| t[k] <= t_cut) {
+        let h = t[k] - t[k - 1];
+        eta0 += 0.5 * h * (g[k] + g[k - 1]);
+        psi += h * (t[k] * g[k] + t[k - 1] * g[k - 1]);
+    }
+    RelaxationModulus {
+        t,
+        g,
+        eta0,
+        psi1_0: psi,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Isotropic synthetic stresses S = (Z + Z^T)/sqrt(2), every entry of Z an AR(1) series of
+    /// correlation a^k (tau = 20 samples), V / k_B T = 1: then <s_ab s_ab> = a^k and <N N> =
+    /// 4 a^k, so G(k) = a^k exactly (with the correlator's block bias at the long lags). G on
+    /// the lags to 3 tau within 5 standard errors; eta0 and Psi1,0 to 10 tau within 5 times a
+    /// bound on their errors (the lags' errors added as if fully correlated), eta0 also within
+    /// 5 of its Zwanzig-Ailawadi error.
+    #[test]
+    fn the_five_component_modulus_of_isotropic_stresses_is_their_correlation() {
+        use crate::correlator::Correlator;
+        let tau = 20.0f64;
+        let a = (-1.0 / tau).exp();
+        let b = (1.0 - a * a).sqrt();
+        let mut state = 7u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let mut gauss =
+            || (-2.0 * uniform().ln()).sqrt() * (std::f64::consts::TAU * uniform()).cos();
+        let mut z = [[0.0f64; 3]; 3];
+        let mut c = Correlator::standard(6);
+        let n = 1 << 20;
+        for _ in 0..n {
+            for r in z.iter_mut() {
+                for v in r.iter_mut() {
+                    *v = a * *v + b * gauss();
+                }
+            }
+            let s: [[f64; 3]; 3] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| (z[i][j] + z[j][i]) / std::f64::consts::SQRT_2)
+            });
+            c.add(&green_kubo_channels(&s));
+        }
+        let corr = c.correlation();
+        let t_cut = 10.0 * tau;
+        let m = relaxation_modulus(&corr, 1.0, 1.0, 1.0, t_cut);
+        let (mut eta, mut psi, mut bound_eta, mut bound_psi) = (0.0, 0.0, 0.0, 0.0);
+        let mut prev: Option<(f64, f64, f64)> = None;
+        for (k, (&t, &g)) in m.t.iter().zip(&m.g).enumerate() {
+            let level = if t < 16.0 {
+                0
+            } else {
+                ((t as u64) / 16).ilog2() as usize + 1
+            };
+            let bl = 1i64 << level;
+            let want = (-(bl - 1)..bl)
+                .map(|d| (bl - d.abs()) as f64 * a.powi((t as i64 + d).unsigned_abs() as i32))
+                .sum::<f64>()
+                / (bl * bl) as f64;
+            // one channel's error (the six average down: conservative)
+            let se = ((1.0 + want * want) * (1.0 + 2.0 * tau) / corr.counts[k] as f64).sqrt();
+            if t <= 3.0 * tau {
+                assert!(
+                    (g - want).abs() < 5.0 * se,
+                    "t {t}: G {g} vs {want} (se {se})"
+                );
+            }
+            if t <= t_cut {
+                if let Some((t0, w0, s0)) = prev {
+                    let h = t - t0;
+                    eta += 0.5 * h * (want + w0);
+                    psi += h * (t * want + t0 * w0);
+                    bound_eta += 0.5 * h * (se + s0);
+                    bound_psi += h * (t * se + t0 * s0);
+                }
+                prev = Some((t, want, se));
+            }
+        }
+        assert!(
+            (m.eta0 - eta).abs() < 5.0 * bound_eta,
+            "eta0 {} vs {eta} ({bound_eta})",
+            m.eta0
+        );
+        assert!(
+            (m.psi1_0 - psi).abs() < 5.0 * bound_psi,
+            "psi {} vs {psi} ({bound_psi})",
+            m.psi1_0
+        );
+        // the integrals of the exponential: eta0 = tau, Psi1,0 = 2 tau^2, to a few per cent
+        assert!((eta / tau - 1.0).abs() < 0.01, "{eta}");
+        assert!((psi / (2.0 * tau * tau) - 1.0).abs() < 0.02, "{psi}");
+        // and sharper, by the Zwanzig-Ailawadi error of a Green-Kubo integral cut at t_cut
+        // from a run of T samples, eta0 sqrt(2 t_cut / T) for one channel (the six only
+        // lower it): 5 of those are 10 % of eta0 here
+        let za = tau * (2.0 * t_cut / n as f64).sqrt();
+        assert!(
+            (m.eta0 - eta).abs() < 5.0 * za,
+            "eta0 {} vs {eta} ({za})",
+            m.eta0
+        );
+    }
     use crate::noise::{Purpose, Streams};
 
     /// AR(1) x_{i+1} = phi x_i + sqrt(1 - phi^2) e_i has unit variance and integrated

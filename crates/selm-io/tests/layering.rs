@@ -19,6 +19,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "mesh",
             "timers",
             "theory",
+            "correlator",
             "rheology",
             "noise",
             "forces",
