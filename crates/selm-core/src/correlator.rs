@@ -156,6 +156,18 @@ impl Correlator {
         }
     }
 
+    /// Every lag the correlator can measure (in samples), ascending: 0..p-1, then
+    /// (p/m..p-1) m^l for each level l >= 1.
+    pub fn lag_grid(&self) -> Vec<u64> {
+        let mut lags: Vec<u64> = (0..self.points as u64).collect();
+        let mut block = 1u64;
+        for _ in 1..self.levels {
+            block *= self.averaging as u64;
+            lags.extend((self.points / self.averaging..self.points).map(|j| j as u64 * block));
+        }
+        lags
+    }
+
     /// The correlation measured so far, at every lag with at least one product.
     pub fn correlation(&self) -> Correlation {
         let (p, nc) = (self.points, self.channels);
@@ -332,6 +344,7 @@ mod tests {
         }
         // lags 0..7, then 8..14 step 2, 16..28 step 4, 32..56 step 8: 8 + 3 x 4
         assert_eq!(r.lags.len(), 20, "{:?}", r.lags);
+        assert_eq!(r.lags, c.lag_grid());
         assert_eq!(checked, 40);
         assert!((r.means[1] - (2.0 - r.means[0])).abs() < 1e-12);
     }

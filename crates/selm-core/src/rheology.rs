@@ -10,7 +10,9 @@
 //! - [`green_kubo_viscosity`]: eta_p = (V / k_B T) integral of <sigma_xy(t) sigma_xy(0)>;
 //! - [`relaxation_modulus`]: G(t) from a multiple-tau [`Correlator`] of the six channels of
 //!   [`green_kubo_channels`] by the five-component estimator (Likhtman; Ramirez et al. 2010),
-//!   with eta0 = integral of G and Psi1,0 = 2 integral of t G.
+//!   with eta0 = integral of G and Psi1,0 = 2 integral of t G;
+//! - [`dynamic_moduli`]: G'(w), G''(w) from G(t) by the i-Rheo transform, optionally through
+//!   an oversampled natural cubic spline.
 
 use crate::correlator::Correlation;
 
@@ -321,9 +323,118 @@ pub fn relaxation_modulus(
     }
 }
 
+/// G'(w) and G''(w) from G(t) given at times `t` (ascending, from 0) by the i-Rheo transform
+/// of a piecewise-linear G (Evans, Tassieri et al., PRE 80, 012501 (2009); RHEOLOGY-NOTES):
+/// G*(w) = i w integral of G(t) e^(-i w t) dt = G(0) + sum_k s_k (e^(-i w t_k) - e^(-i w
+/// t_k+1))/(i w) - G(t_N) e^(-i w t_N), s_k the slope on [t_k, t_k+1] and G = 0 after the last
+/// point. With `oversample` > 1 the points are first joined by the natural cubic spline and
+/// sampled `oversample` times per interval (on a single Maxwell mode on the p = 16, m = 2 lag
+/// grid: errors ~1e-5 instead of ~0.4 %; a noisy G is better transformed as measured,
+/// `oversample` = 1). Returns (G', G'') at each of `omegas`.
+pub fn dynamic_moduli(t: &[f64], g: &[f64], omegas: &[f64], oversample: usize) -> Vec<(f64, f64)> {
+    let (tt, gg) = if oversample > 1 && t.len() >= 3 {
+        natural_spline_samples(t, g, oversample)
+    } else {
+        (t.to_vec(), g.to_vec())
+    };
+    omegas
+        .iter()
+        .map(|&w| {
+            let (mut re, mut im) = (gg.first().copied().unwrap_or(0.0), 0.0);
+            for k in 0..tt.len().saturating_sub(1) {
+                let s = (gg[k + 1] - gg[k]) / (tt[k + 1] - tt[k]);
+                // (e^(-i w a) - e^(-i w b)) / (i w) = [(sin(w b) - sin(w a)) + i (cos(w b) -
+                // cos(w a))] / w
+                let (sa, ca) = (w * tt[k]).sin_cos();
+                let (sb, cb) = (w * tt[k + 1]).sin_cos();
+                re += s * (sb - sa) / w;
+                im += s * (cb - ca) / w;
+            }
+            if let (Some(&tn), Some(&gn)) = (tt.last(), gg.last()) {
+                // the drop to 0 after the last point: - G(t_N) e^(-i w t_N)
+                let (sn, cn) = (w * tn).sin_cos();
+                re -= gn * cn;
+                im += gn * sn;
+            }
+            (re, im)
+        })
+        .collect()
+}
+
+/// The natural cubic spline through (t, g), sampled `per` times per interval (and at the last
+/// point).
+fn natural_spline_samples(t: &[f64], g: &[f64], per: usize) -> (Vec<f64>, Vec<f64>) {
+    let n = t.len();
+    let h: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    // second derivatives M (M_0 = M_n-1 = 0) by the tridiagonal (Thomas) solve
+    let (mut diag, mut rhs) = (vec![1.0; n], vec![0.0; n]);
+    let mut upper = vec![0.0; n];
+    let mut lower = vec![0.0; n];
+    for k in 1..n - 1 {
+        lower[k] = h[k - 1];
+        diag[k] = 2.0 * (h[k - 1] + h[k]);
+        upper[k] = h[k];
+        rhs[k] = 6.0 * ((g[k + 1] - g[k]) / h[k] - (g[k] - g[k - 1]) / h[k - 1]);
+    }
+    for k in 1..n {
+        let f = lower[k] / diag[k - 1];
+        diag[k] -= f * upper[k - 1];
+        rhs[k] -= f * rhs[k - 1];
+    }
+    let mut m = vec![0.0; n];
+    m[n - 1] = rhs[n - 1] / diag[n - 1];
+    for k in (0..n - 1).rev() {
+        m[k] = (rhs[k] - upper[k] * m[k + 1]) / diag[k];
+    }
+    let (mut ts, mut gs) = (Vec::with_capacity(per * n), Vec::with_capacity(per * n));
+    for k in 0..n - 1 {
+        for i in 0..per {
+            let x = t[k] + h[k] * i as f64 / per as f64;
+            let (a, b) = ((t[k + 1] - x) / h[k], (x - t[k]) / h[k]);
+            ts.push(x);
+            gs.push(
+                a * g[k]
+                    + b * g[k + 1]
+                    + ((a * a * a - a) * m[k] + (b * b * b - b) * m[k + 1]) * h[k] * h[k] / 6.0,
+            );
+        }
+    }
+    ts.push(t[n - 1]);
+    gs.push(g[n - 1]);
+    (ts, gs)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A Maxwell mode G = exp(-t/lambda) (lambda = 100 samples) on the standard correlator's
+    /// lag grid, against G' = (w l)^2/(1 + (w l)^2), G'' = w l/(1 + (w l)^2): piecewise
+    /// linear within 1 % up to w lambda = 10 and G'' within 1.2 % at 30 (the notes' figures);
+    /// oversampled 20x through the spline within 5e-5 up to 10 and 1e-4 at 30.
+    #[test]
+    fn the_moduli_of_a_maxwell_mode_come_out_of_its_relaxation() {
+        let lambda = 100.0;
+        let t: Vec<f64> = crate::correlator::Correlator::standard(1)
+            .lag_grid()
+            .iter()
+            .map(|&l| l as f64)
+            .collect();
+        let g: Vec<f64> = t.iter().map(|x| (-x / lambda).exp()).collect();
+        let wl = [0.01, 0.1, 1.0, 3.0, 10.0, 30.0];
+        let omegas: Vec<f64> = wl.iter().map(|x| x / lambda).collect();
+        for (over, tol_10, tol_30) in [(1, 1e-2, 1.2e-2), (20, 5e-5, 1e-4)] {
+            let m = dynamic_moduli(&t, &g, &omegas, over);
+            for (&x, &(gp, gpp)) in wl.iter().zip(&m) {
+                let (want_p, want_pp) = (x * x / (1.0 + x * x), x / (1.0 + x * x));
+                let tol = if x > 10.0 { tol_30 } else { tol_10 };
+                assert!(
+                    (gp / want_p - 1.0).abs() < tol && (gpp / want_pp - 1.0).abs() < tol,
+                    "oversample {over}, w lambda {x}: G' {gp} vs {want_p}, G'' {gpp} vs {want_pp}"
+                );
+            }
+        }
+    }
 
     /// Isotropic synthetic stresses S = (Z + Z^T)/sqrt(2), every entry of Z an AR(1) series of
     /// correlation a^k (tau = 20 samples), V / k_B T = 1: then <s_ab s_ab> = a^k and <N N> =
