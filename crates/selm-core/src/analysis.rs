@@ -2,9 +2,17 @@
 //! the bond extension moments <z z^T> (fig. 8.2) kept after a transient, and at the end the
 //! rheology of [`crate::rheology`] on them (paper eqs. 8.9, 8.10; PHYSICS-NOTES sec. 7):
 //! steady shear gives eta_p and Psi_1, oscillatory shear G' and G''; every run gives the
-//! averages of the stress and the moments with their blocking errors.
+//! averages of the stress and the moments with their blocking errors. With a Green-Kubo
+//! plan it also feeds the stress every `every` steps into a multiple-tau
+//! [`crate::correlator::Correlator`] and gives G(t) by the five-component estimator, eta0,
+//! Psi1,0 and G'(w), G''(w) ([`crate::rheology::relaxation_modulus`],
+//! [`crate::rheology::dynamic_moduli`]).
 
-use crate::rheology::{blocking, oscillatory_moduli, steady_shear, Estimate, Moduli, SteadyShear};
+use crate::correlator::Correlator;
+use crate::rheology::{
+    blocking, dynamic_moduli, green_kubo_channels, oscillatory_moduli, relaxation_modulus,
+    steady_shear, Estimate, Moduli, SteadyShear,
+};
 use crate::shear::ShearProtocol;
 use crate::sim::Observables;
 use crate::stress::{voigt, Stress};
@@ -12,6 +20,90 @@ use crate::stress::{voigt, Stress};
 /// The samples an analysis keeps (what a checkpoint stores): times, the Voigt components
 /// of the total stress and of the mean bond extension r r^T.
 pub type Samples = (Vec<f64>, Vec<[f64; 6]>, Vec<[f64; 6]>);
+
+/// What a run's `[analysis]` asks for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnalysisPlan {
+    /// Samples before the shear's start plus this [ns] are left out.
+    pub transient: f64,
+    /// G(t) by Green-Kubo, if asked for.
+    pub green_kubo: Option<GreenKuboPlan>,
+}
+
+/// Green-Kubo: the stress sampled every `every` steps (after the transient) into the
+/// standard correlator; G integrated up to `t_cut` [ns] (default: G's first zero, where its
+/// noise starts to dominate).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GreenKuboPlan {
+    pub every: u64,
+    pub t_cut: Option<f64>,
+}
+
+/// The Green-Kubo part of an analysis: the correlator and what converts it.
+#[derive(Clone, Debug)]
+struct GreenKuboRecorder {
+    plan: GreenKuboPlan,
+    correlator: Correlator,
+    /// The sampling interval [ns], the cell volume [nm^3] and k_B T.
+    dt_sample: f64,
+    volume: f64,
+    kt: f64,
+}
+
+/// G(t) and what follows from it (RHEOLOGY-NOTES "Analyses").
+#[derive(Clone, Debug, PartialEq)]
+pub struct GreenKubo {
+    /// Lag times [ns], G(t) [amu nm^-1 ns^-2] and the products behind each value.
+    pub t: Vec<f64>,
+    pub g: Vec<f64>,
+    pub counts: Vec<u64>,
+    /// The integrals' cut [ns] (given, or G's first zero).
+    pub t_cut: f64,
+    /// eta0 = integral of G and Psi1,0 = 2 integral of t G, to t_cut.
+    pub eta0: f64,
+    pub psi1_0: f64,
+    /// G'(w), G''(w) [amu nm^-1 ns^-2] at omega [rad/ns] (5 a decade from 1/t_max to
+    /// 1/dt_sample), by the i-Rheo transform of G on the lags to t_cut.
+    pub omega: Vec<f64>,
+    pub storage: Vec<f64>,
+    pub loss: Vec<f64>,
+}
+
+impl GreenKuboRecorder {
+    fn results(&self) -> GreenKubo {
+        let corr = self.correlator.correlation();
+        let m = relaxation_modulus(&corr, self.dt_sample, self.volume, self.kt, f64::INFINITY);
+        let t_cut = self.plan.t_cut.unwrap_or_else(|| {
+            m.t.iter()
+                .zip(&m.g)
+                .find(|(_, g)| **g <= 0.0)
+                .map_or(m.t.last().copied().unwrap_or(0.0), |(t, _)| *t)
+        });
+        let cut = relaxation_modulus(&corr, self.dt_sample, self.volume, self.kt, t_cut);
+        let keep = m.t.iter().take_while(|t| **t <= t_cut).count();
+        let t_max = m.t.get(keep.saturating_sub(1)).copied().unwrap_or(0.0);
+        let mut omega = Vec::new();
+        if t_max > 0.0 {
+            let (lo, hi) = ((1.0 / t_max).log10(), (1.0 / self.dt_sample).log10());
+            let n = ((hi - lo) * 5.0).ceil().max(1.0) as usize;
+            omega = (0..=n)
+                .map(|k| 10f64.powf(lo + (hi - lo) * k as f64 / n as f64))
+                .collect();
+        }
+        let moduli = dynamic_moduli(&m.t[..keep], &m.g[..keep], &omega, 1);
+        GreenKubo {
+            t: m.t,
+            g: m.g,
+            counts: corr.counts,
+            t_cut,
+            eta0: cut.eta0,
+            psi1_0: cut.psi1_0,
+            omega,
+            storage: moduli.iter().map(|x| x.0).collect(),
+            loss: moduli.iter().map(|x| x.1).collect(),
+        }
+    }
+}
 
 /// Samples kept after the transient.
 #[derive(Clone, Debug)]
@@ -21,6 +113,7 @@ pub struct Analysis {
     time: Vec<f64>,
     stress: Vec<[f64; 6]>,
     extension: Vec<[f64; 6]>,
+    green_kubo: Option<GreenKuboRecorder>,
 }
 
 /// What an analysis finds (errors are one standard error, by blocking).
@@ -37,6 +130,8 @@ pub struct AnalysisResults {
     pub steady: Option<SteadyShear>,
     /// Under oscillatory shear: G' and G''.
     pub oscillatory: Option<Moduli>,
+    /// With a Green-Kubo plan: G(t) and what follows.
+    pub green_kubo: Option<GreenKubo>,
 }
 
 impl AnalysisResults {
@@ -58,7 +153,61 @@ impl Analysis {
             time: Vec::new(),
             stress: Vec::new(),
             extension: Vec::new(),
+            green_kubo: None,
         }
+    }
+
+    /// The analysis a plan asks for, of a run with time step `dt` [ns] in a cell of
+    /// `volume` [nm^3] at k_B T = `kt`.
+    pub fn planned(
+        protocol: ShearProtocol,
+        plan: &AnalysisPlan,
+        dt: f64,
+        volume: f64,
+        kt: f64,
+    ) -> Self {
+        let mut a = Analysis::new(protocol, plan.transient);
+        a.green_kubo = plan.green_kubo.map(|g| GreenKuboRecorder {
+            plan: g,
+            correlator: Correlator::standard(6),
+            dt_sample: dt * g.every as f64,
+            volume,
+            kt,
+        });
+        a
+    }
+
+    /// The steps between Green-Kubo samples (0: none).
+    pub fn green_kubo_every(&self) -> u64 {
+        self.green_kubo.as_ref().map_or(0, |g| g.plan.every)
+    }
+
+    /// Takes one Green-Kubo sample of the total stress at `time` (left out before the
+    /// transient ends).
+    pub fn record_green_kubo(&mut self, time: f64, s: &Stress) {
+        if time < self.t_min {
+            return;
+        }
+        if let Some(g) = self.green_kubo.as_mut() {
+            g.correlator.add(&green_kubo_channels(&s.total));
+        }
+    }
+
+    /// The correlator's state (what a checkpoint stores), if there is one.
+    pub fn green_kubo_state(&self) -> Option<Vec<u64>> {
+        self.green_kubo.as_ref().map(|g| g.correlator.state())
+    }
+
+    /// Continues the correlator from a checkpoint's state.
+    pub fn restore_green_kubo(&mut self, state: &[u64]) -> Result<(), String> {
+        if let Some(g) = self.green_kubo.as_mut() {
+            let c = Correlator::restored(state)?;
+            if c.channels() != 6 {
+                return Err("the checkpoint's correlator is not the stress's".into());
+            }
+            g.correlator = c;
+        }
+        Ok(())
     }
 
     /// The samples kept so far.
@@ -120,6 +269,7 @@ impl Analysis {
             extension_moments: mean_of(&self.extension),
             steady,
             oscillatory,
+            green_kubo: self.green_kubo.as_ref().map(GreenKuboRecorder::results),
         }
     }
 }

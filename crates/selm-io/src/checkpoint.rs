@@ -37,6 +37,9 @@ pub struct Checkpoint {
     /// (`None` in a checkpoint of a build that kept no such list).
     pub snapshots: Option<BTreeMap<String, Vec<u64>>>,
     pub analysis: Option<Samples>,
+    /// The Green-Kubo correlator's state (`Correlator::state`), when the analysis has one:
+    /// in the file only then, so checkpoints without it keep their bytes.
+    pub green_kubo: Option<Vec<u64>>,
 }
 
 fn bits(v: &[f64]) -> Value {
@@ -96,7 +99,7 @@ impl Checkpoint {
 
     fn payload(&self) -> Value {
         let s = &self.state;
-        json!({
+        let mut v = json!({
             "format": FORMAT,
             "version": VERSION,
             "case_hash": self.case_hash,
@@ -114,7 +117,11 @@ impl Checkpoint {
             "analysis": self.analysis.as_ref().map(|(t, st, ex)| json!({
                 "time": bits(t), "stress": six_bits(st), "extension": six_bits(ex)
             })),
-        })
+        });
+        if let Some(g) = &self.green_kubo {
+            v["green_kubo"] = json!(g);
+        }
+        v
     }
 
     /// Writes `DIR/checkpoint.selm` atomically.
@@ -181,6 +188,13 @@ impl Checkpoint {
                 sixes(&a["extension"], "analysis extension")?,
             )),
         };
+        let green_kubo = match &v["green_kubo"] {
+            Value::Null => None,
+            g => Some(
+                serde_json::from_value::<Vec<u64>>(g.clone())
+                    .context("checkpoint: bad Green-Kubo correlator")?,
+            ),
+        };
         Ok(Checkpoint {
             case_hash: v["case_hash"].as_str().unwrap_or("").to_string(),
             state: SimState {
@@ -202,6 +216,7 @@ impl Checkpoint {
             offsets,
             snapshots,
             analysis,
+            green_kubo,
         })
     }
 }
@@ -234,6 +249,7 @@ mod tests {
                 vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]],
                 vec![[0.1; 6]],
             )),
+            green_kubo: Some(vec![6, 16, 2, 20, u64::MAX, 0]),
         };
         c.write(&dir).unwrap();
         let back = Checkpoint::read(&dir).unwrap();

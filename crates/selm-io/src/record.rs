@@ -8,7 +8,7 @@ use crate::checkpoint::Checkpoint;
 use crate::output::Intervals;
 use crate::output::{self, Needs, Record, Writer};
 use anyhow::{Context, Result};
-use selm_core::analysis::Analysis;
+use selm_core::analysis::{Analysis, AnalysisPlan};
 use selm_core::stress::{voigt, Stress};
 use selm_core::{Observables, Simulation};
 use std::path::{Path, PathBuf};
@@ -22,8 +22,8 @@ pub struct Recording {
     pub checkpoint_every: u64,
     /// The writers' intervals.
     pub every: Intervals,
-    /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
-    pub analysis_transient: Option<f64>,
+    /// `[analysis]`, if asked for: the transient left out of the rheology, Green-Kubo.
+    pub analysis: Option<AnalysisPlan>,
     /// Keep (time, strain, shear rate, total sigma_xz) of every stress record in memory
     /// (what the replica average reads).
     pub keep_stress: bool,
@@ -41,6 +41,12 @@ impl StressUse {
         (self.analysis.is_some() || self.series.is_some())
             && self.every > 0
             && (step.is_multiple_of(self.every) || step == steps)
+    }
+    /// A Green-Kubo sample is due at `step` (every `green_kubo_every` steps, from 0).
+    fn green_kubo_due(&self, step: u64) -> bool {
+        self.analysis
+            .as_ref()
+            .is_some_and(|a| a.green_kubo_every() > 0 && step.is_multiple_of(a.green_kubo_every()))
     }
     fn record(&mut self, o: &Observables, s: &Stress) {
         if let Some(a) = self.analysis.as_mut() {
@@ -79,13 +85,28 @@ impl Recorder {
         output::prepare_dir(out)?;
         let from = resume.map(Checkpoint::resume);
         let writers = output::writers(out, &recording.every, sim, from.as_ref())?;
-        let mut analysis = recording
-            .analysis_transient
-            .map(|t| Analysis::new(sim.params().shear, t));
+        let p = sim.params();
+        let mut analysis = recording.analysis.as_ref().map(|plan| {
+            Analysis::planned(
+                p.shear,
+                plan,
+                p.dt,
+                p.grid.lengths().iter().product(),
+                p.fluid.kt(),
+            )
+        });
         if let (Some(a), Some(samples)) =
             (analysis.as_mut(), resume.and_then(|c| c.analysis.clone()))
         {
             a.restore(samples);
+        }
+        if let (Some(a), Some(state)) = (
+            analysis.as_mut(),
+            resume.and_then(|c| c.green_kubo.as_ref()),
+        ) {
+            a.restore_green_kubo(state).map_err(|e| {
+                anyhow::anyhow!("{}: {e}", out.join(crate::checkpoint::FILE).display())
+            })?;
         }
         Ok(Recorder {
             out: out.to_path_buf(),
@@ -170,6 +191,11 @@ impl Recorder {
             offsets,
             snapshots: Some(snapshots),
             analysis: self.uses.analysis.as_ref().map(|a| a.samples()),
+            green_kubo: self
+                .uses
+                .analysis
+                .as_ref()
+                .and_then(|a| a.green_kubo_state()),
         }
         .write(&self.out)
     }
@@ -208,6 +234,9 @@ fn write_records(
         needs.observables = true;
         needs.stress = true;
     }
+    // a Green-Kubo sample needs the stress alone
+    let green_kubo = uses.green_kubo_due(s);
+    needs.stress |= green_kubo;
     let events = sim.take_events();
     // what is written must be finite: a non-finite value stops the run before its record
     let obs = if needs.observables {
@@ -223,6 +252,9 @@ fn write_records(
     };
     if let (true, Some(o), Some(st)) = (uses.due(s, steps), &obs, &stress) {
         uses.record(o, st);
+    }
+    if let (true, Some(st), Some(a)) = (green_kubo, &stress, uses.analysis.as_mut()) {
+        a.record_green_kubo(sim.time(), st);
     }
     let mut rec = Record {
         sim,

@@ -134,6 +134,21 @@ pub fn analysis_json(r: &AnalysisResults) -> serde_json::Value {
         out["loss_modulus"] = estimate(m.loss);
         out["periods"] = serde_json::json!(m.periods);
     }
+    if let Some(g) = &r.green_kubo {
+        out["green_kubo"] = serde_json::json!({
+            "t": g.t,
+            "g": g.g,
+            "products": g.counts,
+            "t_cut": g.t_cut,
+            "eta0": g.eta0,
+            "psi1_0": g.psi1_0,
+            "omega": g.omega,
+            "storage_modulus": g.storage,
+            "loss_modulus": g.loss,
+            "estimator": "G = V/(5 kT) sum <s_ab(t) s_ab(0)> + V/(30 kT) sum <N(t) N(0)>; \
+                          multiple-tau correlator p = 16, m = 2; integrals to t_cut",
+        });
+    }
     out
 }
 

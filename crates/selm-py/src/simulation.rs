@@ -260,7 +260,7 @@ impl Simulation {
             steps: self.case_steps.unwrap_or(u64::MAX),
             checkpoint_every: o.checkpoint_every,
             every: o.every.clone(),
-            analysis_transient: None,
+            analysis: None,
             keep_stress: false,
         };
         let mut recorder = Recorder::open(dir, self.hash.clone(), &recording, &sim, resume)

@@ -438,6 +438,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 offsets: Default::default(),
                 snapshots: None,
                 analysis: None,
+                green_kubo: None,
             }
             .write(&dir)?;
             t_ck.push(t0.elapsed().as_secs_f64());

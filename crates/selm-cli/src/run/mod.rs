@@ -166,7 +166,7 @@ pub fn run_built(
         steps,
         checkpoint_every,
         output: every,
-        analysis_transient,
+        analysis,
         ..
     } = built;
     let mut sim = Simulation::new(system).map_err(|e| anyhow::anyhow!("{source}: {e}"))?;
@@ -197,7 +197,7 @@ pub fn run_built(
         steps,
         checkpoint_every,
         every,
-        analysis_transient,
+        analysis,
         keep_stress: control.keep_stress,
     };
     let mut recorder =

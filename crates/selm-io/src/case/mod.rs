@@ -8,6 +8,7 @@ pub mod files;
 pub mod identity;
 pub mod overrides;
 
+use selm_core::analysis::{AnalysisPlan, GreenKuboPlan};
 use selm_core::model::{
     AngleType, BondType, ExternalForce, FluidSpec, Group, GuardsSpec, IntegratorSpec, MeshSpec,
     Model, PairType, RegimeName, ShearSpec,
@@ -243,6 +244,13 @@ pub struct AnalysisConfig {
     /// Samples before start + transient are left out [ns].
     #[serde(default)]
     pub transient: f64,
+    /// Green-Kubo G(t): the total stress every this many steps into the multiple-tau
+    /// correlator (absent or 0: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub green_kubo_every: Option<i64>,
+    /// The time G(t) is integrated to for eta0 and Psi1,0 [ns] (default: G's first zero).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub green_kubo_t_cut: Option<f64>,
 }
 
 /// `[output]`: `NAME_every`, the steps between records of each writer of the registry
@@ -304,8 +312,8 @@ pub struct Built {
     /// Steps between checkpoints (0: only at the end).
     pub checkpoint_every: u64,
     pub output: Intervals,
-    /// `[analysis]`: the transient left out of the rheology [ns], if asked for.
-    pub analysis_transient: Option<f64>,
+    /// `[analysis]`, if asked for: the transient left out of the rheology, Green-Kubo.
+    pub analysis: Option<AnalysisPlan>,
     /// Non-fatal remarks for the user.
     pub warnings: Vec<String>,
 }
@@ -510,7 +518,7 @@ pub fn build_within(
         }
         Some(c) => c.every as u64,
     };
-    let analysis_transient = match &case.analysis {
+    let analysis = match &case.analysis {
         None => None,
         Some(a) => {
             if !(a.transient.is_finite() && a.transient >= 0.0) {
@@ -529,7 +537,51 @@ pub fn build_within(
                      (e.g. 10)",
                 );
             }
-            Some(a.transient)
+            let green_kubo = match a.green_kubo_every {
+                None | Some(0) => {
+                    if let Some(t) = a.green_kubo_t_cut {
+                        return err(
+                            "analysis.green_kubo_t_cut",
+                            format!(
+                                "{t} is given but Green-Kubo is off: set analysis.green_kubo_every \
+                                 > 0 (e.g. 1), or leave the cut out"
+                            ),
+                        );
+                    }
+                    None
+                }
+                Some(e) if e < 0 => {
+                    return err(
+                        "analysis.green_kubo_every",
+                        format!(
+                            "{e} is negative; give the steps between stress samples of G(t) \
+                             (1: every step; 0: off)"
+                        ),
+                    )
+                }
+                Some(e) => {
+                    if let Some(t) = a.green_kubo_t_cut {
+                        if !(t.is_finite() && t > 0.0) {
+                            return err(
+                                "analysis.green_kubo_t_cut",
+                                format!(
+                                    "{t} is not allowed: give the time to integrate G(t) to \
+                                     [ns], > 0 (a few relaxation times), or leave it out for \
+                                     G's first zero"
+                                ),
+                            );
+                        }
+                    }
+                    Some(GreenKuboPlan {
+                        every: e as u64,
+                        t_cut: a.green_kubo_t_cut,
+                    })
+                }
+            };
+            Some(AnalysisPlan {
+                transient: a.transient,
+                green_kubo,
+            })
         }
     };
     let model = case.model()?;
@@ -540,7 +592,7 @@ pub fn build_within(
         steps: case.integrator.steps as u64,
         checkpoint_every,
         output,
-        analysis_transient,
+        analysis,
         warnings: built.warnings,
     })
 }
