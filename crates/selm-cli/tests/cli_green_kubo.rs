@@ -23,13 +23,7 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
 #[test]
 fn hookean_dumbbells_give_g0_equal_to_n_kt() {
     let d = tmpdir("gk-hookean");
-    let o = selm()
-        .arg("run")
-        .arg(case())
-        .arg("--out")
-        .arg(&d)
-        .output()
-        .unwrap();
+    let o = run_cmd(&case(), &[], false, &d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let a = &summary(&d)["analysis"];
     let gk = &a["green_kubo"];
@@ -71,33 +65,13 @@ fn hookean_dumbbells_give_g0_equal_to_n_kt() {
 fn a_resumed_run_continues_the_correlator_bit_for_bit() {
     let sets = ["--set", "integrator.steps=3000"];
     let full = tmpdir("gk-full");
-    let o = selm()
-        .arg("run")
-        .arg(case())
-        .args(sets)
-        .arg("--out")
-        .arg(&full)
-        .output()
-        .unwrap();
+    let o = run_cmd(&case(), &sets, false, &full).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     let d = tmpdir("gk-resumed");
-    let o = selm()
-        .arg("run")
-        .arg(case())
-        .args(sets)
-        .args(["--stop-after", "1234", "--out"])
-        .arg(&d)
-        .output()
-        .unwrap();
+    let stopped = [sets.as_slice(), &["--stop-after", "1234"]].concat();
+    let o = run_cmd(&case(), &stopped, false, &d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
-    let o = selm()
-        .arg("run")
-        .arg(case())
-        .args(sets)
-        .arg("--resume")
-        .arg(&d)
-        .output()
-        .unwrap();
+    let o = run_cmd(&case(), &sets, true, &d).output().unwrap();
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(
         summary(&d)["analysis"]["green_kubo"],

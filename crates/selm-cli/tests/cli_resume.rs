@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 const RESTART_CASE_SETS: [&str; 14] = [
     "--set",
@@ -22,14 +22,6 @@ const RESTART_CASE_SETS: [&str; 14] = [
     "--set",
     "output.trajectory_every=20",
 ];
-
-/// `selm run CASE SETS... --out DIR`, or `--resume DIR`.
-fn run_cmd(case: &Path, sets: &[&str], resume: bool, dir: &Path) -> Command {
-    let mut cmd = selm();
-    cmd.arg("run").arg(case).args(sets);
-    cmd.arg(if resume { "--resume" } else { "--out" }).arg(dir);
-    cmd
-}
 
 fn gel_case() -> std::path::PathBuf {
     repo().join("examples/gel-shear.toml")

@@ -13,6 +13,14 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// `selm run CASE SETS... --out DIR`, or `--resume DIR`.
+pub fn run_cmd(case: &Path, sets: &[&str], resume: bool, dir: &Path) -> Command {
+    let mut cmd = selm();
+    cmd.arg("run").arg(case).args(sets);
+    cmd.arg(if resume { "--resume" } else { "--out" }).arg(dir);
+    cmd
+}
+
 /// A fresh scratch directory named for the test.
 pub fn tmpdir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("selm-test-{}-{name}", std::process::id()));
