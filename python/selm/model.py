@@ -116,6 +116,73 @@ class OscillatoryShear(_Table):
 
 
 @dataclass(frozen=True)
+class SteadySegment(_Table):
+    """A ``[[shear.segment]]`` of ``type = "steady"``: shear rate [1/ns] (negative: back) for
+    ``duration`` [ns]; from rest it is a start-up."""
+
+    rate: float
+    duration: float
+    _tag = ("type", "steady")
+
+
+@dataclass(frozen=True)
+class RestSegment(_Table):
+    """A ``[[shear.segment]]`` of ``type = "rest"``: no shear for ``duration`` [ns]
+    (cessation, relaxation after a step)."""
+
+    duration: float
+    _tag = ("type", "rest")
+
+
+@dataclass(frozen=True)
+class StepSegment(_Table):
+    """A ``[[shear.segment]]`` of ``type = "step"``: the strain jumps by ``strain`` at once,
+    every point moving affinely (the quasi-steady regime)."""
+
+    strain: float
+    _tag = ("type", "step")
+
+
+@dataclass(frozen=True)
+class OscillatorySegment(_Table):
+    """A ``[[shear.segment]]`` of ``type = "oscillatory"``: strain s0 + amplitude
+    exp(-decay tau) sin(omega tau), tau from the segment's start, for ``duration`` [ns];
+    omega [rad/ns], decay [1/ns]."""
+
+    amplitude: float
+    omega: float
+    duration: float
+    decay: float = 0.0
+    _tag = ("type", "oscillatory")
+
+
+Segment = Union[SteadySegment, RestSegment, StepSegment, OscillatorySegment]
+
+
+@dataclass(frozen=True)
+class ScheduleShear(_Table):
+    """``[shear] protocol = "schedule"``: the segments one after another from ``start`` [ns]
+    (before: at rest; after the last: at rest at the strain reached). The strain is a closed
+    form of the segments, continuous but at steps."""
+
+    segment: Sequence[Segment]
+    start: float = 0.0
+    #: the flow and gradient directions: "x1" and "x3", the only ones (None: those)
+    flow: Optional[str] = None
+    gradient: Optional[str] = None
+    _tag = ("protocol", "schedule")
+
+    def _table(self) -> dict:
+        for i, s in enumerate(self.segment):
+            if not isinstance(s, get_args(Segment)):
+                names = ", ".join(f"selm.{t.__name__}" for t in get_args(Segment))
+                raise TypeError(f"shear.segment[{i}]: {s!r} is not one of {names}")
+        t = super()._table()
+        t["segment"] = [s._table() for s in self.segment]
+        return t
+
+
+@dataclass(frozen=True)
 class Fene(_Table):
     """A FENE bond type (eq. 8.8): stiffness K [amu ns^-2], maximum extension r0 [nm]."""
 
@@ -342,7 +409,7 @@ else:
     PairType = Union[tuple(_Pairs.__subclasses__())]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
-Shear = Union[SteadyShear, OscillatoryShear]
+Shear = Union[SteadyShear, OscillatoryShear, ScheduleShear]
 
 
 @dataclass(frozen=True)

@@ -382,7 +382,7 @@ def test_every_registry_entry_has_its_class_with_the_core_s_keys():
     from selm import _selm, model
 
     unions = {"builder": model.Group, "bond type": model.BondType, "angle type": model.AngleType,
-              "shear protocol": model.Shear, "pair type": model.PairType}
+              "shear protocol": model.Shear, "pair type": model.PairType, "shear segment": model.Segment}
     assert set(unions) == set(_selm._REGISTRIES)
     for what, names in _selm._REGISTRIES.items():
         classes = {c._tag[1]: c for c in get_args(unions[what])}
@@ -423,3 +423,26 @@ def test_every_writer_of_the_registry_has_its_class():
             assert every.default == default, name
         else:
             assert every.default is MISSING, f"{name}: off by default, so every is required"
+
+
+def test_a_schedule_model_is_the_case_file_s_schedule():
+    """selm.ScheduleShear with its segments is tests/cases/schedule.toml's [shear]: the same
+    positions bit for bit through start-up, cessation, the step and the oscillation."""
+    case = REPO / "crates" / "selm-cli" / "tests" / "cases" / "schedule.toml"
+    a = selm.Simulation.from_case(case, seed=None)
+    shear = selm.ScheduleShear(start=10.0, segment=[
+        selm.SteadySegment(rate=0.002, duration=100.0), selm.RestSegment(50.0), selm.StepSegment(1.7),
+        selm.OscillatorySegment(amplitude=0.5, omega=0.1, duration=200.0, decay=0.01)])
+    fields_ = dict(seed=3, mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(dt=1.0),
+                   bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(20, "fene")])
+    b = selm.Simulation(selm.Model(shear=shear, **fields_))
+    a.run(200)
+    b.run(200)
+    assert np.array_equal(a.positions, b.positions)
+    assert a.observables()["strain"] == b.observables()["strain"] == pytest.approx(
+        1.9 + 0.5 * np.exp(-0.4) * np.sin(4.0), rel=1e-12)
+    with pytest.raises(TypeError, match=r"shear.segment\[1\]: .* is not one of selm.SteadySegment"):
+        selm.Simulation(selm.Model(shear=selm.ScheduleShear(segment=[selm.RestSegment(1.0), selm.Fene(1.0, 2.0)]),
+                                   **fields_))
+    with pytest.raises(selm.CaseError, match=r"shear.segment\[0\].duration: -1 is not allowed"):
+        selm.Simulation(selm.Model(shear=selm.ScheduleShear(segment=[selm.RestSegment(-1.0)]), **fields_))

@@ -145,6 +145,7 @@ impl Analysis {
     pub fn new(protocol: ShearProtocol, transient: f64) -> Self {
         let start = match protocol {
             ShearProtocol::None => 0.0,
+            ShearProtocol::Schedule(s) => s.start(),
             ShearProtocol::Steady { start, .. } | ShearProtocol::Oscillatory { start, .. } => start,
         };
         Analysis {
@@ -260,7 +261,8 @@ impl Analysis {
                     self.t_min,
                 ));
             }
-            ShearProtocol::None => {}
+            // a schedule's segments have analyses of their own (start-up, step, LAOS: to come)
+            ShearProtocol::None | ShearProtocol::Schedule(_) => {}
         }
         AnalysisResults {
             from_time: self.t_min,

@@ -12,6 +12,9 @@ use crate::mesh::Grid;
 use rustfft::num_complex::Complex64;
 
 /// How the frame is sheared in time. The strain is the closed-form integral of the rate.
+// A schedule's segments are a fixed array, so the protocol stays `Copy` with the parameters
+// (a Box would not be): 1.3 kB copied where the parameters are, about 0.01 % of a step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum ShearProtocol {
     /// No shear: s = 0 at all times.
@@ -26,6 +29,170 @@ pub enum ShearProtocol {
         omega: f64,
         start: f64,
     },
+    /// A sequence of segments from `start` on ([`Schedule`]): start-up, cessation, step
+    /// strains, (large-amplitude) oscillation, one after another.
+    Schedule(Schedule),
+}
+
+/// The most segments a schedule holds (it is copied with the parameters: a fixed array).
+pub const MAX_SEGMENTS: usize = 32;
+
+/// One segment of a [`Schedule`]; `duration` [ns], rates [1/ns], omega [rad/ns].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Segment {
+    /// gamma_dot = rate for the duration (start-up from rest; a step of a flow curve).
+    Steady { rate: f64, duration: f64 },
+    /// gamma_dot = 0 for the duration (cessation; relaxation after a step).
+    Rest { duration: f64 },
+    /// The strain jumps by `strain` at the segment's time (no duration): every point and the
+    /// frame move affinely in the one step the jump falls in.
+    Step { strain: f64 },
+    /// s = s0 + amplitude e^(-decay tau) sin(omega tau), tau the time since the segment
+    /// began, for the duration (any amplitude: LAOS).
+    Oscillatory {
+        amplitude: f64,
+        omega: f64,
+        decay: f64,
+        duration: f64,
+    },
+}
+
+impl Segment {
+    fn duration(&self) -> f64 {
+        match *self {
+            Segment::Steady { duration, .. }
+            | Segment::Rest { duration }
+            | Segment::Oscillatory { duration, .. } => duration,
+            Segment::Step { .. } => 0.0,
+        }
+    }
+
+    /// The strain gained `tau` into the segment (a step's whole jump).
+    fn strain(&self, tau: f64) -> f64 {
+        match *self {
+            Segment::Steady { rate, .. } => rate * tau,
+            Segment::Rest { .. } => 0.0,
+            Segment::Step { strain } => strain,
+            Segment::Oscillatory {
+                amplitude,
+                omega,
+                decay,
+                ..
+            } => amplitude * (-decay * tau).exp() * (omega * tau).sin(),
+        }
+    }
+
+    /// The rate `tau` into the segment (a step's is a delta: 0 here).
+    fn rate(&self, tau: f64) -> f64 {
+        match *self {
+            Segment::Steady { rate, .. } => rate,
+            Segment::Rest { .. } | Segment::Step { .. } => 0.0,
+            Segment::Oscillatory {
+                amplitude,
+                omega,
+                decay,
+                ..
+            } => {
+                amplitude
+                    * (-decay * tau).exp()
+                    * (omega * (omega * tau).cos() - decay * (omega * tau).sin())
+            }
+        }
+    }
+}
+
+/// Segments one after another from `start` [ns] (before it: at rest, s = 0; after the last:
+/// at rest at the last strain). The strain is a closed form: the sum of the whole segments
+/// before t and the part of the one t is in, continuous except at a step (where it is
+/// right-continuous: the jump belongs to t >= its time).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Schedule {
+    segments: [Segment; MAX_SEGMENTS],
+    len: usize,
+    start: f64,
+}
+
+impl Schedule {
+    /// A schedule of `segments` from `start`; `None` for more than [`MAX_SEGMENTS`].
+    pub fn new(segments: &[Segment], start: f64) -> Option<Self> {
+        if segments.len() > MAX_SEGMENTS {
+            return None;
+        }
+        let mut all = [Segment::Rest { duration: 0.0 }; MAX_SEGMENTS];
+        all[..segments.len()].copy_from_slice(segments);
+        Some(Schedule {
+            segments: all,
+            len: segments.len(),
+            start,
+        })
+    }
+
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments[..self.len]
+    }
+
+    pub fn start(&self) -> f64 {
+        self.start
+    }
+
+    /// The segment `t` is in with the time and strain at its beginning (`None` before the
+    /// start or after the last segment, with the strain reached).
+    fn locate(&self, t: f64) -> (Option<(&Segment, f64)>, f64) {
+        if t < self.start {
+            return (None, 0.0);
+        }
+        let (mut t0, mut s0) = (self.start, 0.0);
+        for seg in self.segments() {
+            let d = seg.duration();
+            if let Segment::Step { strain } = seg {
+                s0 += strain;
+                continue;
+            }
+            if t < t0 + d {
+                return (Some((seg, t - t0)), s0);
+            }
+            s0 += seg.strain(d);
+            t0 += d;
+        }
+        (None, s0)
+    }
+
+    pub fn strain(&self, t: f64) -> f64 {
+        match self.locate(t) {
+            (Some((seg, tau)), s0) => s0 + seg.strain(tau),
+            (None, s) => s,
+        }
+    }
+
+    pub fn rate(&self, t: f64) -> f64 {
+        match self.locate(t) {
+            (Some((seg, tau)), _) => seg.rate(tau),
+            (None, _) => 0.0,
+        }
+    }
+
+    /// The largest |gamma_dot| of the segments (steps, instantaneous, left out).
+    pub fn max_rate(&self) -> f64 {
+        self.segments().iter().fold(0.0f64, |m, seg| {
+            m.max(match *seg {
+                Segment::Steady { rate, .. } => rate.abs(),
+                Segment::Oscillatory {
+                    amplitude,
+                    omega,
+                    decay,
+                    ..
+                } => amplitude.abs() * omega.hypot(decay),
+                Segment::Rest { .. } | Segment::Step { .. } => 0.0,
+            })
+        })
+    }
+
+    /// Whether any segment is a step strain.
+    pub fn has_step(&self) -> bool {
+        self.segments()
+            .iter()
+            .any(|s| matches!(s, Segment::Step { .. }))
+    }
 }
 
 /// A shear parameter out of range: (field, value, reason).
@@ -35,8 +202,11 @@ impl ShearProtocol {
     /// Total strain s(t) (0 before the start).
     #[inline]
     pub fn strain(&self, t: f64) -> f64 {
+        if let ShearProtocol::Schedule(s) = self {
+            return s.strain(t);
+        }
         match *self {
-            ShearProtocol::None => 0.0,
+            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
             ShearProtocol::Steady { rate, start } => rate * (t - start).max(0.0),
             ShearProtocol::Oscillatory {
                 amplitude,
@@ -55,8 +225,11 @@ impl ShearProtocol {
     /// Shear rate gamma_dot(t) = ds/dt (the right-hand limit at the start).
     #[inline]
     pub fn rate(&self, t: f64) -> f64 {
+        if let ShearProtocol::Schedule(s) = self {
+            return s.rate(t);
+        }
         match *self {
-            ShearProtocol::None => 0.0,
+            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
             ShearProtocol::Steady { rate, start } => {
                 if t >= start {
                     rate
@@ -80,8 +253,11 @@ impl ShearProtocol {
 
     /// The largest |gamma_dot| the protocol reaches.
     pub fn max_rate(&self) -> f64 {
+        if let ShearProtocol::Schedule(s) = self {
+            return s.max_rate();
+        }
         match *self {
-            ShearProtocol::None => 0.0,
+            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
             ShearProtocol::Steady { rate, .. } => rate.abs(),
             ShearProtocol::Oscillatory {
                 amplitude, omega, ..
@@ -109,8 +285,46 @@ impl ShearProtocol {
                 Err(("shear.start", v, "must be a finite time >= 0 [ns]"))
             }
         };
+        if let ShearProtocol::Schedule(s) = self {
+            start_ok(s.start)?;
+            for seg in s.segments() {
+                let finite = |field, v: f64| {
+                    if v.is_finite() {
+                        Ok(())
+                    } else {
+                        Err((field, v, "must be a finite number"))
+                    }
+                };
+                match *seg {
+                    Segment::Steady { rate, duration } => {
+                        finite("shear.segment.rate", rate)?;
+                        positive("shear.segment.duration", duration)?;
+                    }
+                    Segment::Rest { duration } => positive("shear.segment.duration", duration)?,
+                    Segment::Step { strain } => finite("shear.segment.strain", strain)?,
+                    Segment::Oscillatory {
+                        amplitude,
+                        omega,
+                        decay,
+                        duration,
+                    } => {
+                        finite("shear.segment.amplitude", amplitude)?;
+                        positive("shear.segment.omega", omega)?;
+                        if !(decay.is_finite() && decay >= 0.0) {
+                            return Err((
+                                "shear.segment.decay",
+                                decay,
+                                "must be a finite rate >= 0",
+                            ));
+                        }
+                        positive("shear.segment.duration", duration)?;
+                    }
+                }
+            }
+            return Ok(());
+        }
         match *self {
-            ShearProtocol::None => Ok(()),
+            ShearProtocol::None | ShearProtocol::Schedule(_) => Ok(()),
             ShearProtocol::Steady { rate, start } => {
                 positive("shear.rate", rate)?;
                 start_ok(start)
@@ -273,6 +487,76 @@ mod tests {
         assert_eq!(st.strain(1005.0), 1.0);
         assert_eq!(st.rate(4.0), 0.0);
         assert_eq!(st.rate(6.0), 1e-3);
+    }
+
+    /// The schedule's strain is continuous across segments but at steps (right-continuous
+    /// there, jumping by the step), the integral of its rate (trapezoid of 10^5 points a
+    /// segment: error O(h^2) ~ 1e-9), constant after the last segment and 0 before the start.
+    #[test]
+    fn a_schedule_s_strain_is_the_integral_of_its_rate_with_jumps_at_steps() {
+        let segments = [
+            Segment::Steady {
+                rate: 0.02,
+                duration: 50.0,
+            },
+            Segment::Step { strain: 0.7 },
+            Segment::Step { strain: -0.2 },
+            Segment::Rest { duration: 10.0 },
+            Segment::Oscillatory {
+                amplitude: 0.4,
+                omega: 0.3,
+                decay: 0.05,
+                duration: 30.0,
+            },
+            Segment::Steady {
+                rate: -0.01,
+                duration: 20.0,
+            },
+        ];
+        let sch = Schedule::new(&segments, 5.0).unwrap();
+        let p = ShearProtocol::Schedule(sch);
+        assert_eq!(p.strain(0.0), 0.0);
+        assert_eq!(p.strain(4.999), 0.0);
+        assert_eq!(p.rate(4.999), 0.0);
+        // the step at t = 55: left limit 1.0, from 55 on 1.0 + 0.5
+        let eps = 1e-9;
+        assert!((p.strain(55.0 - eps) - 1.0).abs() < 1e-9);
+        assert!((p.strain(55.0) - 1.5).abs() < 1e-12);
+        // boundaries without steps: continuous
+        for t in [65.0, 95.0] {
+            assert!((p.strain(t - eps) - p.strain(t)).abs() < 1e-8, "at {t}");
+        }
+        // the integral of the rate between steps
+        let integral = |a: f64, b: f64| {
+            let n = 100_000;
+            let h = (b - a) / n as f64;
+            (0..n)
+                .map(|k| 0.5 * h * (p.rate(a + k as f64 * h) + p.rate(a + (k + 1) as f64 * h)))
+                .sum::<f64>()
+        };
+        assert!((integral(5.0, 55.0 - eps) - (p.strain(55.0 - eps) - p.strain(5.0))).abs() < 1e-8);
+        // segment by segment (the rate jumps at their ends: a trapezoid across one errs by
+        // h x the jump)
+        for (a, b) in [(55.0, 65.0), (65.0, 95.0), (95.0, 115.0)] {
+            let b = b - eps;
+            assert!(
+                (integral(a, b) - (p.strain(b) - p.strain(a))).abs() < 1e-8,
+                "[{a}, {b}]"
+            );
+        }
+        // after the last segment: at rest
+        let end = p.strain(115.0);
+        assert_eq!(p.strain(1e6), end);
+        assert_eq!(p.rate(1e6), 0.0);
+        assert!((end - (1.5 + 0.4 * (-1.5f64).exp() * 9.0f64.sin() - 0.2)).abs() < 1e-12);
+        // the largest rate: steady 0.02 against the oscillation's bound 0.4 |0.3 + 0.05 i|
+        assert!((p.max_rate() - 0.4 * 0.3f64.hypot(0.05)).abs() < 1e-15);
+        assert!(p.validate().is_ok() && p.is_sheared());
+        let bad = ShearProtocol::Schedule(
+            Schedule::new(&[Segment::Rest { duration: -1.0 }], 0.0).unwrap(),
+        );
+        assert_eq!(bad.validate().unwrap_err().0, "shear.segment.duration");
+        assert!(Schedule::new(&[Segment::Rest { duration: 1.0 }; MAX_SEGMENTS + 1], 0.0).is_none());
     }
 
     #[test]

@@ -150,6 +150,74 @@ fn tracers_at_zero_temperature_move_with_the_background_flow_oscillatory() {
     assert!(remaps >= 4, "{remaps}");
 }
 
+/// A schedule: start-up, cessation, a step strain (small enough that a step's displacement
+/// stays below half the cell, so the velocity check's nearest image holds; it remaps),
+/// reversal and a decaying oscillation, then rest: every tracer moves with u_inf, at every
+/// step, with every kernel and scheme.
+#[test]
+fn tracers_follow_every_segment_of_a_schedule() {
+    use selm_core::shear::{Schedule, Segment};
+    let segments = [
+        Segment::Steady {
+            rate: 0.3,
+            duration: 2.0,
+        },
+        Segment::Rest { duration: 1.0 },
+        Segment::Step { strain: 0.3 },
+        Segment::Steady {
+            rate: -0.2,
+            duration: 1.5,
+        },
+        Segment::Oscillatory {
+            amplitude: 1.2,
+            omega: 1.5,
+            decay: 0.1,
+            duration: 8.0,
+        },
+    ];
+    let shear = ShearProtocol::Schedule(Schedule::new(&segments, 0.35).unwrap());
+    let remaps = check_tracers(shear, 150);
+    assert!(remaps >= 3, "{remaps}");
+}
+
+/// A step strain of 2.3 moves every point affinely in one step, through several remaps at
+/// once: x1 + 2.3 x3 exactly (the unwrapped positions), the frame strain within [-1/2, 1/2].
+#[test]
+fn a_large_step_strain_is_affine_through_several_remaps() {
+    use selm_core::shear::{Schedule, Segment};
+    let segments = [
+        Segment::Rest { duration: 0.25 },
+        Segment::Step { strain: 2.3 },
+        Segment::Rest { duration: 1.0 },
+    ];
+    let shear = ShearProtocol::Schedule(Schedule::new(&segments, 0.0).unwrap());
+    let l = 8.0;
+    let given = probe_tracers(l);
+    let mut sim = Simulation::new(System::new(
+        params(8, 0.1, shear, false),
+        given.clone(),
+        Vec::new(),
+    ))
+    .expect("valid");
+    for _ in 0..10 {
+        sim.step().expect("stable");
+        let s = shear.strain(sim.time());
+        for (g, unw) in given.iter().zip(sim.unwrapped_positions()) {
+            let want = [g[0] + s * g[2], g[1], g[2]];
+            let err = norm2(sub(unw, want)).sqrt();
+            assert!(err < 1e-10 * l.max((s * g[2]).abs()), "{unw:?} vs {want:?}");
+        }
+        let o = sim.observables();
+        assert!(
+            o.frame_strain.abs() <= 0.5,
+            "frame strain {}",
+            o.frame_strain
+        );
+    }
+    assert_eq!(shear.strain(sim.time()), 2.3);
+    assert_eq!(sim.observables().remaps, 2);
+}
+
 /// Three structures: a dimer, a six-bead ring (a vesicle-like closed loop) and a five-point
 /// chain, in the interior of a 12^3 cell, with their bond terms.
 fn structures() -> Vec<(Vec<Vec3>, Box<dyn Force>)> {

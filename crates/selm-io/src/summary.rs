@@ -8,6 +8,7 @@ use crate::case::Case;
 use anyhow::Result;
 use selm_core::analysis::AnalysisResults;
 use selm_core::rheology::Estimate;
+use selm_core::shear::Segment;
 use selm_core::{GuardKind, GuardWarning, Observables, ShearProtocol, Simulation};
 use std::path::Path;
 
@@ -200,6 +201,33 @@ pub fn shear_json(sim: &Simulation) -> serde_json::Value {
         } => serde_json::json!({
             "protocol": "oscillatory", "amplitude": amplitude, "omega": omega, "start": start
         }),
+        ShearProtocol::Schedule(ref sch) => {
+            let segments: Vec<serde_json::Value> = sch
+                .segments()
+                .iter()
+                .map(|seg| match *seg {
+                    Segment::Steady { rate, duration } => {
+                        serde_json::json!({"type": "steady", "rate": rate, "duration": duration})
+                    }
+                    Segment::Rest { duration } => {
+                        serde_json::json!({"type": "rest", "duration": duration})
+                    }
+                    Segment::Step { strain } => {
+                        serde_json::json!({"type": "step", "strain": strain})
+                    }
+                    Segment::Oscillatory {
+                        amplitude,
+                        omega,
+                        decay,
+                        duration,
+                    } => serde_json::json!({
+                        "type": "oscillatory", "amplitude": amplitude, "omega": omega,
+                        "decay": decay, "duration": duration
+                    }),
+                })
+                .collect();
+            serde_json::json!({"protocol": "schedule", "start": sch.start(), "segment": segments})
+        }
     };
     let mut v = protocol;
     v["time"] = serde_json::json!(o.time);

@@ -43,6 +43,7 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     registries.set_item("angle type", selm_core::model::AngleType::NAMES)?;
     registries.set_item("shear protocol", selm_core::model::ShearSpec::NAMES)?;
     registries.set_item("pair type", selm_core::model::PairType::NAMES)?;
+    registries.set_item("shear segment", selm_core::model::SegmentType::NAMES)?;
     m.add("_REGISTRIES", registries)?;
     // the keys each variant of each registry takes, and the plain tables' keys: the schema
     // the dataclasses of python/selm/model.py are checked against
@@ -71,6 +72,10 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     schema.set_item(
         "pair type",
         variants(sm::PairType::NAMES, sm::PairType::keys_of)?,
+    )?;
+    schema.set_item(
+        "shear segment",
+        variants(sm::SegmentType::NAMES, sm::SegmentType::keys_of)?,
     )?;
     let tables = pyo3::types::PyDict::new(m.py());
     for t in ["mesh", "fluid", "integrator", "guards", "external_force"] {

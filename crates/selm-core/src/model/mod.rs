@@ -26,8 +26,9 @@ pub use crate::tagged::fields_of;
 pub use crate::tagged::{clean, split_path};
 pub use groups::{Explicit, Gel, Group, GroupBuilder, RandomDimers, Structure, Vesicle};
 pub use types::{
-    AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatoryShear,
-    ShearSpec, ShearSpecification, SteadyShear,
+    AngleSpec, AngleType, BondSpec, BondType, CosineAngleSpec, NoShear, OscillatorySegment,
+    OscillatoryShear, RestSegment, ScheduleShear, SegmentSpecification, SegmentType, ShearSpec,
+    ShearSpecification, SteadySegment, SteadyShear, StepSegment,
 };
 
 use crate::error::KeyError;

@@ -8,7 +8,7 @@ use crate::forces::{
 };
 use crate::geom::{Cell, Vec3};
 use crate::noise::Streams;
-use crate::shear::ShearProtocol;
+use crate::shear::{Schedule, Segment, ShearProtocol, MAX_SEGMENTS};
 use crate::tagged::tagged;
 
 #[cfg(feature = "serde")]
@@ -334,11 +334,200 @@ impl ShearSpecification for OscillatoryShear {
     }
 }
 
+/// What a segment of a schedule is in a description (`[[shear.segment]]`).
+pub trait SegmentSpecification {
+    /// The segment, its keys checked (errors name `path.key`).
+    fn segment(&self, path: &str) -> Result<Segment, ModelError>;
+}
+
+fn finite(path: &str, key: &str, v: f64, what: &str) -> Result<f64, ModelError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        err(
+            format!("{path}.{key}"),
+            format!("{v} is not allowed: give {what}"),
+        )
+    }
+}
+
+fn duration(path: &str, d: f64) -> Result<f64, ModelError> {
+    if d.is_finite() && d > 0.0 {
+        Ok(d)
+    } else {
+        err(
+            format!("{path}.duration"),
+            format!("{d} is not allowed: give the segment's duration [ns] > 0"),
+        )
+    }
+}
+
+/// `type = "steady"`: gamma_dot = rate [1/ns] for `duration` [ns] (start-up; a negative rate
+/// shears back).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct SteadySegment {
+    pub rate: f64,
+    pub duration: f64,
+}
+
+impl SegmentSpecification for SteadySegment {
+    fn segment(&self, path: &str) -> Result<Segment, ModelError> {
+        Ok(Segment::Steady {
+            rate: finite(path, "rate", self.rate, "the shear rate [1/ns]")?,
+            duration: duration(path, self.duration)?,
+        })
+    }
+}
+
+/// `type = "rest"`: no shear for `duration` [ns] (cessation, relaxation).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct RestSegment {
+    pub duration: f64,
+}
+
+impl SegmentSpecification for RestSegment {
+    fn segment(&self, path: &str) -> Result<Segment, ModelError> {
+        Ok(Segment::Rest {
+            duration: duration(path, self.duration)?,
+        })
+    }
+}
+
+/// `type = "step"`: the strain jumps by `strain` (gamma0) at once, every point moving
+/// affinely (Regime II).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct StepSegment {
+    pub strain: f64,
+}
+
+impl SegmentSpecification for StepSegment {
+    fn segment(&self, path: &str) -> Result<Segment, ModelError> {
+        let strain = finite(path, "strain", self.strain, "the step's strain gamma0")?;
+        if strain == 0.0 {
+            return err(
+                format!("{path}.strain"),
+                "0 is not allowed: a step of no strain does nothing; give gamma0 != 0 or remove \
+                 the segment",
+            );
+        }
+        Ok(Segment::Step { strain })
+    }
+}
+
+/// `type = "oscillatory"`: s = s0 + amplitude e^(-decay tau) sin(omega tau) for `duration`
+/// (any amplitude; `decay` [1/ns] default 0).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct OscillatorySegment {
+    pub amplitude: f64,
+    pub omega: f64,
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub decay: f64,
+    pub duration: f64,
+}
+
+impl SegmentSpecification for OscillatorySegment {
+    fn segment(&self, path: &str) -> Result<Segment, ModelError> {
+        let omega = self.omega;
+        if !(omega.is_finite() && omega > 0.0) {
+            return err(
+                format!("{path}.omega"),
+                format!("{omega} is not allowed: give the angular frequency [rad/ns] > 0"),
+            );
+        }
+        let decay = self.decay;
+        if !(decay.is_finite() && decay >= 0.0) {
+            return err(
+                format!("{path}.decay"),
+                format!("{decay} is not allowed: give the amplitude's decay rate [1/ns] >= 0"),
+            );
+        }
+        Ok(Segment::Oscillatory {
+            amplitude: finite(path, "amplitude", self.amplitude, "the strain amplitude")?,
+            omega,
+            decay,
+            duration: duration(path, self.duration)?,
+        })
+    }
+}
+
+tagged! {
+    /// A segment of a schedule (`[[shear.segment]]`, `type = ...`).
+    pub enum SegmentType: SegmentSpecification, tag "type", what "shear segment" {
+        Steady = "steady" => SteadySegment,
+        Rest = "rest" => RestSegment,
+        Step = "step" => StepSegment,
+        Oscillatory = "oscillatory" => OscillatorySegment,
+    }
+}
+
+/// `protocol = "schedule"`: the `[[shear.segment]]` tables one after another from `start`.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct ScheduleShear {
+    pub segment: Vec<SegmentType>,
+    /// [ns] (default 0).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for ScheduleShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        if self.segment.is_empty() {
+            return err(
+                "shear.segment",
+                "no segments: give [[shear.segment]] tables, each with type = \"steady\", \
+                 \"rest\", \"step\" or \"oscillatory\"",
+            );
+        }
+        if self.segment.len() > MAX_SEGMENTS {
+            return err(
+                "shear.segment",
+                format!(
+                    "{} segments: at most {MAX_SEGMENTS}; split the run (resume with another \
+                     case) or use a sweep",
+                    self.segment.len()
+                ),
+            );
+        }
+        let start = self.start;
+        if !(start.is_finite() && start >= 0.0) {
+            return err(
+                "shear.start",
+                format!("{start} is not allowed: give the schedule's start [ns] >= 0"),
+            );
+        }
+        let segments = self
+            .segment
+            .iter()
+            .enumerate()
+            .map(|(i, s)| s.spec().segment(&format!("shear.segment[{i}]")))
+            .collect::<Result<Vec<Segment>, ModelError>>()?;
+        Ok(ShearProtocol::Schedule(
+            Schedule::new(&segments, start).expect("at most MAX_SEGMENTS"),
+        ))
+    }
+}
+
 tagged! {
     /// The Lees-Edwards protocol of the frame (`[shear]`, `protocol = ...`).
     pub enum ShearSpec: ShearSpecification, tag "protocol", what "shear protocol" {
         None = "none" => NoShear,
         Steady = "steady" => SteadyShear,
         Oscillatory = "oscillatory" => OscillatoryShear,
+        Schedule = "schedule" => ScheduleShear,
     }
 }

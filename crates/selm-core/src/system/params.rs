@@ -106,9 +106,24 @@ impl SimulationParams {
                 }
                 "shear.amplitude" => "give the strain amplitude gamma0 > 0",
                 "shear.omega" => "give the angular frequency w [rad/ns] > 0",
+                "shear.segment.duration" => "give the segment's duration [ns] > 0",
+                "shear.segment.omega" => "give the segment's angular frequency w [rad/ns] > 0",
+                "shear.segment.decay" => "give the amplitude's decay rate [1/ns] >= 0",
+                f if f.starts_with("shear.segment") => "give a finite number",
                 _ => "the shear starts at that time (0: with the first step)",
             };
             return Err(SimError::param(field, v, format!("{reason}; {fix}")));
+        }
+        if let crate::shear::ShearProtocol::Schedule(sch) = &self.shear {
+            if sch.has_step() && !matches!(self.regime, crate::hydro::Regime::QuasiSteady) {
+                return Err(SimError::param(
+                    "shear.segment",
+                    "a step",
+                    "a step strain moves every point affinely in one step, which Regime I's \
+                     fluid velocity state does not follow (its affine jump is not implemented); \
+                     use integrator.regime = \"quasi_steady\", or a short steady segment",
+                ));
+            }
         }
         self.check_integrator()?;
         self.check_derived()?;
