@@ -134,6 +134,12 @@ fn hostile_lammps_data_files_are_refused_with_one_message() {
         Some(10),
         "\"inf\" is not a finite number (a box bound)",
     );
+    // a number of 300 digits in a message would be no message (found by the long fuzz)
+    refuse(
+        DATA.replace("0.0 6.0 0.0 xy", "1e300 6.0 0.0 xy"),
+        None,
+        "the box has xy = 1e300 and yz = 0: only an xz tilt",
+    );
     // duplicate and missing ids
     refuse(
         DATA.replace("4 2 2 15.0", "3 2 2 15.0"),

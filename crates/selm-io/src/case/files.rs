@@ -378,7 +378,8 @@ fn read_lammps(
             format!(
                 "the box has xy = {} and yz = {}: only an xz tilt (shear along x with the \
                  gradient along z) is supported",
-                tilt[0], tilt[2]
+                selm_core::error::show(tilt[0]),
+                selm_core::error::show(tilt[2])
             ),
         );
     }
