@@ -187,6 +187,36 @@ impl Schedule {
         })
     }
 
+    /// Start and segments in range (the model's checks name each segment's index; these,
+    /// for schedules made in code, the field).
+    pub fn validate(&self) -> Result<(), ShearParamError> {
+        start_ok(self.start)?;
+        for seg in self.segments() {
+            match *seg {
+                Segment::Steady { rate, duration } => {
+                    finite("shear.segment.rate", rate)?;
+                    positive("shear.segment.duration", duration)?;
+                }
+                Segment::Rest { duration } => positive("shear.segment.duration", duration)?,
+                Segment::Step { strain } => finite("shear.segment.strain", strain)?,
+                Segment::Oscillatory {
+                    amplitude,
+                    omega,
+                    decay,
+                    duration,
+                } => {
+                    finite("shear.segment.amplitude", amplitude)?;
+                    positive("shear.segment.omega", omega)?;
+                    if !(decay.is_finite() && decay >= 0.0) {
+                        return Err(("shear.segment.decay", decay, "must be a finite rate >= 0"));
+                    }
+                    positive("shear.segment.duration", duration)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Whether any segment is a step strain.
     pub fn has_step(&self) -> bool {
         self.segments()
@@ -198,15 +228,37 @@ impl Schedule {
 /// A shear parameter out of range: (field, value, reason).
 pub type ShearParamError = (&'static str, f64, &'static str);
 
+fn positive(field: &'static str, v: f64) -> Result<(), ShearParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err((field, v, "must be a finite number > 0"))
+    }
+}
+
+fn finite(field: &'static str, v: f64) -> Result<(), ShearParamError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err((field, v, "must be a finite number"))
+    }
+}
+
+fn start_ok(v: f64) -> Result<(), ShearParamError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(("shear.start", v, "must be a finite time >= 0 [ns]"))
+    }
+}
+
 impl ShearProtocol {
     /// Total strain s(t) (0 before the start).
     #[inline]
     pub fn strain(&self, t: f64) -> f64 {
-        if let ShearProtocol::Schedule(s) = self {
-            return s.strain(t);
-        }
         match *self {
-            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Schedule(ref s) => s.strain(t),
             ShearProtocol::Steady { rate, start } => rate * (t - start).max(0.0),
             ShearProtocol::Oscillatory {
                 amplitude,
@@ -225,11 +277,9 @@ impl ShearProtocol {
     /// Shear rate gamma_dot(t) = ds/dt (the right-hand limit at the start).
     #[inline]
     pub fn rate(&self, t: f64) -> f64 {
-        if let ShearProtocol::Schedule(s) = self {
-            return s.rate(t);
-        }
         match *self {
-            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Schedule(ref s) => s.rate(t),
             ShearProtocol::Steady { rate, start } => {
                 if t >= start {
                     rate
@@ -253,11 +303,9 @@ impl ShearProtocol {
 
     /// The largest |gamma_dot| the protocol reaches.
     pub fn max_rate(&self) -> f64 {
-        if let ShearProtocol::Schedule(s) = self {
-            return s.max_rate();
-        }
         match *self {
-            ShearProtocol::None | ShearProtocol::Schedule(_) => 0.0,
+            ShearProtocol::None => 0.0,
+            ShearProtocol::Schedule(ref s) => s.max_rate(),
             ShearProtocol::Steady { rate, .. } => rate.abs(),
             ShearProtocol::Oscillatory {
                 amplitude, omega, ..
@@ -271,60 +319,9 @@ impl ShearProtocol {
 
     /// Rates, amplitudes and frequencies finite and > 0, start times finite and >= 0.
     pub fn validate(&self) -> Result<(), ShearParamError> {
-        let positive = |field, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((field, v, "must be a finite number > 0"))
-            }
-        };
-        let start_ok = |v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(("shear.start", v, "must be a finite time >= 0 [ns]"))
-            }
-        };
-        if let ShearProtocol::Schedule(s) = self {
-            start_ok(s.start)?;
-            for seg in s.segments() {
-                let finite = |field, v: f64| {
-                    if v.is_finite() {
-                        Ok(())
-                    } else {
-                        Err((field, v, "must be a finite number"))
-                    }
-                };
-                match *seg {
-                    Segment::Steady { rate, duration } => {
-                        finite("shear.segment.rate", rate)?;
-                        positive("shear.segment.duration", duration)?;
-                    }
-                    Segment::Rest { duration } => positive("shear.segment.duration", duration)?,
-                    Segment::Step { strain } => finite("shear.segment.strain", strain)?,
-                    Segment::Oscillatory {
-                        amplitude,
-                        omega,
-                        decay,
-                        duration,
-                    } => {
-                        finite("shear.segment.amplitude", amplitude)?;
-                        positive("shear.segment.omega", omega)?;
-                        if !(decay.is_finite() && decay >= 0.0) {
-                            return Err((
-                                "shear.segment.decay",
-                                decay,
-                                "must be a finite rate >= 0",
-                            ));
-                        }
-                        positive("shear.segment.duration", duration)?;
-                    }
-                }
-            }
-            return Ok(());
-        }
         match *self {
-            ShearProtocol::None | ShearProtocol::Schedule(_) => Ok(()),
+            ShearProtocol::None => Ok(()),
+            ShearProtocol::Schedule(ref s) => s.validate(),
             ShearProtocol::Steady { rate, start } => {
                 positive("shear.rate", rate)?;
                 start_ok(start)

@@ -33,9 +33,7 @@ impl Writer {
         static ME: OnceLock<Writer> = OnceLock::new();
         ME.get_or_init(|| Writer {
             host: name_part(&crate::host::host_name()),
-            boot: std::fs::read_to_string("/proc/sys/kernel/random/boot_id")
-                .map(|s| name_part(&s.trim().chars().take(8).collect::<String>()))
-                .unwrap_or_default(),
+            boot: name_part(&crate::host::boot_id().chars().take(8).collect::<String>()),
             pid: std::process::id(),
         })
     }
@@ -110,11 +108,7 @@ pub fn abandoned(writer: Option<&Writer>, age: f64, stale_after: f64) -> Option<
             if w.boot != me.boot {
                 return Some(format!("pid {} of {} before a reboot", w.pid, w.host));
             }
-            // (where /proc lists processes: Linux)
-            if w.pid != me.pid
-                && Path::new("/proc/self").exists()
-                && !Path::new(&format!("/proc/{}", w.pid)).exists()
-            {
+            if w.pid != me.pid && crate::host::process_gone(w.pid) {
                 return Some(format!("pid {} of this host: no such process", w.pid));
             }
         }

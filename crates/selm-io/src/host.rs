@@ -101,6 +101,21 @@ pub fn memory_budget(threads: usize) -> Option<Budget> {
     .min_by_key(|b| b.bytes)
 }
 
+/// This boot's id (/proc/sys/kernel/random/boot_id): tells a pid of this boot from one of
+/// before a reboot; empty where Linux does not say it.
+pub fn boot_id() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/random/boot_id")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default()
+}
+
+/// Whether process `pid` of this host and boot is known to be gone: /proc lists the
+/// processes (Linux) and has no such entry. `false` where that cannot be told.
+pub fn process_gone(pid: u32) -> bool {
+    std::path::Path::new("/proc/self").exists()
+        && !std::path::Path::new(&format!("/proc/{pid}")).exists()
+}
+
 /// The machine's name, for the record (Linux; "unknown" elsewhere).
 pub fn host_name() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")

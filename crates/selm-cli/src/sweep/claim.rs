@@ -37,9 +37,7 @@ impl Holder {
     pub fn this_process(label: String) -> Holder {
         Holder {
             host: selm_io::host::host_name(),
-            boot: std::fs::read_to_string("/proc/sys/kernel/random/boot_id")
-                .map(|s| s.trim().to_string())
-                .unwrap_or_default(),
+            boot: selm_io::host::boot_id(),
             pid: std::process::id(),
             label,
         }
@@ -126,12 +124,7 @@ pub enum Liveness {
 
 pub fn liveness(info: &ClaimInfo, me: &Holder, stale_after: f64) -> Liveness {
     let same_boot = info.host == me.host && !me.boot.is_empty() && info.boot == me.boot;
-    // (where /proc lists processes: Linux)
-    if same_boot
-        && info.pid != me.pid
-        && Path::new("/proc/self").exists()
-        && !Path::new(&format!("/proc/{}", info.pid)).exists()
-    {
+    if same_boot && info.pid != me.pid && selm_io::host::process_gone(info.pid) {
         return Liveness::Dead(format!("{}: no such process on this host", info.who()));
     }
     let silent = now() - info.heartbeat;
