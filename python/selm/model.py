@@ -183,6 +183,26 @@ class ScheduleShear(_Table):
 
 
 @dataclass(frozen=True)
+class CreepShear(_Table):
+    """``[shear] protocol = "creep"``: stress control. The target shear stress ``stress``
+    [amu nm^-1 ns^-2] from ``start`` for ``duration`` [ns], then 0 for ``recovery`` [ns]; the
+    rate follows from sigma = mu gamma_dot + sigma_micro (exact in the quasi-steady regime, a
+    controller of ``response_time`` [ns] in the time-dependent one), |gamma_dot| <=
+    ``rate_cap`` [1/ns] (None: 2 |stress|/mu)."""
+
+    stress: float
+    duration: float
+    recovery: float = 0.0
+    start: float = 0.0
+    rate_cap: Optional[float] = None
+    response_time: Optional[float] = None
+    #: the flow and gradient directions: "x1" and "x3", the only ones (None: those)
+    flow: Optional[str] = None
+    gradient: Optional[str] = None
+    _tag = ("protocol", "creep")
+
+
+@dataclass(frozen=True)
 class Fene(_Table):
     """A FENE bond type (eq. 8.8): stiffness K [amu ns^-2], maximum extension r0 [nm]."""
 
@@ -409,7 +429,7 @@ else:
     PairType = Union[tuple(_Pairs.__subclasses__())]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
-Shear = Union[SteadyShear, OscillatoryShear, ScheduleShear]
+Shear = Union[SteadyShear, OscillatoryShear, ScheduleShear, CreepShear]
 
 
 @dataclass(frozen=True)

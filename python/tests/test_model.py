@@ -446,3 +446,22 @@ def test_a_schedule_model_is_the_case_file_s_schedule():
                                    **fields_))
     with pytest.raises(selm.CaseError, match=r"shear.segment\[0\].duration: -1 is not allowed"):
         selm.Simulation(selm.Model(shear=selm.ScheduleShear(segment=[selm.RestSegment(-1.0)]), **fields_))
+
+
+def test_a_creep_model_is_the_case_file_s_creep():
+    """selm.CreepShear is tests/cases/hookean-creep.toml's [shear]: the same positions and
+    strain bit for bit through the creep and into the recovery, the strain an observable."""
+    case = REPO / "crates" / "selm-cli" / "tests" / "cases" / "hookean-creep.toml"
+    a = selm.Simulation.from_case(case, seed=None)
+    fields_ = dict(seed=7, mesh=selm.Mesh((16, 16, 16), 1.0),
+                   fluid=selm.Fluid(viscosity=1.0, temperature=1.2027181430031872e-4),
+                   integrator=selm.Integrator(dt=0.25), bonds={"spring": selm.Harmonic(0.6)},
+                   particles=[selm.RandomDimers(400, "spring")], guards=selm.Guards(step_warn=2.0))
+    b = selm.Simulation(selm.Model(shear=selm.CreepShear(stress=0.05, duration=100.0, recovery=100.0),
+                                   **fields_))
+    a.run(450)
+    b.run(450)
+    assert np.array_equal(a.positions, b.positions)
+    assert a.observables()["strain"] == b.observables()["strain"] > 0.0
+    with pytest.raises(selm.CaseError, match=r"shear.stress: 0 is not allowed"):
+        selm.Simulation(selm.Model(shear=selm.CreepShear(stress=0.0, duration=1.0), **fields_))

@@ -85,3 +85,153 @@ fn a_schedule_resumes_inside_a_segment_and_after_the_step() {
     assert!(o.status.success(), "{}", text(&o));
     assert_same_tree(&d, &full, "schedule stopped at 150 and 162");
 }
+
+fn hookean() -> std::path::PathBuf {
+    repo().join("crates/selm-cli/tests/cases/hookean-schedule.toml")
+}
+
+fn est(v: &serde_json::Value) -> (f64, f64) {
+    (v["mean"].as_f64().unwrap(), v["se"].as_f64().unwrap())
+}
+
+/// tests/cases/hookean-schedule.toml: every segment's analysis in summary.json, with what
+/// holds for any dumbbell and any hydrodynamics (these short bonds have strong HI, so the
+/// closed forms of free-draining Hookean dumbbells do not: docs/results.md has those).
+#[test]
+fn the_segments_of_a_schedule_have_their_analyses() {
+    let d = tmpdir("hookean-schedule");
+    let o = run_cmd(&hookean(), &[], false, &d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let segs = summary(&d)["analysis"]["segments"].clone();
+    let kind = |k: usize| {
+        segs[k]["analysis"]["kind"]
+            .as_str()
+            .unwrap_or("none")
+            .to_string()
+    };
+    let kinds: Vec<String> = (0..6).map(kind).collect();
+    assert_eq!(
+        kinds,
+        [
+            "none",
+            "none",
+            "step relaxation",
+            "start-up",
+            "cessation",
+            "LAOS"
+        ],
+        "{segs}"
+    );
+    // the jump across the step: an affine step makes Delta s13 = n H gamma0 <Q3^2> and
+    // Delta N1 - 2 gamma0 s13 = n H gamma0^2 <Q3^2>, n k_B T gamma0 (and gamma0^2) at
+    // equilibrium, for any mobility. n k_B T = 2000/8000; the jump is a mean over the 2000
+    // dumbbells of H Q3^2 (relative s.d. sqrt(2/2000) = 3.2 %): 4 s.d., 13 %
+    let step = &segs[2]["analysis"];
+    let nkt = 2000.0 / 8000.0;
+    for key in ["jump_modulus", "jump_normal"] {
+        let j = step[key].as_f64().unwrap();
+        assert!((j / nkt - 1.0).abs() < 0.13, "{key} {j} vs n kT {nkt}");
+    }
+    // the relaxation decays, and N1/s13 after a step of 1 is at most gamma0 = 1 (= for a
+    // Lodge liquid; the faster relaxation of N1 under HI makes it smaller)
+    let g = &step["modulus"]["g"];
+    let (g0, g_end) = (g[0].as_f64().unwrap(), g[99].as_f64().unwrap());
+    assert!(g_end < 0.1 * g0, "G(t, 1) from {g0} to {g_end}");
+    let (lm, lm_se) = est(&step["lodge_meissner"]);
+    assert!(
+        lm > 0.5 && lm < 1.0 + 4.0 * lm_se,
+        "Lodge-Meissner {lm} +- {lm_se}"
+    );
+    // start-up: eta+ grows from 0 towards its steady value; cessation starts where it ended
+    let up = &segs[3]["analysis"];
+    let eta = up["eta_plus"]["eta_plus"].as_array().unwrap();
+    let (eta_first, eta_last) = (eta[0].as_f64().unwrap(), eta[99].as_f64().unwrap());
+    assert!(
+        eta_first < 0.1 * eta_last,
+        "eta+ from {eta_first} to {eta_last}"
+    );
+    assert!(up["overshoot"]["ratio"].as_f64().unwrap() >= 1.0);
+    let down = segs[4]["analysis"]["eta_minus"]["eta_minus"]
+        .as_array()
+        .unwrap();
+    let (d0, d_end) = (down[0].as_f64().unwrap(), down[99].as_f64().unwrap());
+    assert!(
+        (d0 / eta_last - 1.0).abs() < 0.2,
+        "eta- from {d0}, eta+ ended at {eta_last}"
+    );
+    assert!(d_end < 0.5 * d0);
+    // LAOS: s13 is odd in the strain and N1 even, so once the start's transient is gone
+    // the second harmonic of s13 and the first of N1 vanish: consistent with 0 (5 s.e.)
+    let laos = &segs[5]["analysis"];
+    assert_eq!(laos["cycles"], 6);
+    let h2 = &laos["harmonics"][1];
+    for v in [
+        &h2["storage"],
+        &h2["loss"],
+        &laos["n1_sin1"],
+        &laos["n1_cos1"],
+    ] {
+        let (m, se) = est(v);
+        assert!(m.abs() < 5.0 * se, "{v} in {laos}");
+    }
+    let (g1, _) = est(&laos["harmonics"][0]["storage"]);
+    let (n1, _) = est(&laos["n1_mean"]);
+    assert!(g1 > 0.0 && n1 > 0.0);
+    let (q, q_se) = est(&laos["q"]);
+    assert!(q.is_finite() && q_se > 0.0);
+}
+
+/// Stopped mid-relaxation and mid-start-up, resumed: the same directory, analyses included.
+#[test]
+fn a_schedule_s_analyses_resume_bit_for_bit() {
+    let full = tmpdir("hookean-schedule-full");
+    let sets = ["--set", "integrator.steps=600"];
+    let o = run_cmd(&hookean(), &sets, false, &full).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let d = tmpdir("hookean-schedule-stopped");
+    let first = [sets.as_slice(), &["--stop-after", "150"]].concat();
+    let o = run_cmd(&hookean(), &first, false, &d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let second = [sets.as_slice(), &["--stop-after", "380"]].concat();
+    let o = run_cmd(&hookean(), &second, true, &d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run_cmd(&hookean(), &sets, true, &d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_tree(&d, &full, "Hookean schedule stopped at 150 and 530");
+}
+
+/// `--replicas`: every number of the segment analyses has its mean and error over replicas
+/// (the mean is the replicas' own values averaged), and a start-up the overshoot of the
+/// replica-averaged eta+.
+#[test]
+fn replicas_average_the_segment_analyses() {
+    let d = tmpdir("hookean-schedule-replicas");
+    let o = selm()
+        .arg("run")
+        .arg(hookean())
+        .args(["--set", "integrator.steps=600", "--replicas", "2", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let r = read_json(&d.join("replicas.json"));
+    let each: Vec<f64> = (0..2)
+        .map(|k| {
+            r["per_replica"][k]["segments"][2]["analysis"]["jump_modulus"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    let jump = &r["segments"][2]["analysis"]["jump_modulus"];
+    assert_eq!(jump["replicas"], 2);
+    assert!((jump["mean"].as_f64().unwrap() - 0.5 * (each[0] + each[1])).abs() < 1e-15);
+    assert!(jump["se"].as_f64().unwrap() > 0.0);
+    let g = &r["segments"][2]["analysis"]["modulus"]["g"];
+    assert_eq!(g["mean"].as_array().unwrap().len(), 100);
+    let up = &r["segments"][3]["analysis"];
+    assert_eq!(up["kind"], "start-up");
+    assert!(
+        up["overshoot_of_mean"]["ratio"].as_f64().unwrap() > 0.0,
+        "{up}"
+    );
+}

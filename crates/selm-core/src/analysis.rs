@@ -6,20 +6,24 @@
 //! plan it also feeds the stress every `every` steps into a multiple-tau
 //! [`crate::correlator::Correlator`] and gives G(t) by the five-component estimator, eta0,
 //! Psi1,0 and G'(w), G''(w) ([`crate::rheology::relaxation_modulus`],
-//! [`crate::rheology::dynamic_moduli`]).
+//! [`crate::rheology::dynamic_moduli`]). Under a schedule each segment has its own analysis
+//! ([`crate::segments`]: start-up, cessation, step relaxation, LAOS), and creep its compliance
+//! J(t) and recovery.
 
 use crate::correlator::Correlator;
 use crate::rheology::{
     blocking, dynamic_moduli, green_kubo_channels, oscillatory_moduli, relaxation_modulus,
     steady_shear, Estimate, Moduli, SteadyShear,
 };
+use crate::segments::{self, SegmentAnalysis};
 use crate::shear::ShearProtocol;
 use crate::sim::Observables;
 use crate::stress::{voigt, Stress};
 
 /// The samples an analysis keeps (what a checkpoint stores): times, the Voigt components
-/// of the total stress and of the mean bond extension r r^T.
-pub type Samples = (Vec<f64>, Vec<[f64; 6]>, Vec<[f64; 6]>);
+/// of the total stress and of the mean bond extension r r^T, and under stress control the
+/// (strain, rate) of each (empty otherwise: the protocol's closed form has them).
+pub type Samples = (Vec<f64>, Vec<[f64; 6]>, Vec<[f64; 6]>, Vec<[f64; 2]>);
 
 /// What a run's `[analysis]` asks for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -113,6 +117,8 @@ pub struct Analysis {
     time: Vec<f64>,
     stress: Vec<[f64; 6]>,
     extension: Vec<[f64; 6]>,
+    /// (strain, rate) of each sample, under stress control only.
+    shear: Vec<[f64; 2]>,
     green_kubo: Option<GreenKuboRecorder>,
 }
 
@@ -132,6 +138,8 @@ pub struct AnalysisResults {
     pub oscillatory: Option<Moduli>,
     /// With a Green-Kubo plan: G(t) and what follows.
     pub green_kubo: Option<GreenKubo>,
+    /// Under a schedule: each segment's analysis ([`crate::segments`]).
+    pub segments: Vec<SegmentAnalysis>,
 }
 
 impl AnalysisResults {
@@ -146,6 +154,7 @@ impl Analysis {
         let start = match protocol {
             ShearProtocol::None => 0.0,
             ShearProtocol::Schedule(s) => s.start(),
+            ShearProtocol::Creep(c) => c.start,
             ShearProtocol::Steady { start, .. } | ShearProtocol::Oscillatory { start, .. } => start,
         };
         Analysis {
@@ -154,6 +163,7 @@ impl Analysis {
             time: Vec::new(),
             stress: Vec::new(),
             extension: Vec::new(),
+            shear: Vec::new(),
             green_kubo: None,
         }
     }
@@ -217,14 +227,16 @@ impl Analysis {
             self.time.clone(),
             self.stress.clone(),
             self.extension.clone(),
+            self.shear.clone(),
         )
     }
 
     /// Continues from a checkpoint's samples.
-    pub fn restore(&mut self, (time, stress, extension): Samples) {
+    pub fn restore(&mut self, (time, stress, extension, shear): Samples) {
         self.time = time;
         self.stress = stress;
         self.extension = extension;
+        self.shear = shear;
     }
 
     /// Takes one record (left out before the transient ends).
@@ -235,13 +247,16 @@ impl Analysis {
         self.time.push(o.time);
         self.stress.push(voigt(&s.total));
         self.extension.push(voigt(&o.extension));
+        if matches!(self.protocol, ShearProtocol::Creep(_)) {
+            self.shear.push([o.strain, o.shear_rate]);
+        }
     }
 
     /// The rheology of the samples so far.
     pub fn results(&self) -> AnalysisResults {
         let column = |v: &[[f64; 6]], c: usize| v.iter().map(|x| x[c]).collect::<Vec<f64>>();
         let mean_of = |v: &[[f64; 6]]| std::array::from_fn(|c| blocking(&column(v, c)));
-        let (mut steady, mut oscillatory) = (None, None);
+        let (mut steady, mut oscillatory, mut segments) = (None, None, Vec::new());
         match self.protocol {
             ShearProtocol::Steady { rate, .. } => {
                 let n1: Vec<f64> = self.stress.iter().map(|v| v[0] - v[2]).collect();
@@ -261,8 +276,13 @@ impl Analysis {
                     self.t_min,
                 ));
             }
-            // a schedule's segments have analyses of their own (start-up, step, LAOS: to come)
-            ShearProtocol::None | ShearProtocol::Schedule(_) => {}
+            ShearProtocol::Schedule(ref s) => {
+                segments = segments::analyse(s.segments(), s.start(), &self.time, &self.stress);
+            }
+            ShearProtocol::Creep(ref c) => {
+                segments = segments::creep(c, &self.time, &self.shear);
+            }
+            ShearProtocol::None => {}
         }
         AnalysisResults {
             from_time: self.t_min,
@@ -272,6 +292,7 @@ impl Analysis {
             steady,
             oscillatory,
             green_kubo: self.green_kubo.as_ref().map(GreenKuboRecorder::results),
+            segments,
         }
     }
 }

@@ -28,6 +28,7 @@ pub mod model;
 #[doc(hidden)]
 pub mod noise;
 pub mod rheology;
+pub mod segments;
 pub mod shear;
 pub mod sim;
 pub(crate) mod simd;

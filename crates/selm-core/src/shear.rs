@@ -1,7 +1,8 @@
 //! Lees-Edwards shear in the deforming frame (paper sec. 4, eqs. 4.3-4.14 and 7.4;
 //! PHYSICS-NOTES secs. 2 and 6): the shear protocols, whose strain is the exact integral of
-//! the rate, and the remap that keeps the frame's top-face displacement s L3 within
-//! [-L1/2, L1/2], with the exact re-indexing of mesh fields it implies.
+//! the rate (under stress control, [`Creep`], the simulation's state), and the remap that
+//! keeps the frame's top-face displacement s L3 within [-L1/2, L1/2], with the exact
+//! re-indexing of mesh fields it implies.
 //!
 //! Flow is along x1, the gradient along x3; the plane x3 = 0 is at rest and the background
 //! flow is u_inf = gamma_dot(t) x3 e1. The total strain s(t) grows without bound under steady
@@ -32,6 +33,86 @@ pub enum ShearProtocol {
     /// A sequence of segments from `start` on ([`Schedule`]): start-up, cessation, step
     /// strains, (large-amplitude) oscillation, one after another.
     Schedule(Schedule),
+    /// Stress control ([`Creep`]): the rate follows from a target shear stress, so the
+    /// strain is the simulation's state, not a closed form of time.
+    Creep(Creep),
+}
+
+/// Creep and recovery: the target shear stress is `stress` from `start` for `duration`
+/// [ns], then 0 for `recovery` [ns] (the recoil), then the frame rests. The rate follows from
+/// the balance sigma_target = mu gamma_dot + sigma_micro,13(X): exactly at every step in
+/// Regime II (the microstructure's stress is configurational, RHEOLOGY-NOTES "Stress control
+/// without a gain"), through a first-order controller of `response_time` in Regime I (the
+/// fluid carries the rate across the cell in the viscous time). |gamma_dot| is capped at
+/// `rate_cap` either way (the step's face displacement is validated against it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Creep {
+    /// sigma0 [amu nm^-1 ns^-2].
+    pub stress: f64,
+    pub duration: f64,
+    pub recovery: f64,
+    pub start: f64,
+    /// [1/ns]; `None`: 2 |sigma0|/mu (twice the solvent's rate at the start).
+    pub rate_cap: Option<f64>,
+    /// Regime I only [ns]; `None`: rho L3^2/(4 pi^2 mu), the decay time of the cell's
+    /// slowest shear mode.
+    pub response_time: Option<f64>,
+}
+
+impl Creep {
+    /// The target stress at `t` (`None`: before the start and after the recovery, at rest).
+    pub fn target(&self, t: f64) -> Option<f64> {
+        let (creep_end, end) = (
+            self.start + self.duration,
+            self.start + self.duration + self.recovery,
+        );
+        if t < self.start {
+            None
+        } else if t < creep_end {
+            Some(self.stress)
+        } else if t < end {
+            Some(0.0)
+        } else {
+            None
+        }
+    }
+
+    /// The rate cap [1/ns] with a solvent of this viscosity.
+    pub fn rate_cap(&self, viscosity: f64) -> f64 {
+        self.rate_cap.unwrap_or(2.0 * self.stress.abs() / viscosity)
+    }
+
+    /// The controller's response time [ns] in Regime I, for density `rho`, viscosity `mu`
+    /// and a cell of height `l3`.
+    pub fn response_time(&self, rho: f64, mu: f64, l3: f64) -> f64 {
+        self.response_time
+            .unwrap_or(rho * l3 * l3 / (4.0 * std::f64::consts::PI.powi(2) * mu))
+    }
+
+    pub fn validate(&self) -> Result<(), ShearParamError> {
+        if !(self.stress.is_finite() && self.stress != 0.0) {
+            return Err((
+                "shear.stress",
+                self.stress,
+                "must be a finite, non-zero stress",
+            ));
+        }
+        positive("shear.duration", self.duration)?;
+        if !(self.recovery.is_finite() && self.recovery >= 0.0) {
+            return Err((
+                "shear.recovery",
+                self.recovery,
+                "must be a finite time >= 0",
+            ));
+        }
+        if let Some(c) = self.rate_cap {
+            positive("shear.rate_cap", c)?;
+        }
+        if let Some(c) = self.response_time {
+            positive("shear.response_time", c)?;
+        }
+        start_ok(self.start)
+    }
 }
 
 /// The most segments a schedule holds (it is copied with the parameters: a fixed array).
@@ -257,7 +338,8 @@ impl ShearProtocol {
     #[inline]
     pub fn strain(&self, t: f64) -> f64 {
         match *self {
-            ShearProtocol::None => 0.0,
+            // stress control: the strain is the simulation's state (`Simulation::strain`)
+            ShearProtocol::None | ShearProtocol::Creep(_) => 0.0,
             ShearProtocol::Schedule(ref s) => s.strain(t),
             ShearProtocol::Steady { rate, start } => rate * (t - start).max(0.0),
             ShearProtocol::Oscillatory {
@@ -278,7 +360,7 @@ impl ShearProtocol {
     #[inline]
     pub fn rate(&self, t: f64) -> f64 {
         match *self {
-            ShearProtocol::None => 0.0,
+            ShearProtocol::None | ShearProtocol::Creep(_) => 0.0,
             ShearProtocol::Schedule(ref s) => s.rate(t),
             ShearProtocol::Steady { rate, start } => {
                 if t >= start {
@@ -301,10 +383,12 @@ impl ShearProtocol {
         }
     }
 
-    /// The largest |gamma_dot| the protocol reaches.
-    pub fn max_rate(&self) -> f64 {
+    /// The largest |gamma_dot| the protocol reaches (stress control: its cap, with a solvent
+    /// of this viscosity).
+    pub fn max_rate(&self, viscosity: f64) -> f64 {
         match *self {
             ShearProtocol::None => 0.0,
+            ShearProtocol::Creep(ref c) => c.rate_cap(viscosity),
             ShearProtocol::Schedule(ref s) => s.max_rate(),
             ShearProtocol::Steady { rate, .. } => rate.abs(),
             ShearProtocol::Oscillatory {
@@ -322,6 +406,7 @@ impl ShearProtocol {
         match *self {
             ShearProtocol::None => Ok(()),
             ShearProtocol::Schedule(ref s) => s.validate(),
+            ShearProtocol::Creep(ref c) => c.validate(),
             ShearProtocol::Steady { rate, start } => {
                 positive("shear.rate", rate)?;
                 start_ok(start)
@@ -547,7 +632,7 @@ mod tests {
         assert_eq!(p.rate(1e6), 0.0);
         assert!((end - (1.5 + 0.4 * (-1.5f64).exp() * 9.0f64.sin() - 0.2)).abs() < 1e-12);
         // the largest rate: steady 0.02 against the oscillation's bound 0.4 |0.3 + 0.05 i|
-        assert!((p.max_rate() - 0.4 * 0.3f64.hypot(0.05)).abs() < 1e-15);
+        assert!((p.max_rate(1.0) - 0.4 * 0.3f64.hypot(0.05)).abs() < 1e-15);
         assert!(p.validate().is_ok() && p.is_sheared());
         let bad = ShearProtocol::Schedule(
             Schedule::new(&[Segment::Rest { duration: -1.0 }], 0.0).unwrap(),

@@ -52,6 +52,26 @@ pub fn voigt(s: &Mat3) -> [f64; 6] {
     [s[0][0], s[1][1], s[2][2], sym(0, 1), sym(0, 2), sym(1, 2)]
 }
 
+/// The total stress of the terms at these positions, allocating nothing (what a step under
+/// stress control needs).
+pub fn total(
+    terms: &[Box<dyn Force>],
+    positions: &[Vec3],
+    cell: &Cell,
+) -> Result<Mat3, ForceError> {
+    let v = cell.volume();
+    let mut total = [[0.0; 3]; 3];
+    for t in stress_terms(terms) {
+        let w = t.virial(positions, cell)?;
+        for a in 0..3 {
+            for b in 0..3 {
+                total[a][b] += w[a][b] / v;
+            }
+        }
+    }
+    Ok(total)
+}
+
 /// The stress of the terms at these positions.
 pub fn stress(
     terms: &[Box<dyn Force>],

@@ -73,6 +73,13 @@ fn vec3s(v: &Value, what: &str) -> Result<Vec<Vec3>> {
     }
     Ok(f.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
+fn pairs(v: &Value, what: &str) -> Result<Vec<[f64; 2]>> {
+    let f = floats(v, what)?;
+    if f.len() % 2 != 0 {
+        bail!("checkpoint: {what} has {} numbers, not even", f.len());
+    }
+    Ok(f.chunks(2).map(|c| [c[0], c[1]]).collect())
+}
 fn sixes(v: &Value, what: &str) -> Result<Vec<[f64; 6]>> {
     let f = floats(v, what)?;
     if f.len() % 6 != 0 {
@@ -114,10 +121,18 @@ impl Checkpoint {
             "fluid": bits(&s.fluid),
             "offsets": self.offsets,
             "snapshots": self.snapshots,
-            "analysis": self.analysis.as_ref().map(|(t, st, ex)| json!({
+            "analysis": self.analysis.as_ref().map(|(t, st, ex, _)| json!({
                 "time": bits(t), "stress": six_bits(st), "extension": six_bits(ex)
             })),
         });
+        // stress control's state and samples: in the file only under it, so the checkpoints
+        // of other protocols keep their bytes
+        if let Some(c) = &s.shear_control {
+            v["shear_control"] = bits(c);
+        }
+        if let Some((_, _, _, sh)) = self.analysis.as_ref().filter(|a| !a.3.is_empty()) {
+            v["analysis"]["shear"] = bits(&sh.iter().flatten().copied().collect::<Vec<f64>>());
+        }
         if let Some(g) = &self.green_kubo {
             v["green_kubo"] = json!(g);
         }
@@ -186,6 +201,10 @@ impl Checkpoint {
                 floats(&a["time"], "analysis time")?,
                 sixes(&a["stress"], "analysis stress")?,
                 sixes(&a["extension"], "analysis extension")?,
+                match &a["shear"] {
+                    Value::Null => Vec::new(),
+                    x => pairs(x, "analysis shear")?,
+                },
             )),
         };
         let green_kubo = match &v["green_kubo"] {
@@ -211,6 +230,13 @@ impl Checkpoint {
                 fluid: match &v["fluid"] {
                     Value::Null => Vec::new(),
                     f => floats(f, "fluid state")?,
+                },
+                shear_control: match &v["shear_control"] {
+                    Value::Null => None,
+                    c => match floats(c, "stress control")?[..] {
+                        [strain, rate] => Some([strain, rate]),
+                        _ => bail!("checkpoint: the stress control state is not (strain, rate)"),
+                    },
                 },
             },
             offsets,
@@ -241,6 +267,7 @@ mod tests {
                 topology: vec![vec![], vec![true, false]],
                 broken: 1,
                 fluid: vec![0.25, -1e-300],
+                shear_control: Some([1.0 / 3.0, -2.5e-310]),
             },
             offsets: [("thermo.csv".to_string(), 123u64)].into(),
             snapshots: Some([("velocity".to_string(), vec![0, 100])].into()),
@@ -248,6 +275,7 @@ mod tests {
                 vec![0.5],
                 vec![[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]],
                 vec![[0.1; 6]],
+                vec![[0.25, -1e-300]],
             )),
             green_kubo: Some(vec![6, 16, 2, 20, u64::MAX, 0]),
         };

@@ -8,6 +8,7 @@ use crate::case::Case;
 use anyhow::Result;
 use selm_core::analysis::AnalysisResults;
 use selm_core::rheology::Estimate;
+use selm_core::segments::{SegmentAnalysis, SegmentResult, Series};
 use selm_core::shear::Segment;
 use selm_core::{GuardKind, GuardWarning, Observables, ShearProtocol, Simulation};
 use std::path::Path;
@@ -150,7 +151,105 @@ pub fn analysis_json(r: &AnalysisResults) -> serde_json::Value {
                           multiple-tau correlator p = 16, m = 2; integrals to t_cut",
         });
     }
+    if !r.segments.is_empty() {
+        out["segments"] = r.segments.iter().map(segment_json).collect();
+    }
     out
+}
+
+fn series_json(name: &str, s: &Series) -> serde_json::Value {
+    serde_json::json!({"t": s.t, name: s.value})
+}
+
+/// One schedule segment's analysis ([`selm_core::segments`]).
+fn segment_json(a: &SegmentAnalysis) -> serde_json::Value {
+    use serde_json::json;
+    let mut v = json!({
+        "index": a.index,
+        "type": a.kind,
+        "t_begin": a.t_begin,
+        "t_end": a.t_end,
+        "samples": a.samples,
+    });
+    if let Some(note) = &a.note {
+        v["note"] = json!(note);
+    }
+    let Some(result) = &a.result else {
+        return v;
+    };
+    let e = |x: &Estimate| estimate(*x);
+    v["analysis"] = match result {
+        SegmentResult::StartUp(u) => json!({
+            "kind": "start-up",
+            "rate": u.rate,
+            "eta_plus": series_json("eta_plus", &u.eta_plus),
+            "psi1_plus": series_json("psi1_plus", &u.psi1_plus),
+            "eta_steady": e(&u.eta_steady),
+            "psi1_steady": e(&u.psi1_steady),
+            "overshoot": {"ratio": u.overshoot, "t": u.t_peak, "strain": u.strain_peak},
+        }),
+        SegmentResult::Cessation(c) => json!({
+            "kind": "cessation",
+            "rate": c.rate,
+            "eta_minus": series_json("eta_minus", &c.eta_minus),
+            "psi1_minus": series_json("psi1_minus", &c.psi1_minus),
+        }),
+        SegmentResult::StepRelaxation(r) => json!({
+            "kind": "step relaxation",
+            "strain": r.strain,
+            "jump_modulus": r.jump_modulus,
+            "jump_normal": r.jump_normal,
+            "modulus": series_json("g", &r.modulus),
+            "first_normal_over_strain2": series_json("n1", &r.first_normal),
+            "lodge_meissner": e(&r.lodge_meissner),
+            "window": r.window,
+            "integral": e(&r.integral),
+            "damping": r.damping.as_ref().map(e),
+        }),
+        SegmentResult::Creep(c) => json!({
+            "kind": "creep",
+            "stress": c.stress,
+            "compliance": series_json("j", &c.compliance),
+            "rate": e(&c.rate),
+            "viscosity": e(&c.viscosity),
+        }),
+        SegmentResult::Recovery(r) => json!({
+            "kind": "recovery",
+            "stress": r.stress,
+            "recoil_compliance": series_json("j_r", &r.recoil),
+            "recoverable_compliance": e(&r.recoverable),
+        }),
+        SegmentResult::Laos(l) => {
+            let list = |v: &[Estimate]| v.iter().map(e).collect::<Vec<_>>();
+            json!({
+                "kind": "LAOS",
+                "amplitude": l.amplitude,
+                "omega": l.omega,
+                "cycles": l.cycles,
+                "harmonics": l.harmonics.iter().map(|h| json!({
+                    "n": h.n,
+                    "storage": e(&h.storage),
+                    "loss": e(&h.loss),
+                    "relative_intensity": e(&h.relative_intensity),
+                })).collect::<Vec<_>>(),
+                "q": e(&l.q),
+                "chebyshev_elastic": list(&l.e),
+                "chebyshev_viscous": list(&l.v),
+                "g_m": e(&l.g_m),
+                "g_l": e(&l.g_l),
+                "eta_m": e(&l.eta_m),
+                "eta_l": e(&l.eta_l),
+                "s": e(&l.s),
+                "t": e(&l.t),
+                "n1_mean": e(&l.n1_mean),
+                "n1_sin2": e(&l.n1_sin2),
+                "n1_cos2": e(&l.n1_cos2),
+                "n1_sin1": e(&l.n1_sin1),
+                "n1_cos1": e(&l.n1_cos1),
+            })
+        }
+    };
+    v
 }
 
 /// Writes `summary.json` atomically.
@@ -200,6 +299,19 @@ pub fn shear_json(sim: &Simulation) -> serde_json::Value {
             start,
         } => serde_json::json!({
             "protocol": "oscillatory", "amplitude": amplitude, "omega": omega, "start": start
+        }),
+        ShearProtocol::Creep(ref c) => serde_json::json!({
+            "protocol": "creep", "stress": c.stress, "duration": c.duration,
+            "recovery": c.recovery, "start": c.start,
+            "rate_cap": c.rate_cap(sim.params().fluid.viscosity),
+            "response_time": match sim.params().regime {
+                selm_core::Regime::QuasiSteady => serde_json::Value::Null,
+                selm_core::Regime::TimeDependent { .. } => serde_json::json!(c.response_time(
+                    sim.params().fluid.density,
+                    sim.params().fluid.viscosity,
+                    sim.params().grid.lengths()[2],
+                )),
+            },
         }),
         ShearProtocol::Schedule(ref sch) => {
             let segments: Vec<serde_json::Value> = sch

@@ -25,6 +25,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "forces",
             "kernel",
             "shear",
+            "segments",
             "stress",
             "builders",
             "coupling",

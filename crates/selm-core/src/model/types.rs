@@ -522,6 +522,48 @@ impl ShearSpecification for ScheduleShear {
     }
 }
 
+/// `protocol = "creep"`: stress control, sigma0 for `duration`, then 0 for `recovery`
+/// ([`crate::shear::Creep`]).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct CreepShear {
+    /// sigma0 [amu nm^-1 ns^-2].
+    pub stress: f64,
+    /// [ns].
+    pub duration: f64,
+    /// [ns] at sigma = 0 after the creep (default 0: none).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub recovery: f64,
+    /// [ns] (default 0).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    /// |gamma_dot| cap [1/ns] (default 2 |sigma0|/mu).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub rate_cap: Option<f64>,
+    /// Regime I's controller time [ns] (default rho L3^2/(4 pi^2 mu)).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub response_time: Option<f64>,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for CreepShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        Ok(ShearProtocol::Creep(crate::shear::Creep {
+            stress: self.stress,
+            duration: self.duration,
+            recovery: self.recovery,
+            start: self.start,
+            rate_cap: self.rate_cap,
+            response_time: self.response_time,
+        }))
+    }
+}
+
 tagged! {
     /// The Lees-Edwards protocol of the frame (`[shear]`, `protocol = ...`).
     pub enum ShearSpec: ShearSpecification, tag "protocol", what "shear protocol" {
@@ -529,5 +571,6 @@ tagged! {
         Steady = "steady" => SteadyShear,
         Oscillatory = "oscillatory" => OscillatoryShear,
         Schedule = "schedule" => ScheduleShear,
+        Creep = "creep" => CreepShear,
     }
 }

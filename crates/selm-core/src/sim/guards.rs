@@ -18,7 +18,7 @@ pub const WARNINGS_PER_KIND: u64 = 5;
 /// How many times each guard fired, and the warnings not yet taken.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct GuardLog {
-    counts: [u64; 3],
+    counts: [u64; 4],
     pending: Vec<GuardWarning>,
 }
 

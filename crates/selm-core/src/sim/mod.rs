@@ -19,6 +19,7 @@
 //! `step * dt` and the strain the protocol's closed form at that time, never accumulated
 //! sums. The stress ([`Simulation::stress`]) is computed only when asked for.
 
+mod control;
 mod guards;
 pub mod memory;
 mod observe;
@@ -39,6 +40,7 @@ use crate::shear::ShearFrame;
 use crate::stress::Stress;
 use crate::system::{Particles, System};
 use crate::timers::{Stage, StageTimers};
+use control::StressControl;
 use guards::GuardLog;
 
 /// The bound state of a run.
@@ -68,6 +70,8 @@ pub struct Simulation {
     broken_count: u64,
     broken_scratch: Vec<BrokenTuple>,
     guard_log: GuardLog,
+    /// Stress control's state (creep): `None` under a strain-controlled protocol.
+    control: Option<StressControl>,
 }
 
 impl Simulation {
@@ -136,10 +140,25 @@ impl Simulation {
             broken_count: 0,
             broken_scratch: Vec::new(),
             guard_log: GuardLog::default(),
+            control: StressControl::of(&params),
         };
         sim.update_topology();
         sim.compute_forces()?;
         Ok(sim)
+    }
+
+    /// The total strain s(t): the protocol's closed form, or under stress control the sum
+    /// of the steps' rates.
+    pub fn strain(&self) -> f64 {
+        self.control
+            .map_or_else(|| self.params.shear.strain(self.time()), |c| c.strain)
+    }
+
+    /// The shear rate: the protocol's at the current time, or under stress control the
+    /// rate of the last step (0 before the first).
+    pub fn shear_rate(&self) -> f64 {
+        self.control
+            .map_or_else(|| self.params.shear.rate(self.time()), |c| c.rate)
     }
 
     pub fn params(&self) -> &SimulationParams {
@@ -276,10 +295,30 @@ impl Simulation {
         let (step, time) = (self.step, self.time());
         let noise = self.step_noise();
         // the frame at the end of the step; the strain increment is exact (a closed form at
-        // both ends, so a long run never accumulates rounded increments)
-        let strain_end = p.shear.strain((self.step + 1) as f64 * p.dt);
-        let ds = strain_end - p.shear.strain(time);
-        let ds_half = p.shear.strain((self.step as f64 + 0.5) * p.dt) - p.shear.strain(time);
+        // both ends, so a long run never accumulates rounded increments); under stress
+        // control the rate follows from the balance at the step's start (sim/control.rs)
+        let mut controlled = None;
+        let (strain_end, ds, ds_half) = match self.control {
+            None => {
+                let strain_end = p.shear.strain((self.step + 1) as f64 * p.dt);
+                let now = p.shear.strain(time);
+                let half = p.shear.strain((self.step as f64 + 0.5) * p.dt);
+                (strain_end, strain_end - now, half - now)
+            }
+            Some(c) => {
+                let sigma13 = if c.needs_stress(time) {
+                    let s = crate::stress::total(&self.terms, &self.positions, &self.cell)
+                        .map_err(|source| SimError::Force { step, time, source })?;
+                    0.5 * (s[0][2] + s[2][0])
+                } else {
+                    0.0
+                };
+                let (rate, capped) = c.rate_for(time, p.dt, sigma13);
+                controlled = Some((rate, capped, sigma13));
+                let ds = rate * p.dt;
+                (c.strain + ds, ds, 0.5 * ds)
+            }
+        };
         let mut new_cell = self.cell;
         let mut frame = self.frame;
         let mut remap = 0;
@@ -367,6 +406,19 @@ impl Simulation {
         }
         self.cell = new_cell;
         self.frame = frame;
+        if let (Some(c), Some((rate, capped, sigma13))) = (self.control.as_mut(), controlled) {
+            c.strain = strain_end;
+            c.rate = rate;
+            let cap = c.cap();
+            if capped && self.guard_log.count(GuardKind::RateCap) {
+                let msg = format!(
+                    "stress control: the balance asked for |gamma_dot| > shear.rate_cap = \
+                     {cap:.4e}/ns (microstructure sigma_13 = {sigma13:.4e}); the step took \
+                     the cap. Raise shear.rate_cap, or lower dt if the stress oscillates"
+                );
+                self.push_warning(GuardKind::RateCap, msg);
+            }
+        }
         if remap != 0 {
             if let Some(f) = &self.frame {
                 self.hydro.remap(f, remap);
@@ -492,6 +544,7 @@ impl Simulation {
             topology: self.terms.iter().map(|t| t.active_flags()).collect(),
             broken: self.broken_count,
             fluid: self.hydro.fluid_state(),
+            shear_control: self.control.map(|c| [c.strain, c.rate]),
         }
     }
 
@@ -540,7 +593,30 @@ impl Simulation {
         self.displacement = s.displacement;
         self.broken_count = s.broken;
         self.events.clear();
-        let total = self.params.shear.strain(self.time());
+        match (self.control.as_mut(), s.shear_control) {
+            (Some(c), Some([strain, rate])) => {
+                c.strain = strain;
+                c.rate = rate;
+            }
+            (None, None) => {}
+            (Some(_), None) => {
+                return Err(SimError::param(
+                    "checkpoint",
+                    "no stress-control state",
+                    "this case is stress-controlled (creep) and the checkpoint is not; \
+                     resume with the case that wrote it",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(SimError::param(
+                    "checkpoint",
+                    "a stress-control state",
+                    "the checkpoint is of a stress-controlled (creep) run and this case is \
+                     not; resume with the case that wrote it",
+                ))
+            }
+        }
+        let total = self.strain();
         if self.params.shear.is_sheared() {
             let f = ShearFrame::restored(self.params.grid, s.images, s.remaps)
                 .expect("validated: N1 is a multiple of N3 under shear");
@@ -667,9 +743,9 @@ impl Simulation {
         Observables {
             step: self.step,
             time: self.time(),
-            strain: self.params.shear.strain(self.time()),
+            strain: self.strain(),
             frame_strain: self.cell.strain,
-            shear_rate: self.params.shear.rate(self.time()),
+            shear_rate: self.shear_rate(),
             remaps: self.frame.map_or(0, |f| f.remaps()),
             potential_energy: self.energy,
             energy_per_particle_kt: self.energy / (self.params.fluid.kt() * m),

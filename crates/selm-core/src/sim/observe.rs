@@ -95,6 +95,8 @@ pub struct SimState {
     /// Regime I: the fluid's velocity state, (re, im) of the three component spectra in
     /// turn; empty in Regime II.
     pub fluid: Vec<f64>,
+    /// Stress control (creep): the total strain and the last step's rate.
+    pub shear_control: Option<[f64; 2]>,
 }
 
 /// A change of topology: a tuple left its term.

@@ -74,16 +74,24 @@ pub enum GuardKind {
     Fene,
     /// The energy jumped by more than `energy_jump_warn` k_B T per particle.
     Energy,
+    /// Stress control asked for a rate past `shear.rate_cap`.
+    RateCap,
 }
 
 impl GuardKind {
-    pub const ALL: [GuardKind; 3] = [GuardKind::Step, GuardKind::Fene, GuardKind::Energy];
+    pub const ALL: [GuardKind; 4] = [
+        GuardKind::Step,
+        GuardKind::Fene,
+        GuardKind::Energy,
+        GuardKind::RateCap,
+    ];
     /// The name in outputs.
     pub fn name(self) -> &'static str {
         match self {
             GuardKind::Step => "step",
             GuardKind::Fene => "fene",
             GuardKind::Energy => "energy",
+            GuardKind::RateCap => "rate_cap",
         }
     }
 }

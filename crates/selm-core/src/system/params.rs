@@ -109,6 +109,14 @@ impl SimulationParams {
                 "shear.segment.duration" => "give the segment's duration [ns] > 0",
                 "shear.segment.omega" => "give the segment's angular frequency w [rad/ns] > 0",
                 "shear.segment.decay" => "give the amplitude's decay rate [1/ns] >= 0",
+                "shear.stress" => {
+                    "give the target shear stress sigma0 [amu nm^-1 ns^-2] (negative shears \
+                     the other way)"
+                }
+                "shear.duration" => "give the creep's duration [ns] > 0",
+                "shear.recovery" => "give the recovery's duration [ns] (0: none)",
+                "shear.rate_cap" => "give the largest |gamma_dot| [1/ns] > 0",
+                "shear.response_time" => "give the controller's response time [ns] > 0",
                 f if f.starts_with("shear.segment") => "give a finite number",
                 _ => "the shear starts at that time (0: with the first step)",
             };
@@ -357,7 +365,7 @@ impl SimulationParams {
     /// Displacement of the top face relative to the bottom per step at the largest rate,
     /// in mesh cells: max |gamma_dot| L3 dt / dx.
     pub fn face_cells_per_step(&self) -> f64 {
-        self.shear.max_rate() * self.grid.n[2] as f64 * self.dt
+        self.shear.max_rate(self.fluid.viscosity) * self.grid.n[2] as f64 * self.dt
     }
 
     /// The largest face displacement per step accepted, in cells: the kernel's support. Past

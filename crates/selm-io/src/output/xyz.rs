@@ -43,7 +43,7 @@ impl Writer for Trajectory {
         let c = sim.cell();
         let [l1, l2, l3] = c.lengths;
         let x = sim.positions();
-        let strain = sim.params().shear.strain(sim.time());
+        let strain = sim.strain();
         let remaps = sim.frame().map_or(0, |f| f.remaps());
         let w = self.f.out();
         writeln!(w, "{}", x.len())?;
