@@ -59,6 +59,31 @@ fn hookean_dumbbells_give_g0_equal_to_n_kt() {
     assert!(gp.len() >= 10 && gpp.iter().all(|x| *x > 0.0), "{gk}");
     assert!(gp[1] > gp[0] && gp[2] > gp[1], "{gp:?}");
     assert!(gk["psi1_0"].as_f64().unwrap() > 0.0);
+    // the Maxwell modes: their sum is G(0) and their eta0 = sum g tau the integral's, within
+    // the fit's freedom (5 %, 15 %: G's noise past a relaxation time is what the modes
+    // smooth); their G'' the transform's around w lambda = 1, within 15 %
+    let mx = &gk["maxwell"];
+    let (tau, gm) = (floats(&mx["tau"]), floats(&mx["g"]));
+    let sum: f64 = gm.iter().sum();
+    assert!(
+        (sum / g[0] - 1.0).abs() < 0.05,
+        "sum of modes {sum} vs G(0) {}",
+        g[0]
+    );
+    let eta_modes: f64 = tau.iter().zip(&gm).map(|(t, g)| t * g).sum();
+    assert!(
+        (eta_modes / eta0 - 1.0).abs() < 0.15,
+        "{eta_modes} vs {eta0}"
+    );
+    let omega = floats(&gk["omega"]);
+    let k = omega.iter().position(|w| w * lambda >= 1.0).unwrap();
+    let fit_loss = floats(&mx["loss_modulus"]);
+    assert!(
+        (fit_loss[k] / gpp[k] - 1.0).abs() < 0.15,
+        "G'' {} vs {}",
+        fit_loss[k],
+        gpp[k]
+    );
 }
 
 #[test]

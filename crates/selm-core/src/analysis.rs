@@ -6,14 +6,15 @@
 //! plan it also feeds the stress every `every` steps into a multiple-tau
 //! [`crate::correlator::Correlator`] and gives G(t) by the five-component estimator, eta0,
 //! Psi1,0 and G'(w), G''(w) ([`crate::rheology::relaxation_modulus`],
-//! [`crate::rheology::dynamic_moduli`]). Under a schedule each segment has its own analysis
+//! [`crate::rheology::dynamic_moduli`], and a Maxwell-mode fit,
+//! [`crate::rheology::maxwell_modes`]). Under a schedule each segment has its own analysis
 //! ([`crate::segments`]: start-up, cessation, step relaxation, LAOS), and creep its compliance
 //! J(t) and recovery.
 
 use crate::correlator::Correlator;
 use crate::rheology::{
-    blocking, dynamic_moduli, green_kubo_channels, oscillatory_moduli, relaxation_modulus,
-    steady_shear, Estimate, Moduli, SteadyShear,
+    blocking, dynamic_moduli, green_kubo_channels, maxwell_modes, oscillatory_moduli,
+    relaxation_modulus, steady_shear, Estimate, MaxwellModes, Moduli, SteadyShear,
 };
 use crate::segments::{self, SegmentAnalysis};
 use crate::shear::ShearProtocol;
@@ -71,6 +72,11 @@ pub struct GreenKubo {
     pub omega: Vec<f64>,
     pub storage: Vec<f64>,
     pub loss: Vec<f64>,
+    /// The Maxwell modes fitted to G on the lags to t_cut (NNLS, 8 relaxation times a
+    /// decade) and their G'(w), G''(w) at the same omega.
+    pub maxwell: MaxwellModes,
+    pub storage_maxwell: Vec<f64>,
+    pub loss_maxwell: Vec<f64>,
 }
 
 impl GreenKuboRecorder {
@@ -95,6 +101,8 @@ impl GreenKuboRecorder {
                 .collect();
         }
         let moduli = dynamic_moduli(&m.t[..keep], &m.g[..keep], &omega, 1);
+        let maxwell = maxwell_modes(&m.t[..keep], &m.g[..keep], 8);
+        let fitted: Vec<(f64, f64)> = omega.iter().map(|w| maxwell.moduli(*w)).collect();
         GreenKubo {
             t: m.t,
             g: m.g,
@@ -105,6 +113,9 @@ impl GreenKuboRecorder {
             omega,
             storage: moduli.iter().map(|x| x.0).collect(),
             loss: moduli.iter().map(|x| x.1).collect(),
+            storage_maxwell: fitted.iter().map(|x| x.0).collect(),
+            loss_maxwell: fitted.iter().map(|x| x.1).collect(),
+            maxwell,
         }
     }
 }

@@ -12,7 +12,9 @@
 //!   [`green_kubo_channels`] by the five-component estimator (Likhtman; Ramirez et al. 2010),
 //!   with eta0 = integral of G and Psi1,0 = 2 integral of t G;
 //! - [`dynamic_moduli`]: G'(w), G''(w) from G(t) by the i-Rheo transform, optionally through
-//!   an oversampled natural cubic spline.
+//!   an oversampled natural cubic spline;
+//! - [`maxwell_modes`]: a discrete Maxwell spectrum fitted to G(t) by non-negative least
+//!   squares, and its moduli.
 
 use crate::correlator::Correlation;
 
@@ -404,6 +406,218 @@ fn natural_spline_samples(t: &[f64], g: &[f64], per: usize) -> (Vec<f64>, Vec<f6
     (ts, gs)
 }
 
+/// A discrete Maxwell spectrum G(t) = sum_i g_i e^(-t/tau_i), g_i >= 0.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MaxwellModes {
+    pub tau: Vec<f64>,
+    pub g: Vec<f64>,
+}
+
+impl MaxwellModes {
+    /// G'(w) and G''(w) of the modes: sum g (w tau)^2/(1 + (w tau)^2), sum g w tau/(1 + (w tau)^2).
+    pub fn moduli(&self, omega: f64) -> (f64, f64) {
+        self.tau
+            .iter()
+            .zip(&self.g)
+            .fold((0.0, 0.0), |(a, b), (t, g)| {
+                let x = omega * t;
+                (a + g * x * x / (1.0 + x * x), b + g * x / (1.0 + x * x))
+            })
+    }
+}
+
+/// Maxwell modes fitted to G(t) at times `t` (>= 0, ascending) by non-negative least squares
+/// (Lawson and Hanson 1974) with the relaxation times fixed on a grid of `per_decade` a
+/// decade from the first positive time to the last: the usual parsimonious alternative to the
+/// i-Rheo transform, smooth by construction. The lags of a multiple-tau correlator are
+/// spaced evenly in log t, so an unweighted fit weighs the decades alike. Modes fitted to 0
+/// are dropped.
+pub fn maxwell_modes(t: &[f64], g: &[f64], per_decade: usize) -> MaxwellModes {
+    let pts: Vec<(f64, f64)> = t
+        .iter()
+        .zip(g)
+        .filter(|(t, g)| **t >= 0.0 && t.is_finite() && g.is_finite())
+        .map(|(t, g)| (*t, *g))
+        .collect();
+    let lo = pts.iter().map(|p| p.0).find(|t| *t > 0.0);
+    let (Some(lo), Some(hi)) = (lo, pts.last().map(|p| p.0)) else {
+        return MaxwellModes::default();
+    };
+    let decades = (hi / lo).log10().max(0.0);
+    let n = ((decades * per_decade as f64).round() as usize + 1).min(pts.len().max(1));
+    let tau: Vec<f64> = (0..n)
+        .map(|i| {
+            let f = if n > 1 {
+                i as f64 / (n - 1) as f64
+            } else {
+                0.0
+            };
+            lo * 10f64.powf(decades * f)
+        })
+        .collect();
+    let a: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|(t, _)| tau.iter().map(|tau| (-t / tau).exp()).collect())
+        .collect();
+    let b: Vec<f64> = pts.iter().map(|p| p.1).collect();
+    let x = nnls(&a, &b);
+    let (tau, g) = tau
+        .iter()
+        .zip(&x)
+        .filter(|(_, g)| **g > 0.0)
+        .map(|(t, g)| (*t, *g))
+        .unzip();
+    MaxwellModes { tau, g }
+}
+
+/// min |A x - b| subject to x >= 0 (Lawson-Hanson active set; A as rows).
+fn nnls(a: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
+    let n = a.first().map_or(0, |r| r.len());
+    let mut x = vec![0.0; n];
+    let mut passive = vec![false; n];
+    let gradient = |x: &[f64]| -> Vec<f64> {
+        let mut w = vec![0.0; n];
+        for (row, bi) in a.iter().zip(b) {
+            let r = bi - row.iter().zip(x).map(|(p, q)| p * q).sum::<f64>();
+            for j in 0..n {
+                w[j] += row[j] * r;
+            }
+        }
+        w
+    };
+    let scale = b.iter().map(|v| v.abs()).fold(0.0, f64::max) * a.len() as f64;
+    let tol = 1e-12 * scale.max(f64::MIN_POSITIVE);
+    // the least-squares solution on the passive set (zeros elsewhere), by Householder QR of
+    // those columns: the exponentials of neighbouring modes are nearly parallel, and the
+    // normal equations would square their condition number
+    let solve = |passive: &[bool]| -> Option<Vec<f64>> {
+        let idx: Vec<usize> = (0..n).filter(|&j| passive[j]).collect();
+        let cols: Vec<Vec<f64>> = idx
+            .iter()
+            .map(|&j| a.iter().map(|r| r[j]).collect())
+            .collect();
+        let z = least_squares(cols, b.to_vec())?;
+        let mut out = vec![0.0; n];
+        for (p, &i) in idx.iter().enumerate() {
+            out[i] = z[p];
+        }
+        Some(out)
+    };
+    let mut excluded = vec![false; n];
+    for _ in 0..4 * n.max(1) {
+        let w = gradient(&x);
+        let Some(j) = (0..n)
+            .filter(|&j| !passive[j] && !excluded[j] && w[j] > tol)
+            .max_by(|&p, &q| w[p].total_cmp(&w[q]))
+        else {
+            break;
+        };
+        passive[j] = true;
+        loop {
+            let Some(z) = solve(&passive) else {
+                // a column dependent on the others to round-off: leave it out for good
+                passive[j] = false;
+                excluded[j] = true;
+                break;
+            };
+            if (0..n).all(|i| !passive[i] || z[i] > 0.0) {
+                x = z;
+                break;
+            }
+            if z[j] <= 0.0 && x[j] == 0.0 {
+                // round-off made the entering column's step non-positive: it cannot enter
+                // (Lawson and Hanson's safeguard); leave it out for good
+                passive[j] = false;
+                excluded[j] = true;
+                break;
+            }
+            let alpha = (0..n)
+                .filter(|&i| passive[i] && z[i] <= 0.0)
+                .map(|i| x[i] / (x[i] - z[i]))
+                .fold(f64::INFINITY, f64::min);
+            for i in 0..n {
+                x[i] += alpha * (z[i] - x[i]);
+                if passive[i] && x[i] <= 0.0 {
+                    passive[i] = false;
+                    x[i] = 0.0;
+                }
+            }
+        }
+    }
+    x
+}
+
+/// min |C z - y| for the columns `cols` of C by Householder QR (`None` if a column is
+/// dependent on those before it to 1e-13 of its norm).
+fn least_squares(mut cols: Vec<Vec<f64>>, mut y: Vec<f64>) -> Option<Vec<f64>> {
+    let k = cols.len();
+    let m = y.len();
+    let mut diag = vec![0.0; k];
+    for c in 0..k {
+        let norm0 = cols[c].iter().map(|v| v * v).sum::<f64>().sqrt();
+        let tail = cols[c][c..].iter().map(|v| v * v).sum::<f64>().sqrt();
+        if c >= m || tail <= 1e-13 * norm0.max(f64::MIN_POSITIVE) {
+            return None;
+        }
+        let alpha = if cols[c][c] > 0.0 { -tail } else { tail };
+        let mut v: Vec<f64> = cols[c][c..].to_vec();
+        v[0] -= alpha;
+        let vv = v.iter().map(|x| x * x).sum::<f64>();
+        let reflect = |x: &mut [f64]| {
+            let d = v.iter().zip(x.iter()).map(|(p, q)| p * q).sum::<f64>() * 2.0 / vv;
+            for (xi, vi) in x.iter_mut().zip(&v) {
+                *xi -= d * vi;
+            }
+        };
+        for col in cols.iter_mut().skip(c + 1) {
+            reflect(&mut col[c..]);
+        }
+        reflect(&mut y[c..]);
+        diag[c] = alpha;
+    }
+    let mut z = vec![0.0; k];
+    for c in (0..k).rev() {
+        let s: f64 = (c + 1..k).map(|j| cols[j][c] * z[j]).sum();
+        z[c] = (y[c] - s) / diag[c];
+    }
+    Some(z)
+}
+
+/// The inverse of a small symmetric positive definite matrix by Gauss-Jordan elimination
+/// with partial pivoting (`None` if singular to 1e-12 of its largest diagonal element).
+pub(crate) fn invert(mut a: Vec<Vec<f64>>) -> Option<Vec<Vec<f64>>> {
+    let k = a.len();
+    let mut inv: Vec<Vec<f64>> = (0..k)
+        .map(|i| (0..k).map(|j| f64::from(u8::from(i == j))).collect())
+        .collect();
+    let scale = (0..k).map(|i| a[i][i].abs()).fold(0.0, f64::max);
+    for c in 0..k {
+        let p = (c..k).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))?;
+        if a[p][c].abs() <= 1e-12 * scale {
+            return None;
+        }
+        a.swap(c, p);
+        inv.swap(c, p);
+        let d = a[c][c];
+        for j in 0..k {
+            a[c][j] /= d;
+            inv[c][j] /= d;
+        }
+        for r in 0..k {
+            if r != c {
+                let f = a[r][c];
+                if f != 0.0 {
+                    for j in 0..k {
+                        a[r][j] -= f * a[c][j];
+                        inv[r][j] -= f * inv[c][j];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -595,5 +809,65 @@ mod tests {
         let ss = steady_shear(&[2.0; 64], &[8.0; 64], 2.0);
         assert_eq!(ss.eta_p.mean, 1.0);
         assert_eq!(ss.psi_1.mean, 2.0);
+    }
+
+    #[test]
+    fn maxwell_modes_recover_a_two_mode_spectrum_on_the_correlator_s_lags() {
+        // two modes a decade and a half apart on the p = 16, m = 2 lag grid, with 1e-4
+        // relative noise, fitted with 8 modes a decade (none on 10 or 300)
+        let c = crate::correlator::Correlator::standard(1);
+        let lags = c.lag_grid();
+        let t: Vec<f64> = lags
+            .iter()
+            .map(|&l| l as f64 * 0.5)
+            .filter(|t| *t <= 3000.0)
+            .collect();
+        let exact = |t: f64| 2.0 * (-t / 10.0).exp() + 0.5 * (-t / 300.0).exp();
+        let mut state = 7u64;
+        let g: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let u = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                exact(t) + 1e-4 * 2.5 * u
+            })
+            .collect();
+        let fit = maxwell_modes(&t, &g, 8);
+        assert!(
+            fit.g.iter().all(|g| *g > 0.0) && fit.g.len() >= 2,
+            "{fit:?}"
+        );
+        let want = MaxwellModes {
+            tau: vec![10.0, 300.0],
+            g: vec![2.0, 0.5],
+        };
+        for w in [1e-3, 3e-3, 1e-2, 1e-1, 1.0] {
+            let (a, b) = fit.moduli(w);
+            let (x, y) = want.moduli(w);
+            // modes off the grid are mixtures of its neighbours: measured within 1.5 % but
+            // the terminal G' (~ sum g tau^2) at w tau_max = 0.3, 3.2 %
+            let g1_tol = if w < 2e-3 { 0.04 } else { 0.02 };
+            assert!(
+                (a / x - 1.0).abs() < g1_tol && (b / y - 1.0).abs() < 0.02,
+                "w {w}: {a} {b} vs {x} {y}"
+            );
+        }
+    }
+
+    #[test]
+    fn nnls_keeps_coefficients_non_negative_and_matches_the_unconstrained_optimum_inside() {
+        // b = A [1, 2]: the unconstrained optimum is feasible and found exactly
+        let a = vec![vec![1.0, 0.0], vec![1.0, 1.0], vec![0.0, 1.0]];
+        let x = nnls(&a, &[1.0, 3.0, 2.0]);
+        assert!(
+            (x[0] - 1.0).abs() < 1e-12 && (x[1] - 2.0).abs() < 1e-12,
+            "{x:?}"
+        );
+        // b pulls x1 negative: it is held at 0 and x0 is the 1-D optimum
+        let x = nnls(&a, &[1.0, 1.0, -2.0]);
+        assert_eq!(x[1], 0.0);
+        assert!((x[0] - 1.0).abs() < 1e-12, "{x:?}");
     }
 }

@@ -16,7 +16,7 @@
 //! the stress noise, by blocking of its influence series (as [`crate::rheology::oscillatory_moduli`]),
 //! and nonlinear results (ratios, intensities) by the delta method on the same series.
 
-use crate::rheology::{blocking, Estimate};
+use crate::rheology::{blocking, invert, Estimate};
 use crate::shear::Segment;
 
 /// A series in time bins: the mean time since the segment began [ns] and the mean value.
@@ -556,41 +556,6 @@ impl LinearFit {
         g[k] = 1.0;
         self.estimate(self.coef[k], &g)
     }
-}
-
-/// The inverse of a small symmetric positive definite matrix by Gauss-Jordan elimination
-/// with partial pivoting (`None` if singular).
-fn invert(mut a: Vec<Vec<f64>>) -> Option<Vec<Vec<f64>>> {
-    let k = a.len();
-    let mut inv: Vec<Vec<f64>> = (0..k)
-        .map(|i| (0..k).map(|j| f64::from(u8::from(i == j))).collect())
-        .collect();
-    let scale = (0..k).map(|i| a[i][i].abs()).fold(0.0, f64::max);
-    for c in 0..k {
-        let p = (c..k).max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))?;
-        if a[p][c].abs() <= 1e-12 * scale {
-            return None;
-        }
-        a.swap(c, p);
-        inv.swap(c, p);
-        let d = a[c][c];
-        for j in 0..k {
-            a[c][j] /= d;
-            inv[c][j] /= d;
-        }
-        for r in 0..k {
-            if r != c {
-                let f = a[r][c];
-                if f != 0.0 {
-                    for j in 0..k {
-                        a[r][j] -= f * a[c][j];
-                        inv[r][j] -= f * inv[c][j];
-                    }
-                }
-            }
-        }
-    }
-    Some(inv)
 }
 
 /// The highest harmonic fitted.

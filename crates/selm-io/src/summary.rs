@@ -147,6 +147,14 @@ pub fn analysis_json(r: &AnalysisResults) -> serde_json::Value {
             "omega": g.omega,
             "storage_modulus": g.storage,
             "loss_modulus": g.loss,
+            "maxwell": {
+                "tau": g.maxwell.tau,
+                "g": g.maxwell.g,
+                "storage_modulus": g.storage_maxwell,
+                "loss_modulus": g.loss_maxwell,
+                "fit": "non-negative least squares of G on the lags to t_cut, 8 relaxation \
+                        times a decade",
+            },
             "estimator": "G = V/(5 kT) sum <s_ab(t) s_ab(0)> + V/(30 kT) sum <N(t) N(0)>; \
                           multiple-tau correlator p = 16, m = 2; integrals to t_cut",
         });

@@ -222,6 +222,9 @@ pub fn run_replicas(
         "psi_1": over("psi_1"),
         "storage_modulus": over("storage_modulus"),
         "loss_modulus": over("loss_modulus"),
+        "green_kubo": over_replicas(
+            &analyses.iter().map(|a| &a["green_kubo"]).collect::<Vec<_>>()
+        ),
         "segments": with_mean_overshoot(over_replicas(
             &analyses.iter().map(|a| &a["segments"]).collect::<Vec<_>>()
         )),
