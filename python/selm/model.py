@@ -12,7 +12,7 @@ of the case-file table of the same name (docs/case-file.md), in the units of the
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, Mapping, Optional, Sequence, Tuple, Union, get_args
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Optional, Sequence, Tuple, Union, get_args
 
 from ._selm import BOLTZMANN, WATER_DENSITY, WATER_VISCOSITY
 
@@ -200,6 +200,32 @@ class CreepShear(_Table):
     flow: Optional[str] = None
     gradient: Optional[str] = None
     _tag = ("protocol", "creep")
+
+
+@dataclass(frozen=True)
+class FunctionShear(_Table):
+    """``[shear] protocol = "function"``: the strain s(t) and rate ds/dt of two Python
+    callables of the time [ns], from ``start`` (at rest before; s need not start at 0), called
+    at both ends and the middle of every step, so the strain is a closed form of time. The
+    rate must stay within ``max_rate`` [1/ns] (the bound the face's displacement per step is
+    validated against; a rate past it stops the run). The callables are not part of the
+    model's hash: a run resumed with other functions is not detected."""
+
+    strain: Callable[[float], float]
+    rate: Callable[[float], float]
+    max_rate: float
+    start: float = 0.0
+    #: the flow and gradient directions: "x1" and "x3", the only ones (None: those)
+    flow: Optional[str] = None
+    gradient: Optional[str] = None
+    _tag = ("protocol", "function")
+    #: fields the core does not see (the callables are handed to the simulation)
+    _python_only = ("strain", "rate")
+
+    def _table(self) -> dict:
+        t = {"max_rate": self.max_rate, "start": self.start, "protocol": "function"}
+        t.update({k: v for k, v in (("flow", self.flow), ("gradient", self.gradient)) if v is not None})
+        return t
 
 
 @dataclass(frozen=True)
@@ -429,7 +455,7 @@ else:
     PairType = Union[tuple(_Pairs.__subclasses__())]
 BondType = Union[Fene, Harmonic, GaussianWell]
 AngleType = Union[Bending, Cosine]
-Shear = Union[SteadyShear, OscillatoryShear, ScheduleShear, CreepShear]
+Shear = Union[SteadyShear, OscillatoryShear, ScheduleShear, CreepShear, FunctionShear]
 
 
 @dataclass(frozen=True)

@@ -3,6 +3,7 @@
 writers chosen in Python; checkpoints and restore of a model; forces written in Python with
 a virial; the mesh velocity."""
 
+import math
 from dataclasses import fields
 
 import numpy as np
@@ -392,7 +393,9 @@ def test_every_registry_entry_has_its_class_with_the_core_s_keys():
         for n, cls in classes.items():
             tag_key = cls._tag[0]
             keys = set(_selm._SCHEMA[what][n]) - {tag_key}
-            assert {f.name for f in fields(cls)} == keys, f"the {what} {n!r}: fields of selm.{cls.__name__}"
+            # (a protocol's Python-only fields, the callables of FunctionShear, are not keys)
+            python_only = set(getattr(cls, "_python_only", ()))
+            assert {f.name for f in fields(cls)} - python_only == keys, f"the {what} {n!r}: fields of selm.{cls.__name__}"
             assert cls.__name__ in model.__all__
     for cls, table in [(model.Mesh, "mesh"), (model.Fluid, "fluid"), (model.Integrator, "integrator"),
                        (model.Guards, "guards"), (model.ExternalForce, "external_force")]:
@@ -465,3 +468,26 @@ def test_a_creep_model_is_the_case_file_s_creep():
     assert a.observables()["strain"] == b.observables()["strain"] > 0.0
     with pytest.raises(selm.CaseError, match=r"shear.stress: 0 is not allowed"):
         selm.Simulation(selm.Model(shear=selm.CreepShear(stress=0.0, duration=1.0), **fields_))
+
+
+def test_a_strain_function_from_python_is_the_built_in_protocol_bit_for_bit():
+    """selm.FunctionShear with s = gamma0 sin(w t) and its rate gives the positions of
+    selm.OscillatoryShear bit for bit (the same closed form, evaluated at the same times);
+    a rate past max_rate stops the run naming it; a case file cannot give functions."""
+    gamma0, w = 0.5, 0.01
+    fields_ = dict(seed=3, mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(dt=1.0),
+                   bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(20, "fene")])
+    a = selm.Simulation(selm.Model(shear=selm.OscillatoryShear(gamma0, w), **fields_))
+    f = selm.FunctionShear(strain=lambda t: gamma0 * math.sin(w * t),
+                           rate=lambda t: gamma0 * w * math.cos(w * t), max_rate=gamma0 * w)
+    b = selm.Simulation(selm.Model(shear=f, **fields_))
+    a.run(300)
+    b.run(300)
+    assert np.array_equal(a.positions, b.positions)
+    assert a.observables()["strain"] == b.observables()["strain"]
+    assert a.observables()["shear_rate"] == b.observables()["shear_rate"]
+    fast = selm.FunctionShear(strain=lambda t: 0.01 * t, rate=lambda t: 0.01, max_rate=0.001)
+    with pytest.raises(selm.RunStopped, match=r"past shear.max_rate = 0.001"):
+        selm.Simulation(selm.Model(shear=fast, **fields_))
+    with pytest.raises(TypeError, match=r"FunctionShear.rate: .* is not callable"):
+        selm.Simulation(selm.Model(shear=selm.FunctionShear(strain=math.sin, rate=2.0, max_rate=0.001), **fields_))

@@ -179,6 +179,44 @@ fn the_segments_of_a_schedule_have_their_analyses() {
     assert!(g1 > 0.0 && n1 > 0.0);
     let (q, q_se) = est(&laos["q"]);
     assert!(q.is_finite() && q_se > 0.0);
+    // the SPP table of the fitted cycles: time, strain, rate, s13 (tab-separated, no header),
+    // the strain and rate the schedule's closed form (from s0 = 1 + 0.2 x 60 = 13), the
+    // stress stress.csv's; and the plots
+    let table = std::fs::read_to_string(d.join("laos-segment-5.tsv")).unwrap();
+    let rows: Vec<Vec<f64>> = table
+        .lines()
+        .map(|l| l.split('\t').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (w, t0) = (0.28049934407051724, 180.0);
+    let period = std::f64::consts::TAU / w;
+    let span = rows.last().unwrap()[0] - rows[0][0];
+    assert!((span - 6.0 * period).abs() < 0.5, "{span} vs 6 periods");
+    for r in &rows {
+        let tau = r[0] - t0;
+        assert!(
+            (r[1] - (13.0 + 2.0 * (w * tau).sin())).abs() < 1e-9,
+            "{r:?}"
+        );
+        assert!((r[2] - 2.0 * w * (w * tau).cos()).abs() < 1e-9, "{r:?}");
+    }
+    let (sh, srows) = csv_table(&d.join("stress.csv"));
+    let (st, sx) = (col(&sh, "time"), col(&sh, "total_xz"));
+    let at = srows.iter().find(|x| x[st] == rows[0][0]).unwrap();
+    assert_eq!(at[sx], rows[0][3]);
+    let outputs = summary(&d)["outputs"].clone();
+    for f in [
+        "laos-segment-5.tsv",
+        "plots/segment-5-lissajous-elastic.png",
+        "plots/segment-5-lissajous-viscous.svg",
+        "plots/segment-3-start-up.png",
+        "plots/steps-relaxation-modulus.png",
+    ] {
+        assert!(d.join(f).is_file(), "{f}");
+        assert!(
+            outputs.as_array().unwrap().iter().any(|o| o == f),
+            "{f} in {outputs}"
+        );
+    }
 }
 
 /// Stopped mid-relaxation and mid-start-up, resumed: the same directory, analyses included.

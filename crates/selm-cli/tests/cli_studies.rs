@@ -272,3 +272,187 @@ fn kremer_grest_chain_size_study_runs() {
     assert!(rows[1][m] > 1.3 * rows[0][m], "{rows:?}");
     assert!(text(&o).contains("nu = "));
 }
+
+/// examples/hookean-rheometer.toml with two replicas (docs/results.md, "The rheometer"): what
+/// holds for Hookean dumbbells whatever their hydrodynamics. Tolerances: the jump across a
+/// step is a mean of H Q3^2 over 8000 dumbbells (relative s.d. sqrt(2/8000) = 1.6 % a run; the
+/// mean of two: 1.1 %; 5 s.d.: 5.6 %, which also covers the time step's bias of <Q3^2>,
+/// measured 1.2 % at most); N1's first harmonic in LAOS vanishes by symmetry (N1 is even in
+/// the strain): within 5 replica errors (two replicas: an error of an error of 71 %) or 2 %
+/// of its mean, whichever is larger; eta- starts where eta+ ended (the first bin, 1 ns, is
+/// within 4 % of the end's decay: lambda ~ 25 ns), within 10 %.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn hookean_rheometer_battery_holds_its_exact_relations() {
+    let d = tmpdir("hookean-rheometer");
+    let o = selm()
+        .arg("run")
+        .arg(repo().join("examples/hookean-rheometer.toml"))
+        .args(["--replicas", "2", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let r = read_json(&d.join("replicas.json"));
+    let segs = r["segments"].as_array().unwrap();
+    let est = |v: &serde_json::Value| (v["mean"].as_f64().unwrap(), v["se"].as_f64().unwrap());
+    let nkt = 8000.0 / 32768.0;
+    let mut steps = 0;
+    for s in segs {
+        let a = &s["analysis"];
+        if a["kind"] != "step relaxation" {
+            continue;
+        }
+        steps += 1;
+        for key in ["jump_modulus", "jump_normal"] {
+            let (j, _) = est(&a[key]);
+            assert!((j / nkt - 1.0).abs() < 0.056, "{key} {j} vs n kT {nkt}");
+        }
+    }
+    assert_eq!(steps, 3);
+    let laos = segs
+        .iter()
+        .find(|s| s["analysis"]["kind"] == "LAOS")
+        .unwrap();
+    let l = &laos["analysis"];
+    let (n1, _) = est(&l["n1_mean"]);
+    for v in [&l["n1_sin1"], &l["n1_cos1"]] {
+        let (m, se) = est(v);
+        assert!(
+            m.abs() < (5.0 * se).max(0.02 * n1),
+            "{v} against <N1> = {n1}"
+        );
+    }
+    let up = segs
+        .iter()
+        .find(|s| s["analysis"]["kind"] == "start-up")
+        .unwrap();
+    let down = segs
+        .iter()
+        .find(|s| s["analysis"]["kind"] == "cessation")
+        .unwrap();
+    let (eta, eta_se) = est(&up["analysis"]["eta_steady"]);
+    let first = down["analysis"]["eta_minus"]["eta_minus"]["mean"][0]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (first / eta - 1.0).abs() < 0.1,
+        "eta- starts at {first}, eta+ ended at {eta} +- {eta_se}"
+    );
+    for f in [
+        "plots/segment-9-lissajous-elastic.png",
+        "laos-segment-9.tsv",
+    ] {
+        assert!(d.join("replica-0").join(f).is_file(), "{f}");
+    }
+}
+
+/// One system, two routes to its linear viscoelasticity (docs/results.md, "The rheometer"):
+/// Hookean dumbbells (tests/cases/hookean-green-kubo.toml with 1000 dumbbells) at
+/// equilibrium give eta0 and G'(w), G''(w) by Green-Kubo (three replicas of 2e4 ns, 400
+/// lambda: their spread is the error; G* from each replica's Maxwell modes at the exact w;
+/// the integrals cut at 1000 ns = 20 lambda, past the slow tail that strong HI gives these
+/// dumbbells, where G's first zero would cut 15 % of eta0 off), against eta_p of steady shear
+/// at Wi ~ 0.1 and G', G'' of small-amplitude oscillation (gamma0 = 0.2) at w lambda ~ 0.5, 1,
+/// 2 (1e4 ns each: blocking errors). Each pair agrees within 3 combined standard errors.
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn green_kubo_agrees_with_steady_and_oscillatory_shear_on_one_system() {
+    let case = repo().join("crates/selm-cli/tests/cases/hookean-green-kubo.toml");
+    let base = [
+        "--set",
+        "particles[0].count=1000",
+        "--set",
+        "integrator.steps=20000",
+    ];
+    let run = |name: &str, sets: &[&str], replicas: Option<&str>| {
+        let d = tmpdir(name);
+        let mut cmd = selm();
+        cmd.arg("run").arg(&case).args(base).args(sets);
+        if let Some(r) = replicas {
+            cmd.args(["--replicas", r]);
+        }
+        let o = cmd.arg("--out").arg(&d).output().unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        d
+    };
+    let gk_sets = [
+        "--set",
+        "integrator.steps=40000",
+        "--set",
+        "analysis.green_kubo_t_cut=1000.0",
+    ];
+    let gk = read_json(&run("cross-gk", &gk_sets, Some("3")).join("replicas.json"));
+    let per: Vec<&serde_json::Value> = (0..3)
+        .map(|k| &gk["per_replica"][k]["green_kubo"])
+        .collect();
+    let spread = |xs: Vec<f64>| {
+        let n = xs.len() as f64;
+        let m = xs.iter().sum::<f64>() / n;
+        let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+        (m, (var / n).sqrt())
+    };
+    let (eta0, eta0_se) = spread(per.iter().map(|g| g["eta0"].as_f64().unwrap()).collect());
+    let lambda = eta0 / per[0]["g"][0].as_f64().unwrap();
+    let moduli = |g: &serde_json::Value, w: f64| {
+        let f = |k: &str| -> Vec<f64> {
+            g["maxwell"][k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
+        f("tau")
+            .iter()
+            .zip(f("g"))
+            .fold((0.0, 0.0), |(a, b), (t, m)| {
+                let x = w * t;
+                (a + m * x * x / (1.0 + x * x), b + m * x / (1.0 + x * x))
+            })
+    };
+    let est = |v: &serde_json::Value| (v["mean"].as_f64().unwrap(), v["se"].as_f64().unwrap());
+    let agree = |what: &str, (a, sa): (f64, f64), (b, sb): (f64, f64)| {
+        let tol = 3.0 * sa.hypot(sb);
+        eprintln!("{what}: Green-Kubo {a:.4e} +- {sa:.1e}, shear {b:.4e} +- {sb:.1e}");
+        assert!((a - b).abs() < tol, "{what}: {a} +- {sa} vs {b} +- {sb}");
+    };
+    let rate = format!("shear.rate={}", 0.1 / lambda);
+    let steady = summary(&run(
+        "cross-steady",
+        &["--set", "shear.protocol=steady", "--set", &rate],
+        None,
+    ));
+    agree(
+        "eta0 vs eta_p",
+        (eta0, eta0_se),
+        est(&steady["analysis"]["eta_p"]),
+    );
+    for (k, wl) in [0.5, 1.0, 2.0].into_iter().enumerate() {
+        let w = wl / lambda;
+        let omega = format!("shear.omega={w}");
+        let sets = [
+            "--set",
+            "integrator.steps=20000",
+            "--set",
+            "shear.protocol=oscillatory",
+            "--set",
+            "shear.amplitude=0.2",
+            "--set",
+            &omega,
+        ];
+        let osc = summary(&run(&format!("cross-osc-{k}"), &sets, None));
+        let gp = spread(per.iter().map(|g| moduli(g, w).0).collect());
+        let gpp = spread(per.iter().map(|g| moduli(g, w).1).collect());
+        agree(
+            &format!("G' at w lambda {wl}"),
+            gp,
+            est(&osc["analysis"]["storage_modulus"]),
+        );
+        agree(
+            &format!("G'' at w lambda {wl}"),
+            gpp,
+            est(&osc["analysis"]["loss_modulus"]),
+        );
+    }
+}

@@ -166,6 +166,7 @@ impl Analysis {
             ShearProtocol::None => 0.0,
             ShearProtocol::Schedule(s) => s.start(),
             ShearProtocol::Creep(c) => c.start,
+            ShearProtocol::Function { start, .. } => start,
             ShearProtocol::Steady { start, .. } | ShearProtocol::Oscillatory { start, .. } => start,
         };
         Analysis {
@@ -293,7 +294,8 @@ impl Analysis {
             ShearProtocol::Creep(ref c) => {
                 segments = segments::creep(c, &self.time, &self.shear);
             }
-            ShearProtocol::None => {}
+            // a function's strain has no segments to analyse; its averages and Green-Kubo
+            ShearProtocol::None | ShearProtocol::Function { .. } => {}
         }
         AnalysisResults {
             from_time: self.t_min,

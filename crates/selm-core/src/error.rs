@@ -111,6 +111,14 @@ pub enum SimError {
         self::bytes(*bytes)
     )]
     OutOfMemory { what: &'static str, bytes: u64 },
+    /// The strain function of `protocol = "function"` failed, gave a non-finite value or a
+    /// rate past its bound, or was never given.
+    #[error("step {step} (t = {time} ns): the strain function: {message}")]
+    StrainFunction {
+        step: u64,
+        time: f64,
+        message: String,
+    },
     #[error("step {step} (t = {time} ns): {source}")]
     Force {
         step: u64,

@@ -36,6 +36,17 @@ pub enum ShearProtocol {
     /// Stress control ([`Creep`]): the rate follows from a target shear stress, so the
     /// strain is the simulation's state, not a closed form of time.
     Creep(Creep),
+    /// The strain and rate of a [`StrainFunction`] the front end gives the simulation (a
+    /// Python callable), evaluated at both ends of every step as a closed form is; from
+    /// `start` on (at rest before). |gamma_dot| must stay within `max_rate`, the bound the
+    /// face's displacement per step is validated against.
+    Function { max_rate: f64, start: f64 },
+}
+
+/// A strain history s(t) with its rate, from outside the library.
+pub trait StrainFunction: Send {
+    /// (s(t), gamma_dot(t)); an error (its message) stops the run.
+    fn at(&mut self, t: f64) -> Result<(f64, f64), String>;
 }
 
 /// Creep and recovery: the target shear stress is `stress` from `start` for `duration`
@@ -338,8 +349,8 @@ impl ShearProtocol {
     #[inline]
     pub fn strain(&self, t: f64) -> f64 {
         match *self {
-            // stress control: the strain is the simulation's state (`Simulation::strain`)
-            ShearProtocol::None | ShearProtocol::Creep(_) => 0.0,
+            // stress control and functions: the simulation's (`Simulation::strain`)
+            ShearProtocol::None | ShearProtocol::Creep(_) | ShearProtocol::Function { .. } => 0.0,
             ShearProtocol::Schedule(ref s) => s.strain(t),
             ShearProtocol::Steady { rate, start } => rate * (t - start).max(0.0),
             ShearProtocol::Oscillatory {
@@ -360,7 +371,7 @@ impl ShearProtocol {
     #[inline]
     pub fn rate(&self, t: f64) -> f64 {
         match *self {
-            ShearProtocol::None | ShearProtocol::Creep(_) => 0.0,
+            ShearProtocol::None | ShearProtocol::Creep(_) | ShearProtocol::Function { .. } => 0.0,
             ShearProtocol::Schedule(ref s) => s.rate(t),
             ShearProtocol::Steady { rate, start } => {
                 if t >= start {
@@ -389,6 +400,7 @@ impl ShearProtocol {
         match *self {
             ShearProtocol::None => 0.0,
             ShearProtocol::Creep(ref c) => c.rate_cap(viscosity),
+            ShearProtocol::Function { max_rate, .. } => max_rate,
             ShearProtocol::Schedule(ref s) => s.max_rate(),
             ShearProtocol::Steady { rate, .. } => rate.abs(),
             ShearProtocol::Oscillatory {
@@ -407,6 +419,10 @@ impl ShearProtocol {
             ShearProtocol::None => Ok(()),
             ShearProtocol::Schedule(ref s) => s.validate(),
             ShearProtocol::Creep(ref c) => c.validate(),
+            ShearProtocol::Function { max_rate, start } => {
+                positive("shear.max_rate", max_rate)?;
+                start_ok(start)
+            }
             ShearProtocol::Steady { rate, start } => {
                 positive("shear.rate", rate)?;
                 start_ok(start)

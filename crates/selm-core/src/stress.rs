@@ -52,24 +52,35 @@ pub fn voigt(s: &Mat3) -> [f64; 6] {
     [s[0][0], s[1][1], s[2][2], sym(0, 1), sym(0, 2), sym(1, 2)]
 }
 
+/// Each stress term's sigma = W/V at these positions, handed to `each`, and their sum.
+fn term_stresses(
+    terms: &[Box<dyn Force>],
+    positions: &[Vec3],
+    cell: &Cell,
+    mut each: impl FnMut(&dyn Force, Mat3),
+) -> Result<Mat3, ForceError> {
+    let v = cell.volume();
+    let mut total = [[0.0; 3]; 3];
+    for t in stress_terms(terms) {
+        let s = t.virial(positions, cell)?.map(|row| row.map(|x| x / v));
+        for a in 0..3 {
+            for b in 0..3 {
+                total[a][b] += s[a][b];
+            }
+        }
+        each(t, s);
+    }
+    Ok(total)
+}
+
 /// The total stress of the terms at these positions, allocating nothing (what a step under
-/// stress control needs).
+/// stress control needs): [`stress`]'s total to the bit.
 pub fn total(
     terms: &[Box<dyn Force>],
     positions: &[Vec3],
     cell: &Cell,
 ) -> Result<Mat3, ForceError> {
-    let v = cell.volume();
-    let mut total = [[0.0; 3]; 3];
-    for t in stress_terms(terms) {
-        let w = t.virial(positions, cell)?;
-        for a in 0..3 {
-            for b in 0..3 {
-                total[a][b] += w[a][b] / v;
-            }
-        }
-    }
-    Ok(total)
+    term_stresses(terms, positions, cell, |_, _| {})
 }
 
 /// The stress of the terms at these positions.
@@ -78,19 +89,11 @@ pub fn stress(
     positions: &[Vec3],
     cell: &Cell,
 ) -> Result<Stress, ForceError> {
-    let v = cell.volume();
-    let mut out = Stress::default();
-    for t in stress_terms(terms) {
-        let w = t.virial(positions, cell)?;
-        let s = w.map(|row| row.map(|x| x / v));
-        for a in 0..3 {
-            for b in 0..3 {
-                out.total[a][b] += s[a][b];
-            }
-        }
-        out.parts.push((t.name().to_string(), s));
-    }
-    Ok(out)
+    let mut parts = Vec::new();
+    let total = term_stresses(terms, positions, cell, |t, s| {
+        parts.push((t.name().to_string(), s))
+    })?;
+    Ok(Stress { parts, total })
 }
 
 #[cfg(test)]

@@ -5,7 +5,6 @@
 
 mod common;
 
-use selm_core::forces::{Bonds, Force, Harmonic};
 use selm_core::hydro::Regime;
 use selm_core::shear::Creep;
 use selm_core::{GuardKind, ShearProtocol, Simulation, System};
@@ -21,24 +20,8 @@ fn creep(stress: f64, rate_cap: Option<f64>) -> ShearProtocol {
     })
 }
 
-/// Thermal dimers on harmonic springs (stiffness 1, rest length 0) in an 8^3 cell.
 fn dimers(shear: ShearProtocol, regime: Regime) -> Simulation {
-    let mut p = common::unit_params(8, 0.05, shear, true, 5);
-    p.regime = regime;
-    let positions = vec![
-        [1.0, 2.0, 3.0],
-        [2.0, 2.5, 4.0],
-        [5.0, 5.0, 5.0],
-        [6.0, 4.0, 5.5],
-    ];
-    let bonds: Vec<Box<dyn Force>> = vec![Box::new(Bonds::new(
-        vec![[0, 1], [2, 3]],
-        Harmonic {
-            stiffness: 1.0,
-            rest_length: 0.0,
-        },
-    ))];
-    Simulation::new(System::new(p, positions, bonds)).unwrap()
+    common::thermal_dimers(shear, regime, 5)
 }
 
 fn sigma13(sim: &Simulation) -> f64 {

@@ -19,6 +19,7 @@ pub mod case;
 pub mod checkpoint;
 pub mod hash;
 pub mod host;
+pub mod laos;
 pub mod output;
 pub mod record;
 pub mod summary;

@@ -308,6 +308,9 @@ pub fn shear_json(sim: &Simulation) -> serde_json::Value {
         } => serde_json::json!({
             "protocol": "oscillatory", "amplitude": amplitude, "omega": omega, "start": start
         }),
+        ShearProtocol::Function { max_rate, start } => serde_json::json!({
+            "protocol": "function", "max_rate": max_rate, "start": start,
+        }),
         ShearProtocol::Creep(ref c) => serde_json::json!({
             "protocol": "creep", "stress": c.stress, "duration": c.duration,
             "recovery": c.recovery, "start": c.start,

@@ -19,6 +19,7 @@ mod forces;
 mod mobility;
 mod model;
 mod simulation;
+mod strain;
 mod value;
 mod writers;
 

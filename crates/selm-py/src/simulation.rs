@@ -381,7 +381,8 @@ impl Simulation {
         let m = crate::model::build(model, n)?;
         let source = "selm.Model".to_string();
         warn(py, &source, &m.built.warnings)?;
-        Self::bind(
+        let function = crate::strain::of_model(model)?;
+        let s = Self::bind(
             py,
             m.built.system,
             None,
@@ -390,7 +391,12 @@ impl Simulation {
             m.hash,
             Outputs::model_default(),
             threads,
-        )
+        )?;
+        if let Some(f) = function {
+            let result = s.held(py)?.set_strain_function(Box::new(f));
+            result.map_err(|e| s.error(e))?;
+        }
+        Ok(s)
     }
 
     /// Simulation.from_case(path, overrides=None, *, seed): reads a TOML case, puts the

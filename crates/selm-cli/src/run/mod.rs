@@ -7,6 +7,7 @@
 
 mod dry_run;
 mod replicas;
+mod rheometer;
 mod watch;
 
 pub use dry_run::{dry_run, expected_step_seconds};
@@ -306,10 +307,20 @@ pub fn run_built(
     };
     let this_run = done.saturating_sub(first);
     let mut outputs = recorder.files();
+    let results = recorder.analysis().map(|a| a.results());
+    if let (Some(a), Some(r)) = (recorder.analysis(), &results) {
+        // the rheometer's plots and LAOS tables; a figure that cannot be drawn costs only itself
+        match rheometer::write(out, &sim, a, r) {
+            Ok(files) => outputs.extend(files),
+            Err(e) => say(format!(
+                "warning: the segment plots were not written: {e:#}"
+            )),
+        }
+    }
     outputs.extend([checkpoint::FILE.to_string(), "summary.json".to_string()]);
-    let analysis = recorder.analysis().map_or(serde_json::Value::Null, |a| {
-        summary::analysis_json(&a.results())
-    });
+    let analysis = results
+        .as_ref()
+        .map_or(serde_json::Value::Null, summary::analysis_json);
     let report = RunReport {
         case,
         source,

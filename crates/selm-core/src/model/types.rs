@@ -564,6 +564,34 @@ impl ShearSpecification for CreepShear {
     }
 }
 
+/// `protocol = "function"`: the strain and rate of functions a front end gives the
+/// simulation (`Simulation::set_strain_function`; Python's `selm.FunctionShear`), bounded by
+/// `max_rate`.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct FunctionShear {
+    /// The largest |gamma_dot| [1/ns] the function reaches.
+    pub max_rate: f64,
+    /// [ns] (default 0): at rest before.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: f64,
+    #[cfg_attr(feature = "serde", serde(default = "x1"))]
+    pub flow: String,
+    #[cfg_attr(feature = "serde", serde(default = "x3"))]
+    pub gradient: String,
+}
+
+impl ShearSpecification for FunctionShear {
+    fn protocol(&self) -> Result<ShearProtocol, ModelError> {
+        directions(&self.flow, &self.gradient)?;
+        Ok(ShearProtocol::Function {
+            max_rate: self.max_rate,
+            start: self.start,
+        })
+    }
+}
+
 tagged! {
     /// The Lees-Edwards protocol of the frame (`[shear]`, `protocol = ...`).
     pub enum ShearSpec: ShearSpecification, tag "protocol", what "shear protocol" {
@@ -572,5 +600,6 @@ tagged! {
         Oscillatory = "oscillatory" => OscillatoryShear,
         Schedule = "schedule" => ScheduleShear,
         Creep = "creep" => CreepShear,
+        Function = "function" => FunctionShear,
     }
 }

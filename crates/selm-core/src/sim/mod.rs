@@ -36,7 +36,7 @@ use crate::geom::{add, is_finite, norm2, Cell, Vec3};
 use crate::hydro::{Hydrodynamics, StepNoise, UnsteadyFluid};
 use crate::integrate::{advect, evaluate_forces, Drift, Scheme, StepContext};
 use crate::noise::Streams;
-use crate::shear::ShearFrame;
+use crate::shear::{ShearFrame, ShearProtocol, StrainFunction};
 use crate::stress::Stress;
 use crate::system::{Particles, System};
 use crate::timers::{Stage, StageTimers};
@@ -72,6 +72,9 @@ pub struct Simulation {
     guard_log: GuardLog,
     /// Stress control's state (creep): `None` under a strain-controlled protocol.
     control: Option<StressControl>,
+    /// `protocol = "function"`: the function and its (strain, rate) at the current time.
+    strain_fn: Option<Box<dyn StrainFunction>>,
+    strain_now: (f64, f64),
 }
 
 impl Simulation {
@@ -141,24 +144,96 @@ impl Simulation {
             broken_scratch: Vec::new(),
             guard_log: GuardLog::default(),
             control: StressControl::of(&params),
+            strain_fn: None,
+            strain_now: (0.0, 0.0),
         };
         sim.update_topology();
         sim.compute_forces()?;
         Ok(sim)
     }
 
-    /// The total strain s(t): the protocol's closed form, or under stress control the sum
-    /// of the steps' rates.
+    /// The total strain s(t): the protocol's closed form, under stress control the sum of
+    /// the steps' rates, under a strain function its value.
     pub fn strain(&self) -> f64 {
-        self.control
-            .map_or_else(|| self.params.shear.strain(self.time()), |c| c.strain)
+        match (self.control, &self.params.shear) {
+            (Some(c), _) => c.strain,
+            (None, ShearProtocol::Function { .. }) => self.strain_now.0,
+            (None, p) => p.strain(self.time()),
+        }
     }
 
-    /// The shear rate: the protocol's at the current time, or under stress control the
-    /// rate of the last step (0 before the first).
+    /// The shear rate: the protocol's at the current time, under stress control the rate
+    /// of the last step (0 before the first), under a strain function its rate.
     pub fn shear_rate(&self) -> f64 {
-        self.control
-            .map_or_else(|| self.params.shear.rate(self.time()), |c| c.rate)
+        match (self.control, &self.params.shear) {
+            (Some(c), _) => c.rate,
+            (None, ShearProtocol::Function { .. }) => self.strain_now.1,
+            (None, p) => p.rate(self.time()),
+        }
+    }
+
+    /// Gives `protocol = "function"` its strain history (a front end's, e.g. Python
+    /// callables): evaluated now, the frame set to its strain; refused under any other
+    /// protocol.
+    pub fn set_strain_function(&mut self, f: Box<dyn StrainFunction>) -> Result<(), SimError> {
+        if !matches!(self.params.shear, ShearProtocol::Function { .. }) {
+            return Err(SimError::param(
+                "shear.protocol",
+                "a strain function",
+                "is only taken by protocol = \"function\" (selm.FunctionShear)",
+            ));
+        }
+        self.strain_fn = Some(f);
+        self.strain_now = self.strain_function_at(self.time())?;
+        let total = self.strain_now.0;
+        if let Some(mut f) = self.frame {
+            let shift = f.update(total);
+            self.cell.strain = f.frame_strain(total);
+            self.frame = Some(f);
+            if shift != 0 {
+                self.hydro.remap(&f, shift);
+            }
+        }
+        self.positions = self.positions.iter().map(|p| self.cell.wrap(*p)).collect();
+        self.compute_forces()
+    }
+
+    /// The strain function at `t`: 0 before the protocol's start; checked finite and within
+    /// max_rate.
+    fn strain_function_at(&mut self, t: f64) -> Result<(f64, f64), SimError> {
+        let (step, now) = (self.step, self.time());
+        let ShearProtocol::Function { max_rate, start } = self.params.shear else {
+            return Ok((0.0, 0.0));
+        };
+        if t < start {
+            return Ok((0.0, 0.0));
+        }
+        let fail = |message: String| SimError::StrainFunction {
+            step,
+            time: now,
+            message,
+        };
+        let f = self.strain_fn.as_mut().ok_or_else(|| {
+            fail(
+                "protocol = \"function\" takes its strain and rate from functions a front end \
+                 gives (selm.FunctionShear(strain=..., rate=...) in Python); a case file \
+                 cannot: use a schedule"
+                    .into(),
+            )
+        })?;
+        let (s, r) = f.at(t).map_err(fail)?;
+        if !(s.is_finite() && r.is_finite()) {
+            return Err(fail(format!(
+                "at t = {t} it gave strain {s} and rate {r}: both must be finite"
+            )));
+        }
+        if r.abs() > max_rate {
+            return Err(fail(format!(
+                "at t = {t} the rate {r} is past shear.max_rate = {max_rate}: raise max_rate \
+                 (with a dt the face's displacement per step allows) or slow the function"
+            )));
+        }
+        Ok((s, r))
     }
 
     pub fn params(&self) -> &SimulationParams {
@@ -298,7 +373,16 @@ impl Simulation {
         // both ends, so a long run never accumulates rounded increments); under stress
         // control the rate follows from the balance at the step's start (sim/control.rs)
         let mut controlled = None;
+        let function = matches!(p.shear, ShearProtocol::Function { .. });
+        let mut function_end = None;
         let (strain_end, ds, ds_half) = match self.control {
+            None if function => {
+                let half = self.strain_function_at((self.step as f64 + 0.5) * p.dt)?;
+                let end = self.strain_function_at((self.step + 1) as f64 * p.dt)?;
+                function_end = Some(end);
+                let now = self.strain_now.0;
+                (end.0, end.0 - now, half.0 - now)
+            }
             None => {
                 let strain_end = p.shear.strain((self.step + 1) as f64 * p.dt);
                 let now = p.shear.strain(time);
@@ -418,6 +502,9 @@ impl Simulation {
                 );
                 self.push_warning(GuardKind::RateCap, msg);
             }
+        }
+        if let Some(end) = function_end {
+            self.strain_now = end;
         }
         if remap != 0 {
             if let Some(f) = &self.frame {
@@ -615,6 +702,9 @@ impl Simulation {
                      not; resume with the case that wrote it",
                 ))
             }
+        }
+        if self.strain_fn.is_some() {
+            self.strain_now = self.strain_function_at(self.time())?;
         }
         let total = self.strain();
         if self.params.shear.is_sheared() {

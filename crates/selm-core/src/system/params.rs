@@ -116,6 +116,7 @@ impl SimulationParams {
                 "shear.duration" => "give the creep's duration [ns] > 0",
                 "shear.recovery" => "give the recovery's duration [ns] (0: none)",
                 "shear.rate_cap" => "give the largest |gamma_dot| [1/ns] > 0",
+                "shear.max_rate" => "give the largest |gamma_dot| [1/ns] the function reaches",
                 "shear.response_time" => "give the controller's response time [ns] > 0",
                 f if f.starts_with("shear.segment") => "give a finite number",
                 _ => "the shear starts at that time (0: with the first step)",
