@@ -7,9 +7,17 @@ selm-core's rheology module): every estimate is an ``Estimate(mean, se)``.
   Psi_1 = <sigma_11 - sigma_33>/rate^2;
 - ``oscillatory_moduli(t, sigma13, gamma0, omega, start=0, t_min=0)``: G' and G'' by least
   squares of sigma_13 = gamma0 [G' sin(w (t - start)) + G'' cos(w (t - start))];
-- ``replica_mean(replicas)``: pointwise mean and error over the rows of an (R, T) array.
+- ``replica_mean(replicas)``: pointwise mean and error over the rows of an (R, T) array;
+- ``dynamic_moduli(t, g, omega, oversample=1)``: G'(w), G''(w) of G(t) by the i-Rheo
+  transform (summary.json's green_kubo moduli);
+- ``maxwell_modes(t, g, per_decade=8)``: Maxwell modes (tau, g) fitted to G(t) by
+  non-negative least squares, and ``maxwell_moduli(tau, g, omega)`` their G', G'';
+- ``laos(t, stress, gamma0, omega, start=0)``: the LAOS analysis of a schedule's
+  oscillatory segment (Fourier harmonics, Q, Chebyshev e_n, v_n, G'_M, G'_L, eta'_M,
+  eta'_L, S, T, N1 harmonics), as summary.json holds it.
 """
 
+import json
 from typing import NamedTuple
 
 import numpy as np
@@ -54,4 +62,36 @@ def replica_mean(replicas):
     return _selm.replica_mean(_f64(np.atleast_2d(replicas)))
 
 
-__all__ = ["Estimate", "blocking", "steady_shear", "oscillatory_moduli", "replica_mean"]
+def dynamic_moduli(t, g, omega, oversample: int = 1):
+    """(G', G'') arrays at ``omega`` [rad/ns] from G(t) at ascending times ``t`` [ns] from 0."""
+    return _selm.dynamic_moduli(_f64(t), _f64(g), _f64(np.atleast_1d(omega)), int(oversample))
+
+
+def maxwell_modes(t, g, per_decade: int = 8):
+    """(tau, g) arrays: the Maxwell modes fitted to G(t), g >= 0, tau fixed ``per_decade``
+    a decade from the first positive time to the last."""
+    return _selm.maxwell_modes(_f64(t), _f64(g), int(per_decade))
+
+
+def maxwell_moduli(tau, g, omega):
+    """(G', G'') of Maxwell modes at ``omega``: sum g (w tau)^2/(1 + (w tau)^2), sum g w
+    tau/(1 + (w tau)^2)."""
+    x = np.outer(np.atleast_1d(omega), np.asarray(tau))
+    g = np.asarray(g)
+    return (x * x / (1 + x * x)) @ g, (x / (1 + x * x)) @ g
+
+
+def laos(t, stress, gamma0: float, omega: float, start: float = 0.0) -> dict:
+    """The LAOS analysis (a dict as summary.json's segment ``analysis``; estimates as
+    {"mean", "se"}) of stress records ``t`` [ns] and ``stress`` (n, 6) (Voigt xx, yy, zz, xy,
+    xz, yz) under the strain gamma0 sin(omega (t - start)); the first quarter of the whole
+    cycles (at least one) is left out as the transient."""
+    r = json.loads(_selm.laos(_f64(t), _f64(np.atleast_2d(stress)), float(gamma0), float(omega),
+                              float(start)))
+    if "analysis" not in r:
+        raise ValueError(r.get("note", "no LAOS analysis of these records"))
+    return r["analysis"]
+
+
+__all__ = ["Estimate", "blocking", "steady_shear", "oscillatory_moduli", "replica_mean", "dynamic_moduli",
+           "maxwell_modes", "maxwell_moduli", "laos"]

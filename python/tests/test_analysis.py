@@ -1,5 +1,6 @@
 """selm.analysis on series with known answers: blocking against the exact error of an AR(1)
-mean, eta_p and Psi_1, G' and G'' recovered within their errors, replica means."""
+mean, eta_p and Psi_1, G' and G'' recovered within their errors, replica means, Maxwell
+modes and the i-Rheo transform of a known spectrum, LAOS of a synthetic Chebyshev stress."""
 
 import numpy as np
 import pytest
@@ -79,3 +80,38 @@ def test_replica_mean_is_the_pointwise_mean_and_error():
     assert np.allclose(se, reps.std(axis=0, ddof=1) / np.sqrt(6), rtol=1e-12, atol=0)
     with pytest.raises(ValueError, match="R >= 2"):
         analysis.replica_mean(reps[:1])
+
+
+def test_maxwell_modes_and_the_irheo_transform_recover_a_maxwell_spectrum():
+    # G = 2 e^(-t/10) + 0.5 e^(-t/300) on log-spaced times: the transform on a dense grid and
+    # the fitted modes give G', G'' within 2 % at w = 3e-3 .. 1 (docs/physics.md's figures)
+    t = np.concatenate([[0.0], np.geomspace(0.5, 3000.0, 400)])
+    g = 2.0 * np.exp(-t / 10.0) + 0.5 * np.exp(-t / 300.0)
+    w = np.array([3e-3, 1e-2, 1e-1, 1.0])
+    exact = analysis.maxwell_moduli([10.0, 300.0], [2.0, 0.5], w)
+    tau, modes = analysis.maxwell_modes(t, g)
+    assert np.all(modes > 0)
+    fit = analysis.maxwell_moduli(tau, modes, w)
+    irheo = analysis.dynamic_moduli(t, g, w, oversample=20)
+    for got in (fit, irheo):
+        assert np.allclose(got[0], exact[0], rtol=0.02) and np.allclose(got[1], exact[1], rtol=0.02)
+    with pytest.raises(ValueError, match="ascending"):
+        analysis.maxwell_modes(t[::-1], g)
+
+
+def test_laos_gives_the_chebyshev_coefficients_of_a_synthetic_stress():
+    # s13 = gamma0 (e1 x + e3 T3(x)) + gamma0 w (v1 y + v3 T3(y)), x = sin, y = cos of w t
+    gamma0, w, e1, e3, v1, v3 = 2.0, 1.0, 1.0, 0.2, 0.5, -0.1
+    t = np.linspace(0.0, 4 * 2 * np.pi / w, 4000, endpoint=False)
+    x, y = np.sin(w * t), np.cos(w * t)
+    cheb3 = lambda z: 4 * z ** 3 - 3 * z  # noqa: E731
+    stress = np.zeros((t.size, 6))
+    stress[:, 4] = gamma0 * (e1 * x + e3 * cheb3(x)) + gamma0 * w * (v1 * y + v3 * cheb3(y))
+    a = analysis.laos(t, stress, gamma0, w)
+    assert a["kind"] == "LAOS" and a["cycles"] == 3
+    e = [c["mean"] for c in a["chebyshev_elastic"]]
+    v = [c["mean"] for c in a["chebyshev_viscous"]]
+    assert e[:2] == pytest.approx([e1, e3], abs=1e-9) and v[:2] == pytest.approx([v1, v3], abs=1e-9)
+    assert a["s"]["mean"] == pytest.approx(1 - (e1 - 3 * e3) / (e1 + e3), abs=1e-9)
+    with pytest.raises(ValueError, match="cycles"):
+        analysis.laos(t[:100], stress[:100], gamma0, w)

@@ -170,7 +170,7 @@ fn series_json(name: &str, s: &Series) -> serde_json::Value {
 }
 
 /// One schedule segment's analysis ([`selm_core::segments`]).
-fn segment_json(a: &SegmentAnalysis) -> serde_json::Value {
+pub fn segment_json(a: &SegmentAnalysis) -> serde_json::Value {
     use serde_json::json;
     let mut v = json!({
         "index": a.index,

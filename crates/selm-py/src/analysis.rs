@@ -132,3 +132,127 @@ pub(crate) fn replica_mean<'py>(
         numpy::PyArray1::from_vec(py, e.iter().map(|x| x.se).collect()),
     ))
 }
+
+/// Times and values of a relaxation modulus, checked: the same length, at least 2, times
+/// ascending from >= 0.
+fn modulus_series(
+    t: &PyReadonlyArray1<'_, f64>,
+    g: &PyReadonlyArray1<'_, f64>,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let (t, g) = (finite_series("t", t)?, finite_series("g", g)?);
+    if t.len() != g.len() || t.len() < 2 {
+        return Err(PyValueError::new_err(format!(
+            "t and g: {} and {} samples; give two series of the same length, at least 2",
+            t.len(),
+            g.len()
+        )));
+    }
+    if t[0] < 0.0 || t.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(PyValueError::new_err("t: give ascending times from >= 0"));
+    }
+    Ok((t, g))
+}
+
+/// dynamic_moduli(t, g, omega, oversample=1) -> (G', G''): the i-Rheo transform of G(t)
+/// (what summary.json's green_kubo storage/loss_modulus are; oversample > 1 through a natural
+/// cubic spline).
+#[pyfunction]
+#[pyo3(signature = (t, g, omega, oversample = 1))]
+pub(crate) fn dynamic_moduli<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    g: PyReadonlyArray1<'py, f64>,
+    omega: PyReadonlyArray1<'py, f64>,
+    oversample: usize,
+) -> PyResult<MeanAndError<'py>> {
+    let (t, g) = modulus_series(&t, &g)?;
+    let w = finite_series("omega", &omega)?;
+    if w.iter().any(|x| *x <= 0.0) {
+        return Err(PyValueError::new_err(
+            "omega: give frequencies > 0 [rad/ns]",
+        ));
+    }
+    let m = selm_core::rheology::dynamic_moduli(&t, &g, &w, oversample.max(1));
+    Ok((
+        numpy::PyArray1::from_vec(py, m.iter().map(|x| x.0).collect()),
+        numpy::PyArray1::from_vec(py, m.iter().map(|x| x.1).collect()),
+    ))
+}
+
+/// maxwell_modes(t, g, per_decade=8) -> (tau, g): Maxwell modes fitted to G(t) by
+/// non-negative least squares (summary.json's green_kubo.maxwell).
+#[pyfunction]
+#[pyo3(signature = (t, g, per_decade = 8))]
+pub(crate) fn maxwell_modes<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    g: PyReadonlyArray1<'py, f64>,
+    per_decade: usize,
+) -> PyResult<MeanAndError<'py>> {
+    let (t, g) = modulus_series(&t, &g)?;
+    if per_decade == 0 {
+        return Err(PyValueError::new_err("per_decade: give at least 1"));
+    }
+    let m = selm_core::rheology::maxwell_modes(&t, &g, per_decade);
+    Ok((
+        numpy::PyArray1::from_vec(py, m.tau),
+        numpy::PyArray1::from_vec(py, m.g),
+    ))
+}
+
+/// laos(t, stress, gamma0, omega, start=0) -> str: the LAOS analysis (summary.json's, as
+/// JSON) of the stress records (t, and an (n, 6) array in Voigt order xx, yy, zz, xy, xz, yz)
+/// under the strain gamma0 sin(omega (t - start)) from `start` to one record spacing past
+/// the last record.
+#[pyfunction]
+#[pyo3(signature = (t, stress, gamma0, omega, start = 0.0))]
+pub(crate) fn laos(
+    t: PyReadonlyArray1<'_, f64>,
+    stress: PyReadonlyArray2<'_, f64>,
+    gamma0: f64,
+    omega: f64,
+    start: f64,
+) -> PyResult<String> {
+    let t = finite_series("t", &t)?;
+    let s = stress.as_array();
+    if s.ncols() != 6 || s.nrows() != t.len() {
+        return Err(PyValueError::new_err(format!(
+            "stress: shape ({}, {}); give ({}, 6), Voigt order xx, yy, zz, xy, xz, yz",
+            s.nrows(),
+            s.ncols(),
+            t.len()
+        )));
+    }
+    let rows: Vec<[f64; 6]> = s
+        .outer_iter()
+        .map(|r| std::array::from_fn(|c| r[c]))
+        .collect();
+    if rows.iter().flatten().any(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err("stress: not finite"));
+    }
+    for (name, v) in [("gamma0", gamma0), ("omega", omega)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "{name}: {v}; give a number > 0"
+            )));
+        }
+    }
+    // the records stand for the window [start, last + one spacing)
+    let (first, end) = (
+        t.first().copied().unwrap_or(start),
+        t.last().copied().unwrap_or(start),
+    );
+    let spacing = if t.len() > 1 {
+        (end - first) / (t.len() - 1) as f64
+    } else {
+        0.0
+    };
+    let seg = selm_core::shear::Segment::Oscillatory {
+        amplitude: gamma0,
+        omega,
+        decay: 0.0,
+        duration: (end + spacing - start).max(f64::MIN_POSITIVE),
+    };
+    let a = selm_core::segments::analyse(&[seg], start, &t, &rows);
+    Ok(selm_io::summary::segment_json(&a[0]).to_string())
+}

@@ -36,6 +36,9 @@ fn _selm(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::steady_shear, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::oscillatory_moduli, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::replica_mean, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::dynamic_moduli, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::maxwell_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::laos, m)?)?;
     // the names of the core's registries, by the key that picks a variant (the tests check
     // that python/selm/model.py has a class for each)
     let registries = pyo3::types::PyDict::new(m.py());
