@@ -456,3 +456,90 @@ fn green_kubo_agrees_with_steady_and_oscillatory_shear_on_one_system() {
         );
     }
 }
+
+/// Creep and recovery against Green-Kubo on one system (docs/results.md, "The rheometer"):
+/// tests/cases/hookean-creep.toml (400 Hookean dumbbells in solvent, Regime II) crept at
+/// sigma0 = 0.03 (Wi ~ 0.25: linear) for 400 ns and recovered for 400 ns, 16 replicas;
+/// the same system at equilibrium by Green-Kubo, 3 replicas of 2e4 ns. Linear
+/// viscoelasticity, whatever the spectrum: the steady creep rate gives eta0 = mu + integral of
+/// G, and the recoverable compliance after a long creep is J_e = Psi1,0/(2 eta0^2). Each
+/// within 3 combined errors (the FDT makes the strain's noise sqrt(2 kT J(t)/V): 16 replicas
+/// resolve J_e to about 10 %).
+#[test]
+#[ignore = "tier 2 (.ci/tier2)"]
+fn creep_and_recovery_agree_with_green_kubo_on_one_system() {
+    let creep_case = repo().join("crates/selm-cli/tests/cases/hookean-creep.toml");
+    let gk_case = repo().join("crates/selm-cli/tests/cases/hookean-green-kubo.toml");
+    let run = |name: &str, case: &std::path::Path, sets: &[&str], replicas: &str| {
+        let d = tmpdir(name);
+        let o = selm()
+            .arg("run")
+            .arg(case)
+            .args(sets)
+            .args(["--replicas", replicas, "--out"])
+            .arg(&d)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{name}: {}", text(&o));
+        read_json(&d.join("replicas.json"))
+    };
+    let creep = run(
+        "creep-vs-gk-creep",
+        &creep_case,
+        &[
+            "--set",
+            "shear.stress=0.03",
+            "--set",
+            "shear.duration=400.0",
+            "--set",
+            "shear.recovery=400.0",
+            "--set",
+            "integrator.steps=3200",
+            "--set",
+            "output.thermo_every=0",
+        ],
+        "16",
+    );
+    let gk = run(
+        "creep-vs-gk-gk",
+        &gk_case,
+        &[
+            "--set",
+            "particles[0].count=400",
+            "--set",
+            "integrator.dt=0.25",
+            "--set",
+            "integrator.steps=80000",
+            "--set",
+            "analysis.green_kubo_t_cut=1000.0",
+        ],
+        "3",
+    );
+    let est = |v: &serde_json::Value| (v["mean"].as_f64().unwrap(), v["se"].as_f64().unwrap());
+    let mu = 1.0;
+    let (eta_p, eta_p_se) = est(&gk["green_kubo"]["eta0"]);
+    // Psi1,0 = 2 integral of t G to the cut: its error over 3 replicas is large (the tail's
+    // noise weighs with t), so J_e's comparison is the weaker of the two
+    let (psi, psi_se) = est(&gk["green_kubo"]["psi1_0"]);
+    let eta0 = mu + eta_p;
+    let je = psi / (2.0 * eta0 * eta0);
+    let je_se = je.abs() * ((psi_se / psi).powi(2) + (2.0 * eta_p_se / eta0).powi(2)).sqrt();
+    let agree = |what: &str, (a, sa): (f64, f64), (b, sb): (f64, f64)| {
+        eprintln!("{what}: creep {a:.4e} +- {sa:.1e}, Green-Kubo {b:.4e} +- {sb:.1e}");
+        assert!(
+            (a - b).abs() < 3.0 * sa.hypot(sb),
+            "{what}: {a} +- {sa} vs {b} +- {sb}"
+        );
+    };
+    let segs = &creep["segments"];
+    agree(
+        "eta0",
+        est(&segs[0]["analysis"]["viscosity"]),
+        (eta0, eta_p_se),
+    );
+    agree(
+        "J_e",
+        est(&segs[1]["analysis"]["recoverable_compliance"]),
+        (je, je_se),
+    );
+}
