@@ -420,7 +420,14 @@ fn green_kubo_agrees_with_steady_and_oscillatory_shear_on_one_system() {
     let rate = format!("shear.rate={}", 0.1 / lambda);
     let steady = summary(&run(
         "cross-steady",
-        &["--set", "shear.protocol=steady", "--set", &rate],
+        &[
+            "--set",
+            "analysis.green_kubo_every=0",
+            "--set",
+            "shear.protocol=steady",
+            "--set",
+            &rate,
+        ],
         None,
     ));
     agree(
@@ -434,6 +441,8 @@ fn green_kubo_agrees_with_steady_and_oscillatory_shear_on_one_system() {
         let sets = [
             "--set",
             "integrator.steps=20000",
+            "--set",
+            "analysis.green_kubo_every=0",
             "--set",
             "shear.protocol=oscillatory",
             "--set",

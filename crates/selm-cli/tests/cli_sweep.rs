@@ -182,3 +182,42 @@ fn a_directory_holding_a_different_sweep_is_refused_unless_forced() {
         text(&o)
     );
 }
+
+/// A sweep of creeps at two stresses: sweep.csv has each point's segment scalars (the creep
+/// viscosity, the recoverable compliance) with their errors over replicas.
+#[test]
+fn a_sweep_aggregates_the_segment_analyses() {
+    let d = tmpdir("sweep-creep");
+    let case = d.join("case.toml");
+    let text_ = std::fs::read_to_string(
+        repo().join("crates/selm-cli/tests/cases/hookean-creep.toml"),
+    )
+    .unwrap()
+    .replace("count = 400", "count = 100")
+        + "[sweep]\nmode = \"product\"\nreplicas = 2\nx = \"shear.stress\"\n[sweep.parameters]\n\
+           \"shear.stress\" = [0.02, 0.05]\n";
+    std::fs::write(&case, text_).unwrap();
+    let out = d.join("out");
+    let o = selm()
+        .args(["sweep"])
+        .arg(&case)
+        .args(["--jobs", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let (head, rows) = csv_table(&out.join("sweep.csv"));
+    assert_eq!(rows.len(), 2);
+    for name in ["segment0_viscosity", "segment1_recoverable_compliance"] {
+        let (m, se) = (
+            col(&head, &format!("{name}_mean")),
+            col(&head, &format!("{name}_se")),
+        );
+        for r in &rows {
+            assert!(
+                r[m].is_finite() && r[m] > 0.0 && r[se] > 0.0,
+                "{name}: {r:?}"
+            );
+        }
+    }
+}

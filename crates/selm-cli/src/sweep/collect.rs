@@ -158,12 +158,15 @@ pub fn collect(plan: &Plan, partial: bool, me: &Holder, stale_after: f64) -> Res
 }
 
 /// The quantities aggregated per point: the analysis means (eta_p, psi_1, G', G''), the
-/// extension moments' trace and xz, and the final energy and broken count.
-fn metrics(summary: &Value) -> Vec<(&'static str, f64)> {
+/// extension moments' trace and xz, the final energy and broken count, and each segment
+/// analysis's scalars (`segment{K}_...`: a start-up's steady eta and overshoot, a step's
+/// jump, Lodge-Meissner ratio and damping, LAOS's G'_1, G''_1, I3/I1, Q, S, T, a creep's
+/// viscosity, a recovery's recoverable compliance).
+fn metrics(summary: &Value) -> Vec<(String, f64)> {
     let a = &summary["analysis"];
     let f = &summary["final"];
     let num = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    vec![
+    let mut out: Vec<(String, f64)> = [
         ("eta_p", num(&a["eta_p"]["mean"])),
         ("psi_1", num(&a["psi_1"]["mean"])),
         ("storage_modulus", num(&a["storage_modulus"]["mean"])),
@@ -180,6 +183,46 @@ fn metrics(summary: &Value) -> Vec<(&'static str, f64)> {
         ("energy_per_particle_kT", num(&f["energy_per_particle_kT"])),
         ("broken_tuples", num(&summary["broken_tuples"])),
     ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    for seg in a["segments"].as_array().into_iter().flatten() {
+        let s = &seg["analysis"];
+        let keys: &[(&str, &Value)] = match s["kind"].as_str() {
+            Some("start-up") => &[
+                ("eta_steady", &s["eta_steady"]["mean"]),
+                ("overshoot", &s["overshoot"]["ratio"]),
+            ],
+            Some("step relaxation") => &[
+                ("jump_modulus", &s["jump_modulus"]),
+                ("lodge_meissner", &s["lodge_meissner"]["mean"]),
+                ("damping", &s["damping"]["mean"]),
+            ],
+            Some("LAOS") => &[
+                ("g1_storage", &s["harmonics"][0]["storage"]["mean"]),
+                ("g1_loss", &s["harmonics"][0]["loss"]["mean"]),
+                (
+                    "i3_over_i1",
+                    &s["harmonics"][2]["relative_intensity"]["mean"],
+                ),
+                ("q", &s["q"]["mean"]),
+                ("s", &s["s"]["mean"]),
+                ("t", &s["t"]["mean"]),
+            ],
+            Some("creep") => &[("viscosity", &s["viscosity"]["mean"])],
+            Some("recovery") => &[(
+                "recoverable_compliance",
+                &s["recoverable_compliance"]["mean"],
+            )],
+            _ => &[],
+        };
+        let k = seg["index"].as_u64().unwrap_or(0);
+        out.extend(
+            keys.iter()
+                .map(|(name, v)| (format!("segment{k}_{name}"), num(v))),
+        );
+    }
+    out
 }
 
 /// The aggregate of the completed runs of the plan (a summary of another case in a run's
@@ -195,7 +238,7 @@ pub fn aggregate(plan: &Plan) -> Result<()> {
         plan.zipped,
     );
     let mut rows = Vec::new();
-    let mut names: Vec<&str> = Vec::new();
+    let mut names: Vec<String> = Vec::new();
     for p in pts {
         let mut per: Vec<Vec<f64>> = Vec::new();
         let mut single_se: Vec<f64> = Vec::new();
@@ -208,7 +251,7 @@ pub fn aggregate(plan: &Plan) -> Result<()> {
                 continue;
             }
             let m = metrics(&v);
-            names = m.iter().map(|x| x.0).collect();
+            names = m.iter().map(|x| x.0.clone()).collect();
             per.push(m.iter().map(|x| x.1).collect());
             // one replica: the run's own error (blocking) where it has one
             let a = &v["analysis"];

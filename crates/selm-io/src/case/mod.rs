@@ -587,6 +587,14 @@ pub fn build_within(
     let model = case.model()?;
     let outputs = outputs_memory(&model, &output)?;
     let built = model.build_within(budget, threads, outputs)?;
+    if analysis.is_some_and(|a| a.green_kubo.is_some()) && built.system.params.shear.is_sheared() {
+        return err(
+            "analysis.green_kubo_every",
+            "G(t) by Green-Kubo is the equilibrium (linear) response, and this run is sheared: \
+             run it without [shear] (or protocol = \"none\"), or set green_kubo_every = 0 (a \
+             sheared run's rheology is its [analysis] of the protocol)",
+        );
+    }
     Ok(Built {
         system: built.system,
         steps: case.integrator.steps as u64,
