@@ -59,19 +59,6 @@ fn creep_balances_the_target_stress_and_recovers() {
 
 #[test]
 fn a_creep_resumes_mid_creep_and_mid_recovery_bit_for_bit() {
-    let full = tmpdir("creep-full");
-    let o = run_cmd(&case(), &[], false, &full).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let d = tmpdir("creep-stopped");
-    let o = run_cmd(&case(), &["--stop-after", "250"], false, &d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let o = run_cmd(&case(), &["--stop-after", "300"], true, &d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let o = run_cmd(&case(), &[], true, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    assert_same_tree(&d, &full, "creep stopped at 250 and 550");
+    // 250: mid-creep; 550: mid-recovery
+    assert_resumes_in_pieces(&case(), &[], &[250, 300], "creep");
 }

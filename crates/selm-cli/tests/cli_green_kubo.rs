@@ -89,20 +89,11 @@ fn hookean_dumbbells_give_g0_equal_to_n_kt() {
 #[test]
 fn a_resumed_run_continues_the_correlator_bit_for_bit() {
     let sets = ["--set", "integrator.steps=3000"];
-    let full = tmpdir("gk-full");
-    let o = run_cmd(&case(), &sets, false, &full).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let d = tmpdir("gk-resumed");
-    let stopped = [sets.as_slice(), &["--stop-after", "1234"]].concat();
-    let o = run_cmd(&case(), &stopped, false, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let o = run_cmd(&case(), &sets, true, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
+    let (full, d) = assert_resumes_in_pieces(&case(), &sets, &[1234], "gk");
     assert_eq!(
         summary(&d)["analysis"]["green_kubo"],
         summary(&full)["analysis"]["green_kubo"]
     );
-    assert_same_tree(&d, &full, "Green-Kubo run stopped at 1234");
 }
 
 #[test]

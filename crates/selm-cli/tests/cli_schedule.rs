@@ -67,23 +67,8 @@ fn thermo_follows_the_schedule_s_closed_form() {
 
 #[test]
 fn a_schedule_resumes_inside_a_segment_and_after_the_step() {
-    let full = tmpdir("schedule-full");
-    let o = run_cmd(&case(), &[], false, &full).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let d = tmpdir("schedule-stopped");
     // 150: in the rest before the step; then 12 more: just after it; then to the end
-    let o = run_cmd(&case(), &["--stop-after", "150"], false, &d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let o = run_cmd(&case(), &["--stop-after", "12"], true, &d)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    assert_eq!(summary(&d)["steps_completed"], 162);
-    let o = run_cmd(&case(), &[], true, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    assert_same_tree(&d, &full, "schedule stopped at 150 and 162");
+    assert_resumes_in_pieces(&case(), &[], &[150, 12], "schedule");
 }
 
 fn hookean() -> std::path::PathBuf {
@@ -222,20 +207,9 @@ fn the_segments_of_a_schedule_have_their_analyses() {
 /// Stopped mid-relaxation and mid-start-up, resumed: the same directory, analyses included.
 #[test]
 fn a_schedule_s_analyses_resume_bit_for_bit() {
-    let full = tmpdir("hookean-schedule-full");
+    // 150: mid-relaxation; 530: mid-start-up
     let sets = ["--set", "integrator.steps=600"];
-    let o = run_cmd(&hookean(), &sets, false, &full).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let d = tmpdir("hookean-schedule-stopped");
-    let first = [sets.as_slice(), &["--stop-after", "150"]].concat();
-    let o = run_cmd(&hookean(), &first, false, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let second = [sets.as_slice(), &["--stop-after", "380"]].concat();
-    let o = run_cmd(&hookean(), &second, true, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    let o = run_cmd(&hookean(), &sets, true, &d).output().unwrap();
-    assert!(o.status.success(), "{}", text(&o));
-    assert_same_tree(&d, &full, "Hookean schedule stopped at 150 and 530");
+    assert_resumes_in_pieces(&hookean(), &sets, &[150, 380], "hookean-schedule");
 }
 
 /// `--replicas`: every number of the segment analyses has its mean and error over replicas

@@ -233,6 +233,11 @@ impl Analysis {
         Ok(())
     }
 
+    /// The times and Voigt total stresses of the samples kept so far (borrowed).
+    pub fn stress_records(&self) -> (&[f64], &[[f64; 6]]) {
+        (&self.time, &self.stress)
+    }
+
     /// The samples kept so far.
     pub fn samples(&self) -> Samples {
         (

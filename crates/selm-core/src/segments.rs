@@ -186,12 +186,7 @@ pub fn creep(c: &crate::shear::Creep, time: &[f64], shear: &[[f64; 2]]) -> Vec<S
             .unzip()
     };
     let entry = |index, kind, t0, t1, samples: usize, result: Option<SegmentResult>| {
-        let note = (result.is_none()).then(|| {
-            format!(
-                "{samples} stress records in the segment (at least {FEW}): record stress more \
-                 often (output.stress_every) or make the segment longer"
-            )
-        });
+        let note = result.is_none().then(|| too_few(samples));
         SegmentAnalysis {
             index,
             kind,
@@ -263,6 +258,14 @@ struct Window {
 /// Fewer records than this in a window give no analysis.
 const FEW: usize = 8;
 
+/// Why a window of `samples` records has no analysis.
+fn too_few(samples: usize) -> String {
+    format!(
+        "{samples} stress records in the segment (at least {FEW}): record stress more often \
+         (output.stress_every) or make the segment longer"
+    )
+}
+
 /// The analyses of `segments` run from `start` on the records (time, Voigt stress).
 pub fn analyse(
     segments: &[Segment],
@@ -288,10 +291,7 @@ pub fn analyse(
         let result = if matches!(seg, Segment::Step { .. }) {
             None
         } else if samples < FEW {
-            note = Some(format!(
-                "{samples} stress records in the segment (at least {FEW}): record stress more \
-                 often (output.stress_every) or make the segment longer"
-            ));
+            note = Some(too_few(samples));
             None
         } else {
             match (*seg, previous.copied()) {

@@ -20,6 +20,11 @@ impl StrainFunction for Ramp {
     }
 }
 
+/// Steady shear at `rate` from t = 0, as a strain function.
+fn ramp(rate: f64) -> Box<dyn StrainFunction> {
+    Box::new(Ramp { rate, start: 0.0 })
+}
+
 fn dimers(shear: ShearProtocol) -> Simulation {
     common::thermal_dimers(shear, selm_core::hydro::Regime::QuasiSteady, 9)
 }
@@ -34,11 +39,7 @@ fn a_function_of_the_steady_closed_form_is_the_steady_protocol_bit_for_bit() {
         max_rate: 0.7,
         start: 0.0,
     });
-    b.set_strain_function(Box::new(Ramp {
-        rate: 0.7,
-        start: 0.0,
-    }))
-    .unwrap();
+    b.set_strain_function(ramp(0.7)).unwrap();
     for _ in 0..400 {
         a.step().unwrap();
         b.step().unwrap();
@@ -53,11 +54,7 @@ fn a_function_of_the_steady_closed_form_is_the_steady_protocol_bit_for_bit() {
         max_rate: 0.7,
         start: 0.0,
     });
-    c.set_strain_function(Box::new(Ramp {
-        rate: 0.7,
-        start: 0.0,
-    }))
-    .unwrap();
+    c.set_strain_function(ramp(0.7)).unwrap();
     c.restore(state).unwrap();
     for _ in 0..50 {
         b.step().unwrap();
@@ -78,21 +75,11 @@ fn bad_functions_stop_with_a_diagnosis() {
     assert!(e.to_string().contains("selm.FunctionShear"), "{e}");
     // a rate past max_rate
     let mut s = dimers(f);
-    let e = s
-        .set_strain_function(Box::new(Ramp {
-            rate: 0.5,
-            start: 0.0,
-        }))
-        .unwrap_err();
+    let e = s.set_strain_function(ramp(0.5)).unwrap_err();
     assert!(e.to_string().contains("past shear.max_rate = 0.1"), "{e}");
     // a function under another protocol
     let mut s = dimers(ShearProtocol::None);
-    let e = s
-        .set_strain_function(Box::new(Ramp {
-            rate: 0.5,
-            start: 0.0,
-        }))
-        .unwrap_err();
+    let e = s.set_strain_function(ramp(0.5)).unwrap_err();
     assert!(e.to_string().contains("protocol = \"function\""), "{e}");
     // a failing function: its message
     struct Failing;

@@ -102,7 +102,7 @@ pub fn write(
                 vec![curve("(gamma(t_c) - gamma)/s0", &r.recoil)],
             )?,
             Some(SegmentResult::Laos(l)) => {
-                let (time, stress, _, _) = analysis.samples();
+                let (time, stress) = analysis.stress_records();
                 let shear = &sim.params().shear;
                 let period = std::f64::consts::TAU / l.omega;
                 // the fitted cycles: the last `cycles` whole cycles of the segment
@@ -111,7 +111,7 @@ pub fn write(
                 let s0 = shear.strain(seg.t_begin);
                 let rows: Vec<[f64; 4]> = time
                     .iter()
-                    .zip(&stress)
+                    .zip(stress)
                     .filter(|(t, _)| **t >= whole_end - l.cycles as f64 * period && **t < whole_end)
                     .map(|(t, s)| [*t, shear.strain(*t), shear.rate(*t), s[4]])
                     .collect();

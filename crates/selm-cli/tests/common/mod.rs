@@ -265,3 +265,37 @@ pub fn kill_and_resume(
     std::fs::remove_file(&live).unwrap();
     k
 }
+
+/// `case` with `sets` run whole into `NAME-full`, and into `NAME-stopped` in pieces: `stops`
+/// steps at a time (`--stop-after`, each piece but the first resumed, `steps_completed` the
+/// sum so far), then resumed to the end. The two directories must be the same
+/// ([`assert_same_tree`]). Returns (whole, pieced).
+#[allow(dead_code)]
+pub fn assert_resumes_in_pieces(
+    case: &Path,
+    sets: &[&str],
+    stops: &[u64],
+    name: &str,
+) -> (PathBuf, PathBuf) {
+    let full = tmpdir(&format!("{name}-full"));
+    let o = run_cmd(case, sets, false, &full).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let d = tmpdir(&format!("{name}-stopped"));
+    let mut done = 0;
+    for (k, n) in stops.iter().enumerate() {
+        let n_text = n.to_string();
+        let piece = [sets, &["--stop-after", n_text.as_str()]].concat();
+        let o = run_cmd(case, &piece, k > 0, &d).output().unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        done += n;
+        assert_eq!(
+            summary(&d)["steps_completed"],
+            done,
+            "after the piece of {n} steps"
+        );
+    }
+    let o = run_cmd(case, sets, true, &d).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_tree(&d, &full, &format!("{name} stopped after {stops:?}"));
+    (full, d)
+}
