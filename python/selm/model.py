@@ -68,9 +68,10 @@ class Fluid(_Table):
 @dataclass(frozen=True)
 class Integrator(_Table):
     """``[integrator]``: the time step dt [ns], the regime ("quasi_steady", Regime II;
-    "time_dependent", Regime I), the scheme ("euler_maruyama", "midpoint") and the thermal
-    drift ("none", "rfd"; None: the scheme's default). A model has no step count: a script
-    runs as many steps as it asks for."""
+    "time_dependent", Regime I), the scheme ("euler_maruyama", "midpoint",
+    "leimkuhler_matthews") and the thermal drift ("none", "rfd"; None: the default of the
+    model's version: "rfd" wherever it applies in version 2, the scheme's own in version 1).
+    A model has no step count: a script runs as many steps as it asks for."""
 
     dt: float
     regime: str = "quasi_steady"
@@ -463,7 +464,9 @@ class Model:
     """A whole system: the seed (required: every random stream, the builders' and the
     noise's, is drawn from it), the mesh, the integrator, the particle groups, and
     optionally the fluid (water at 300 K), named bond, angle and non-bonded pair types, the
-    shear protocol (none), external forces and guards. ``selm.Simulation(model)`` builds it."""
+    shear protocol (none), external forces, guards and the description's ``version`` (2, the
+    newest: the thermal drift by default wherever it applies; 1 is the paper's choices, what
+    a version-1 case file means). ``selm.Simulation(model)`` builds it."""
 
     seed: int
     mesh: Mesh
@@ -476,6 +479,7 @@ class Model:
     shear: Optional[Shear] = None
     external_force: Sequence[ExternalForce] = ()
     guards: Guards = field(default_factory=Guards)
+    version: int = 2
 
     def _tree(self) -> dict:
         """The case file's system tables (what the Rust side reads)."""
@@ -488,7 +492,10 @@ class Model:
 
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**64:
             raise TypeError(f"seed: {self.seed!r}; give an int from 0 to 2^64 - 1 (selm has no hidden seed)")
+        if isinstance(self.version, bool) or self.version not in (1, 2):
+            raise TypeError(f"version: {self.version!r}; give 2 (the newest) or 1 (a version-1 case's meaning)")
         t = {
+            "version": self.version,
             "seed": self.seed,
             "mesh": table(self.mesh, "mesh", (Mesh,)),
             "fluid": table(self.fluid, "fluid", (Fluid,)),

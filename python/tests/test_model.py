@@ -436,8 +436,10 @@ def test_a_schedule_model_is_the_case_file_s_schedule():
     shear = selm.ScheduleShear(start=10.0, segment=[
         selm.SteadySegment(rate=0.002, duration=100.0), selm.RestSegment(50.0), selm.StepSegment(1.7),
         selm.OscillatorySegment(amplitude=0.5, omega=0.1, duration=200.0, decay=0.01)])
+    # the case file is version 1: the model says so (version 2 would add the thermal drift)
     fields_ = dict(seed=3, mesh=selm.Mesh((16, 16, 16), 11.25), integrator=selm.Integrator(dt=1.0),
-                   bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(20, "fene")])
+                   bonds={"fene": selm.Fene(8.9796e3, 200.0)}, particles=[selm.RandomDimers(20, "fene")],
+                   version=1)
     b = selm.Simulation(selm.Model(shear=shear, **fields_))
     a.run(200)
     b.run(200)
@@ -459,7 +461,8 @@ def test_a_creep_model_is_the_case_file_s_creep():
     fields_ = dict(seed=7, mesh=selm.Mesh((16, 16, 16), 1.0),
                    fluid=selm.Fluid(viscosity=1.0, temperature=1.2027181430031872e-4),
                    integrator=selm.Integrator(dt=0.25), bonds={"spring": selm.Harmonic(0.6)},
-                   particles=[selm.RandomDimers(400, "spring")], guards=selm.Guards(step_warn=2.0))
+                   particles=[selm.RandomDimers(400, "spring")], guards=selm.Guards(step_warn=2.0),
+                   version=1)  # as the case file
     b = selm.Simulation(selm.Model(shear=selm.CreepShear(stress=0.05, duration=100.0, recovery=100.0),
                                    **fields_))
     a.run(450)
@@ -491,3 +494,24 @@ def test_a_strain_function_from_python_is_the_built_in_protocol_bit_for_bit():
         selm.Simulation(selm.Model(shear=fast, **fields_))
     with pytest.raises(TypeError, match=r"FunctionShear.rate: .* is not callable"):
         selm.Simulation(selm.Model(shear=selm.FunctionShear(strain=math.sin, rate=2.0, max_rate=0.001), **fields_))
+
+
+def test_a_model_is_version_2_unless_it_says_1():
+    """selm.Model defaults to version 2: Euler-Maruyama gets the thermal drift (the same bits
+    as drift="rfd"); version=1 keeps the paper's scheme without it (drift="none"); another
+    version is refused naming the field."""
+
+    def positions(**change):
+        fields_ = dict(seed=5, mesh=selm.Mesh((12, 12, 12), 5.0), integrator=selm.Integrator(dt=1.0),
+                       bonds={"fene": selm.Fene(3.0e4, 30.0)}, particles=[selm.RandomDimers(10, "fene")])
+        fields_.update(change)
+        sim = selm.Simulation(selm.Model(**fields_))
+        sim.run(5)
+        return sim.positions
+
+    v2, v1 = positions(), positions(version=1)
+    assert np.array_equal(v2, positions(integrator=selm.Integrator(dt=1.0, drift="rfd")))
+    assert np.array_equal(v1, positions(integrator=selm.Integrator(dt=1.0, drift="none")))
+    assert not np.array_equal(v1, v2)
+    with pytest.raises(TypeError, match="version: 3"):
+        positions(version=3)

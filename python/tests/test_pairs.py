@@ -12,7 +12,7 @@ from conftest import selm_cmd
 KT = selm.BOLTZMANN * 300.0
 
 CASE = f"""
-version = 1
+version = 2
 seed = 3
 [mesh]
 cells = [20, 20, 20]

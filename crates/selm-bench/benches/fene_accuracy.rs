@@ -1,12 +1,13 @@
 //! Accuracy against cost: FENE dimers (b = 15, the check of docs/physics.md) with
-//! Euler-Maruyama without and with the thermal drift and with the midpoint scheme, over a
+//! Euler-Maruyama without and with the thermal drift, the midpoint scheme and the
+//! Leimkuhler-Matthews scheme, over a
 //! range of dt (`SELM_FENE_DTS`, default 0.0625, 0.125, 0.25, 0.5), each run 64 dimers
 //! over the same simulated time `SELM_FENE_TIME` (default 25 000: 100 000 steps at
 //! dt = 0.25, the suite's check), so that every dt has about the same statistics. Prints
 //! the error of <Q^2> (with its standard error), the radial distribution's error as an
 //! equivalent <Q^2> error (with what the run resolves), and the wall time per unit of
 //! simulated time, so that the largest dt within 1 % and its cost can be read off.
-//! `SELM_FENE_SCHEMES` picks a subset (em, em-rfd, midpoint). Not a test: nothing is
+//! `SELM_FENE_SCHEMES` picks a subset (em, em-rfd, midpoint, lm). Not a test: nothing is
 //! asserted.
 
 use selm_core::validate::dynamics::fene_dimer_boltzmann_with;
@@ -25,12 +26,13 @@ fn main() {
     println!(
         "scheme          drift dt     <Q^2> err %  s.e. %  distribution %  resolution %  wall s / unit time"
     );
-    // SELM_FENE_SCHEMES: a comma-separated subset of em, em-rfd, midpoint
+    // SELM_FENE_SCHEMES: a comma-separated subset of em, em-rfd, midpoint, lm
     let only = std::env::var("SELM_FENE_SCHEMES").ok();
     for (label, scheme, drift) in [
         ("em", SchemeKind::EulerMaruyama, Drift::None),
         ("em-rfd", SchemeKind::EulerMaruyama, Drift::Rfd),
         ("midpoint", SchemeKind::Midpoint, Drift::Rfd),
+        ("lm", SchemeKind::LeimkuhlerMatthews, Drift::Rfd),
     ] {
         if only
             .as_ref()

@@ -10,4 +10,5 @@ pub mod plot;
 pub mod run;
 pub mod studies;
 pub mod sweep;
+pub mod upgrade;
 pub mod validate;

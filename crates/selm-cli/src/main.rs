@@ -1,7 +1,7 @@
 //! `selm`: the command line of the SELM simulator. It owns case files, outputs, progress
 //! display and the validation and benchmark front ends; the physics lives in `selm-core`.
 
-use selm_cli::{bench, mobility, run, sweep, validate};
+use selm_cli::{bench, mobility, run, sweep, upgrade, validate};
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -70,6 +70,8 @@ enum Command {
     },
     /// Time the step and its stages against the FFT floor.
     Bench(bench::Args),
+    /// Write a version-1 case file as version 2 with the same meaning (the same numbers).
+    Upgrade(upgrade::Args),
 }
 
 /// Runs `f` inside a thread pool of `threads` workers (all cores by default). Running the
@@ -168,6 +170,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => sweep::run(&args),
         Command::Validate { quick, threads } => with_threads(threads, || validate::run(quick)),
         Command::Bench(args) => with_threads(args.threads, || bench::run(&args)),
+        Command::Upgrade(args) => upgrade::run(&args),
     };
     finish(result)
 }

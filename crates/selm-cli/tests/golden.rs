@@ -1,18 +1,38 @@
-//! Version-1 cases keep their numbers: every example case, the embedded default and the
-//! golden explicit case (tests/golden/runs.txt) rerun on 1 and 2 threads give thermo.csv,
+//! Version-1 cases keep their numbers: every example case that is version 1, the version-1
+//! files of the examples that became version 2 (tests/golden/cases/) and the golden
+//! explicit case (tests/golden/runs.txt) rerun on 1 and 2 threads give thermo.csv,
 //! stress.csv, events.csv, spectrum.csv and trajectory.xyz byte for byte as the files in
 //! tests/golden/NAME/, written by the build before the redesign of issue 15 (make.sh). The
 //! trajectory is compared record by record on what that build wrote: the frame line's keys
 //! and each particle's position text, so the columns added since (an element symbol for
 //! ASE, the integer type) do not count; its species labels must map one to one. Each run's
 //! case hash (checkpoints and sweep directories are keyed by it) equals the one that build
-//! computed (tests/golden/hashes.txt), so a run checkpointed before still resumes.
+//! computed (tests/golden/hashes.txt), so a run checkpointed before still resumes. The
+//! embedded default (version 2) has its own golden outputs (default-v2), written by the
+//! build that introduced version 2. `selm upgrade` writes each version-1 file as version 2
+//! with the same numbers, byte for byte.
 
 mod common;
 
 use common::{selm, tmpdir};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+/// The run's outputs in `out` against tests/golden/NAME/ (`label` says which run).
+fn compare_outputs(name: &str, label: &str, out: &Path) {
+    let dir = golden().join(name);
+    for file in ["thermo.csv", "stress.csv", "events.csv", "spectrum.csv"] {
+        let want = std::fs::read_to_string(dir.join(file)).ok();
+        let got = std::fs::read_to_string(out.join(file)).ok();
+        assert!(
+            want == got,
+            "{label}: {file} differs from tests/golden/{name}/{file}"
+        );
+    }
+    let want = std::fs::read_to_string(dir.join("trajectory.xyz")).unwrap();
+    let got = std::fs::read_to_string(out.join("trajectory.xyz")).unwrap();
+    compare_trajectory(label, &want, &got);
+}
 
 fn golden() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -160,20 +180,11 @@ fn version_one_cases_give_the_golden_outputs_on_one_and_two_threads() {
                 .output()
                 .unwrap();
             assert!(o.status.success(), "{}: {}", run.name, common::text(&o));
-            let dir = golden().join(&run.name);
-            for file in ["thermo.csv", "stress.csv", "events.csv", "spectrum.csv"] {
-                let want = std::fs::read_to_string(dir.join(file)).ok();
-                let got = std::fs::read_to_string(out.join(file)).ok();
-                assert!(
-                    want == got,
-                    "{} on {threads} threads: {file} differs from tests/golden/{}/{file}",
-                    run.name,
-                    run.name
-                );
-            }
-            let want = std::fs::read_to_string(dir.join("trajectory.xyz")).unwrap();
-            let got = std::fs::read_to_string(out.join("trajectory.xyz")).unwrap();
-            compare_trajectory(&format!("{} ({threads} threads)", run.name), &want, &got);
+            compare_outputs(
+                &run.name,
+                &format!("{} ({threads} threads)", run.name),
+                &out,
+            );
             let summary: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                     .unwrap();
@@ -186,4 +197,54 @@ fn version_one_cases_give_the_golden_outputs_on_one_and_two_threads() {
             let _ = std::fs::remove_dir_all(&out);
         }
     }
+}
+
+/// `selm upgrade` writes every version-1 golden case as version 2 (`version = 2`, and
+/// `drift = "none"` where Euler-Maruyama's version-1 default implied it), and the upgraded
+/// file gives the golden outputs byte for byte; a version-2 file is not upgraded again.
+#[test]
+fn upgraded_version_one_cases_give_the_same_outputs() {
+    let mut upgraded = 0;
+    for run in runs() {
+        let Some(case) = &run.case else { continue };
+        let text = std::fs::read_to_string(case).unwrap();
+        if !text.lines().any(|l| l.trim() == "version = 1") {
+            continue;
+        }
+        // beside the original: structure files are relative to the case's directory
+        let file = case.with_file_name(format!(".upgraded-{}.toml", run.name));
+        let o = selm()
+            .arg("upgrade")
+            .arg(case)
+            .arg("--out")
+            .arg(&file)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}: {}", run.name, common::text(&o));
+        let new = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            new.lines().any(|l| l.trim() == "version = 2"),
+            "{}",
+            run.name
+        );
+        let again = selm().arg("upgrade").arg(&file).output().unwrap();
+        assert!(!again.status.success(), "{}: upgraded twice", run.name);
+        let out = tmpdir(&format!("upgraded-{}", run.name));
+        let mut cmd = selm();
+        cmd.arg("run").arg(&file);
+        for s in &run.set {
+            cmd.args(["--set", s]);
+        }
+        let o = cmd
+            .args(["--threads", "1", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let _ = std::fs::remove_file(&file);
+        assert!(o.status.success(), "{}: {}", run.name, common::text(&o));
+        compare_outputs(&run.name, &format!("{} upgraded", run.name), &out);
+        let _ = std::fs::remove_dir_all(&out);
+        upgraded += 1;
+    }
+    assert!(upgraded >= 8, "{upgraded} version-1 golden cases upgraded");
 }

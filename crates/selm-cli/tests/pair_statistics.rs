@@ -2,119 +2,15 @@
 //! minutes): a dilute WCA gas has the pair-virial pressure n^2 k_B T B2 of the second virial
 //! coefficient (B2 from quadrature of the Mayer function), a WCA fluid at a moderate
 //! density has the radial distribution g(r) of a Metropolis Monte Carlo of the same
-//! potential written here (independent of the dynamics), and free particles are uniform in
-//! their separations (g = 1) with the thermal drift, and not without it.
+//! potential (`selm_core::validate::pairs`, independent of the dynamics) under every scheme
+//! offered for interacting particles, and free particles are uniform in their separations
+//! (g = 1) with the thermal drift, and not without it.
 
-use selm_core::geom::{dot, Cell, Vec3};
-use selm_core::model::{
-    Explicit, FluidSpec, Group, GuardsSpec, IntegratorSpec, MeshSpec, Model, PairType, RegimeName,
-    WcaPairs,
-};
+use selm_core::geom::Vec3;
 use selm_core::noise::Draws;
 use selm_core::rheology::blocking;
-use selm_core::{Drift, KernelKind, SchemeKind, Simulation};
-use std::collections::BTreeMap;
-
-const SIGMA: f64 = 10.0;
-
-fn kt() -> f64 {
-    selm_core::units::BOLTZMANN * 300.0
-}
-
-fn wca_energy(r: f64) -> f64 {
-    let rc = 2f64.powf(1.0 / 6.0) * SIGMA;
-    if r >= rc {
-        return 0.0;
-    }
-    let s6 = (SIGMA / r).powi(6);
-    4.0 * kt() * (s6 * s6 - s6) + kt()
-}
-
-/// `n` particles on a jittered cubic lattice of the cell (no overlaps).
-fn lattice(n: usize, l: f64, seed: u64) -> Vec<Vec3> {
-    let side = (n as f64).cbrt().ceil() as usize;
-    let a = l / side as f64;
-    let mut d = Draws::from_key(seed);
-    (0..n)
-        .map(|k| {
-            let (i, j, m) = (k % side, (k / side) % side, k / (side * side));
-            [
-                (i as f64 + 0.5 + 0.1 * (d.uniform() - 0.5)) * a,
-                (j as f64 + 0.5 + 0.1 * (d.uniform() - 0.5)) * a,
-                (m as f64 + 0.5 + 0.1 * (d.uniform() - 0.5)) * a,
-            ]
-        })
-        .collect()
-}
-
-/// A WCA fluid (eps = k_B T, sigma = 10 nm) of `n` particles on a cubic mesh, water at
-/// 300 K, Euler-Maruyama with the thermal drift (the random finite difference): without
-/// the drift the pairs gather where their relative mobility is low (g(r) about 2 % high
-/// over [1.2, 2.5] sigma, z up to 2.8 in the test below), and the midpoint scheme showed a
-/// bias of the same sign, not yet understood (docs/physics.md, known limits).
-fn simulation(n: usize, cells: i64, dx: f64, dt: f64, seed: u64) -> Simulation {
-    let positions = lattice(n, cells as f64 * dx, seed);
-    let dynamics = (SchemeKind::EulerMaruyama, Drift::Rfd);
-    build(positions, cells, dx, dt, seed, dynamics, true)
-}
-
-/// Particles at `positions` on a cubic mesh of `cells` nodes a side, spacing `dx`, water
-/// at 300 K, with the scheme and drift of `dynamics`, and the WCA pairs if `wca`.
-fn build(
-    positions: Vec<Vec3>,
-    cells: i64,
-    dx: f64,
-    dt: f64,
-    seed: u64,
-    (scheme, drift): (SchemeKind, Drift),
-    wca: bool,
-) -> Simulation {
-    let mut pairs = BTreeMap::new();
-    pairs.extend(wca.then(|| {
-        (
-            "wca".to_string(),
-            PairType::Wca(WcaPairs {
-                epsilon: Some(kt()),
-                sigma: Some(SIGMA),
-                species: BTreeMap::new(),
-                between: BTreeMap::new(),
-                mixing: Default::default(),
-                exclude: Default::default(),
-                skin: None,
-            }),
-        )
-    }));
-    let model = Model {
-        seed,
-        mesh: MeshSpec {
-            cells: [cells; 3],
-            spacing: dx,
-            kernel: KernelKind::Peskin4,
-        },
-        fluid: FluidSpec::default(),
-        integrator: IntegratorSpec {
-            regime: RegimeName::QuasiSteady,
-            scheme,
-            drift: Some(drift),
-            dt,
-        },
-        bonds: BTreeMap::new(),
-        angles: BTreeMap::new(),
-        pairs,
-        particles: vec![Group::Explicit(Explicit {
-            positions,
-            bonds: None,
-            bond: None,
-            triples: None,
-            angle: None,
-            species: None,
-        })],
-        external_force: Vec::new(),
-        shear: None,
-        guards: GuardsSpec::default(),
-    };
-    Simulation::new(model.build().expect("valid").system).expect("binds")
-}
+use selm_core::validate::pairs::{self, kt, wca_energy, Mobility, SIGMA};
+use selm_core::{Drift, SchemeKind};
 
 /// The pair-virial pressure of a dilute WCA gas against n^2 k_B T B2.
 ///
@@ -144,7 +40,18 @@ fn a_dilute_wca_gas_has_the_second_virial_pressure() {
             })
             .sum::<f64>();
     let expected = density * density * kt() * b2;
-    let mut sim = simulation(n, cells, dx, 2.5, 17);
+    let positions = pairs::lattice(n, l, 17);
+    let dynamics = (SchemeKind::EulerMaruyama, Drift::Rfd);
+    let mut sim = pairs::fluid(
+        positions,
+        cells,
+        dx,
+        2.5,
+        17,
+        dynamics,
+        true,
+        Mobility::Mesh,
+    );
     for _ in 0..1000 {
         sim.step().expect("stable");
     }
@@ -174,116 +81,68 @@ fn a_dilute_wca_gas_has_the_second_virial_pressure() {
     );
 }
 
-/// Radial distribution by bins of width `w` from `r0`: pair counts of one configuration
-/// normalised by the ideal-gas count in each shell, N (N - 1) / (2 V) times its volume.
-fn rdf(x: &[Vec3], cell: &Cell, r0: f64, w: f64, bins: usize) -> Vec<f64> {
-    let n = x.len();
-    let mut counts = vec![0.0; bins];
-    for i in 0..n {
-        for j in i + 1..n {
-            let r = cell.separation(x[i], x[j]);
-            let r = dot(r, r).sqrt();
-            if r >= r0 {
-                let b = ((r - r0) / w) as usize;
-                if b < bins {
-                    counts[b] += 1.0;
-                }
-            }
-        }
-    }
-    let pair_density = (n * (n - 1)) as f64 / 2.0 / cell.volume();
-    counts
-        .iter()
-        .enumerate()
-        .map(|(b, c)| {
-            let (a, z) = (r0 + b as f64 * w, r0 + (b + 1) as f64 * w);
-            c / (pair_density * 4.0 / 3.0 * std::f64::consts::PI * (z.powi(3) - a.powi(3)))
-        })
-        .collect()
-}
-
-/// Metropolis Monte Carlo of the same WCA fluid: single-particle moves of up to 0.35 sigma,
-/// `sweeps` sweeps after 500 of equilibration, g(r) every 4 sweeps.
-fn monte_carlo(n: usize, l: f64, sweeps: usize, r0: f64, w: f64, bins: usize) -> Vec<Vec<f64>> {
-    let cell = Cell::new([l; 3], 0.0);
-    let mut x = lattice(n, l, 99);
-    let mut d = Draws::from_key(2027);
-    let energy_of = |x: &[Vec3], i: usize, p: Vec3| -> f64 {
-        (0..x.len())
-            .filter(|&j| j != i)
-            .map(|j| {
-                let r = cell.separation(p, x[j]);
-                wca_energy(dot(r, r).sqrt())
-            })
-            .sum()
-    };
-    let mut frames = Vec::new();
-    for sweep in 0..500 + sweeps {
-        for _ in 0..n {
-            let i = (d.uniform() * n as f64) as usize % n;
-            let p = cell.wrap([
-                x[i][0] + 0.35 * SIGMA * (2.0 * d.uniform() - 1.0),
-                x[i][1] + 0.35 * SIGMA * (2.0 * d.uniform() - 1.0),
-                x[i][2] + 0.35 * SIGMA * (2.0 * d.uniform() - 1.0),
-            ]);
-            let de = energy_of(&x, i, p) - energy_of(&x, i, x[i]);
-            if de <= 0.0 || d.uniform() < (-de / kt()).exp() {
-                x[i] = p;
-            }
-        }
-        if sweep >= 500 && sweep % 4 == 0 {
-            frames.push(rdf(&x, &cell, r0, w, bins));
-        }
-    }
-    frames
-}
-
 /// g(r) of a WCA fluid at volume fraction 0.078 from the dynamics against Monte Carlo,
-/// bin by bin over r in [0.9, 2.5] sigma (16 bins): each side's mean and standard error
-/// by blocking of its frames; accepted where |g_sim - g_mc| < 5 sqrt(se_sim^2 + se_mc^2) in
-/// every bin (a family-wise false alarm below 16 x 5.7e-7 = 1e-5 for normal errors), and
-/// the contact peak above 1 on both sides (it is a liquid, not a gas).
+/// bin by bin over r in [0.9, 2.5] sigma (16 bins), for each scheme offered for
+/// interacting particles at its documented dt (docs/physics.md, "Pairs"): each side's mean
+/// and standard error by blocking of its frames (1000 frames every 40 ns after 2000 ns);
+/// accepted where |g_sim - g_mc| < 5 sqrt(se_sim^2 + se_mc^2) in every bin (a family-wise
+/// false alarm below 3 x 16 x 5.7e-7 = 3e-5 for normal errors), the mean excess over
+/// [1.2, 2.5] sigma below 1.5 % (the accuracy the docs claim is 1 %; the mean of 13 bins
+/// has an error of about 0.3 %), and the contact peak above 1 on both sides (a liquid).
 #[test]
-#[ignore = "tier 2 (.ci/tier2): a WCA fluid, 20000 steps and a Monte Carlo, about 40 s"]
+#[ignore = "tier 2 (.ci/tier2): a WCA fluid under three schemes and a Monte Carlo, 2.5 minutes"]
 fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
-    let (n, cells, dx) = (256, 24, 5.0);
+    let (n, cells, dx) = pairs::FLUID;
     let l = cells as f64 * dx;
-    let (r0, w, bins) = (0.9 * SIGMA, 0.1 * SIGMA, 16);
-    let mut sim = simulation(n, cells, dx, 2.0, 5);
-    for _ in 0..1000 {
-        sim.step().expect("stable");
-    }
-    let mut frames = Vec::new();
-    for _ in 0..1000 {
-        for _ in 0..20 {
-            sim.step().expect("stable");
+    let bins = 16;
+    let mc = pairs::bins(&pairs::monte_carlo(
+        n,
+        l,
+        4000,
+        0.9 * SIGMA,
+        0.1 * SIGMA,
+        bins,
+    ));
+    for (dynamics, dt) in [
+        ((SchemeKind::EulerMaruyama, Drift::Rfd), 2.0),
+        ((SchemeKind::Midpoint, Drift::Rfd), 2.0),
+        ((SchemeKind::LeimkuhlerMatthews, Drift::Rfd), 4.0),
+    ] {
+        let frames = pairs::wca_frames(dynamics, dt, 5, Mobility::Mesh, 1000, bins);
+        let sim = pairs::bins(&frames);
+        let mut worst: f64 = 0.0;
+        let mut excess = Vec::new();
+        for (b, (s, m)) in sim.iter().zip(&mc).enumerate() {
+            let z = (s.mean - m.mean) / (s.se * s.se + m.se * m.se).sqrt();
+            let r = 0.9 + (b as f64 + 0.5) * 0.1;
+            eprintln!(
+                "{} dt {dt}: r = {r:.2} sigma: g = {:.4} +- {:.4} (dynamics), {:.4} +- {:.4} (Monte Carlo), z = {z:+.2}",
+                dynamics.0.name(),
+                s.mean,
+                s.se,
+                m.mean,
+                m.se
+            );
+            if r > 1.2 {
+                excess.push(s.mean / m.mean - 1.0);
+            }
+            worst = worst.max(z.abs());
+            assert!(z.abs() < 5.0, "{}: bin {b}: z = {z}", dynamics.0.name());
         }
-        frames.push(rdf(sim.positions(), sim.cell(), r0, w, bins));
-    }
-    let mc = monte_carlo(n, l, 4000, r0, w, bins);
-    let column = |f: &[Vec<f64>], b: usize| f.iter().map(|g| g[b]).collect::<Vec<_>>();
-    let mut worst: f64 = 0.0;
-    for b in 0..bins {
-        let (s, m) = (blocking(&column(&frames, b)), blocking(&column(&mc, b)));
-        let z = (s.mean - m.mean) / (s.se * s.se + m.se * m.se).sqrt();
+        let mean_excess = excess.iter().sum::<f64>() / excess.len() as f64;
         eprintln!(
-            "r = {:.2} sigma: g = {:.4} +- {:.4} (dynamics), {:.4} +- {:.4} (Monte Carlo), z = {z:+.2}",
-            (r0 + (b as f64 + 0.5) * w) / SIGMA,
-            s.mean,
-            s.se,
-            m.mean,
-            m.se
+            "{} dt {dt}: largest |z| = {worst:.2}, mean excess over [1.2, 2.5] sigma {mean_excess:+.4}",
+            dynamics.0.name()
         );
-        worst = worst.max(z.abs());
-        assert!(z.abs() < 5.0, "bin {b}: z = {z}");
+        assert!(
+            mean_excess.abs() < 0.015,
+            "{}: {mean_excess}",
+            dynamics.0.name()
+        );
+        let peak =
+            |e: &[selm_core::rheology::Estimate]| e.iter().map(|v| v.mean).fold(0.0, f64::max);
+        assert!(peak(&sim) > 1.05 && peak(&mc) > 1.05);
     }
-    let peak = |f: &[Vec<f64>]| {
-        (0..bins)
-            .map(|b| blocking(&column(f, b)).mean)
-            .fold(0.0, f64::max)
-    };
-    assert!(peak(&frames) > 1.05 && peak(&mc) > 1.05);
-    eprintln!("largest |z| = {worst:.2}");
 }
 
 /// Free particles (no forces; the ideal gas, g = 1 at every separation). The mobility of a
@@ -310,22 +169,22 @@ fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
 /// 0.1 dx per axis (docs/physics.md); a scheme without the pair drift would exceed the
 /// bound by some 4 se).
 #[test]
-#[ignore = "tier 2 (.ci/tier2): free particles under three schemes, 90000 steps, 4 minutes"]
+#[ignore = "tier 2 (.ci/tier2): free particles under four dynamics, 120000 steps, 5 minutes"]
 fn free_particles_are_uniform_in_their_separations_with_the_drift_and_not_without() {
     let (n, cells, dx, dt) = (512, 16, 5.0, 5.0);
     let l = cells as f64 * dx;
     let excess = |dynamics: (SchemeKind, Drift)| {
         let mut d = Draws::from_key(77);
-        let positions = (0..n)
+        let positions: Vec<Vec3> = (0..n)
             .map(|_| [d.uniform() * l, d.uniform() * l, d.uniform() * l])
             .collect();
-        let mut sim = build(positions, cells, dx, dt, 5, dynamics, false);
+        let mut sim = pairs::fluid(positions, cells, dx, dt, 5, dynamics, false, Mobility::Mesh);
         let mut frames = Vec::new();
         for _ in 0..7500 {
             for _ in 0..4 {
                 sim.step().expect("stable");
             }
-            frames.push(rdf(sim.positions(), sim.cell(), 0.25 * dx, 1.25 * dx, 1)[0] - 1.0);
+            frames.push(pairs::rdf(sim.positions(), sim.cell(), 0.25 * dx, 1.25 * dx, 1)[0] - 1.0);
         }
         let e = blocking(&frames);
         eprintln!(
@@ -339,7 +198,11 @@ fn free_particles_are_uniform_in_their_separations_with_the_drift_and_not_withou
         none.mean > 4.0 * none.se,
         "without the drift the pairs should gather at short range: {none:?}"
     );
-    for scheme in [SchemeKind::EulerMaruyama, SchemeKind::Midpoint] {
+    for scheme in [
+        SchemeKind::EulerMaruyama,
+        SchemeKind::Midpoint,
+        SchemeKind::LeimkuhlerMatthews,
+    ] {
         let e = excess((scheme, Drift::Rfd));
         assert!(
             e.mean.abs() < 4.0 * e.se + 0.2 * none.mean,

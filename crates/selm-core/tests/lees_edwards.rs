@@ -383,6 +383,10 @@ fn bonds_and_positions_are_continuous_through_remaps() {
         (selm_core::SchemeKind::EulerMaruyama, selm_core::Drift::None),
         (selm_core::SchemeKind::EulerMaruyama, selm_core::Drift::Rfd),
         (selm_core::SchemeKind::Midpoint, selm_core::Drift::Rfd),
+        (
+            selm_core::SchemeKind::LeimkuhlerMatthews,
+            selm_core::Drift::Rfd,
+        ),
     ] {
         continuity_through_remaps(scheme, drift);
     }

@@ -108,16 +108,20 @@ fn continuing_from_a_state_is_bit_identical() {
     assert!(other.restore(states[5].clone()).is_err());
 }
 
-/// The same with the thermal drift and with the midpoint scheme: the drift's random stream
-/// and the two half steps' noise are keyed by the step, so a resumed run draws them again
-/// and continues bit for bit, through remaps and breakings; the same bits on 1 and 2
-/// threads.
+/// The same with the thermal drift, the midpoint scheme and the Leimkuhler-Matthews scheme:
+/// the drift's random stream, the two half steps' noise and the next step's shared draw are
+/// keyed by the step, so a resumed run draws them again and continues bit for bit, through
+/// remaps and breakings; the same bits on 1 and 2 threads.
 #[test]
 fn continuing_with_the_drift_and_the_midpoint_scheme_is_bit_identical() {
     let (base, pos, terms) = setup();
     for (scheme, drift) in [
         (selm_core::SchemeKind::EulerMaruyama, selm_core::Drift::Rfd),
         (selm_core::SchemeKind::Midpoint, selm_core::Drift::Rfd),
+        (
+            selm_core::SchemeKind::LeimkuhlerMatthews,
+            selm_core::Drift::Rfd,
+        ),
     ] {
         let params = SimulationParams {
             scheme,

@@ -56,7 +56,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     (
         "selm-cli",
         &[
-            "plot", "validate", "mobility", "bench", "run", "studies", "sweep",
+            "plot", "validate", "mobility", "bench", "run", "studies", "sweep", "upgrade",
         ],
     ),
     (

@@ -53,9 +53,9 @@ pub struct Args {
     /// the same process, and report its step over Regime II's.
     #[arg(long)]
     time_dependent: bool,
-    /// Also time the thermal drift (Euler-Maruyama with drift = "rfd") and the midpoint
-    /// scheme on the same system, in the same process, and report each step over the
-    /// plain Euler-Maruyama step.
+    /// Also time the thermal drift (Euler-Maruyama with drift = "rfd"), the midpoint
+    /// scheme and the Leimkuhler-Matthews scheme on the same system, in the same process,
+    /// and report each step over the plain Euler-Maruyama step.
     #[arg(long)]
     schemes: bool,
     /// Also measure the cost of the guard rails (against a run with them off, same process)
@@ -398,6 +398,10 @@ pub fn run(a: &Args) -> Result<ExitCode> {
         for (scheme, drift) in [
             (selm_core::SchemeKind::EulerMaruyama, selm_core::Drift::Rfd),
             (selm_core::SchemeKind::Midpoint, selm_core::Drift::Rfd),
+            (
+                selm_core::SchemeKind::LeimkuhlerMatthews,
+                selm_core::Drift::Rfd,
+            ),
         ] {
             sims.push(sys.simulation(SimulationParams {
                 scheme,
@@ -451,7 +455,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
     };
     let (step_median, breakdown) = timed[0].clone();
     let td_time = td_index.map(|i| timed[i].0);
-    let scheme_times = schemes_index.map(|i| (timed[i].0, timed[i + 1].0));
+    let scheme_times = schemes_index.map(|i| (timed[i].0, timed[i + 1].0, timed[i + 2].0));
     let sheared = if a.shear_rate.is_some() {
         timed.get(1).cloned()
     } else {
@@ -481,12 +485,14 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 "ratio": t / floor,
             });
         }
-        if let Some((rfd, mid)) = scheme_times {
+        if let Some((rfd, mid, lm)) = scheme_times {
             v["schemes"] = serde_json::json!({
                 "euler_maruyama_rfd_step_seconds": rfd,
                 "euler_maruyama_rfd_over_plain": rfd / step_median,
                 "midpoint_step_seconds": mid,
                 "midpoint_over_plain": mid / step_median,
+                "leimkuhler_matthews_step_seconds": lm,
+                "leimkuhler_matthews_over_plain": lm / step_median,
             });
         }
         if let Some((off, ck, bytes)) = overheads {
@@ -535,7 +541,7 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 t / floor
             );
         }
-        if let Some((rfd, mid)) = scheme_times {
+        if let Some((rfd, mid, lm)) = scheme_times {
             println!(
                 "  with drift = \"rfd\"     {:>9.4} ms: {:.3} x the plain step, {:.3} x the floor",
                 1e3 * rfd,
@@ -547,6 +553,12 @@ pub fn run(a: &Args) -> Result<ExitCode> {
                 1e3 * mid,
                 mid / step_median,
                 mid / floor
+            );
+            println!(
+                "  leimkuhler_matthews     {:>9.4} ms: {:.3} x the plain step, {:.3} x the floor",
+                1e3 * lm,
+                lm / step_median,
+                lm / floor
             );
         }
         if let Some((off, ck, bytes)) = overheads {

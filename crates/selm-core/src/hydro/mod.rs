@@ -17,6 +17,7 @@
 mod mesh;
 pub mod mobility;
 mod quasi_steady;
+pub mod reference;
 mod time_dependent;
 
 pub use quasi_steady::QuasiSteady;
@@ -41,10 +42,14 @@ pub struct StepNoise {
     pub step: u64,
     /// k_B T [amu nm^2 ns^-2].
     pub kt: f64,
-    /// Regime II only: the key of a second, independent draw added to the first, each with
-    /// the covariance of half the solve's dt (together that of the whole dt): the noise of
-    /// the two half steps of a midpoint step, the first of which its predictor drew alone.
-    pub second_half: Option<u64>,
+    /// Regime II only: the key of a second, independent draw added to the first: the
+    /// second half step of a midpoint step (whose predictor drew the first alone), or the
+    /// next step's draw that the Leimkuhler-Matthews scheme averages with this one's.
+    pub also: Option<u64>,
+    /// The covariance each draw carries, as a fraction of 2 k_B T dt H for the solve's dt:
+    /// 1 for one draw of the whole step, 1/2 for each half of a midpoint step, 1/4 for each
+    /// of the two steps' draws the Leimkuhler-Matthews scheme averages.
+    pub share: f64,
 }
 
 impl StepNoise {
@@ -54,7 +59,8 @@ impl StepNoise {
             streams,
             step,
             kt,
-            second_half: None,
+            also: None,
+            share: 1.0,
         }
     }
 }

@@ -61,21 +61,17 @@ impl<K: Kernel<W>, const W: usize> QuasiSteady<K, W> {
         self.solve_request(Solve::new(positions, cell, forces, dt, noise), out, timers);
     }
 
-    /// One [`Solve`]: the noise of `solve.noise` made into the pass's draw (two draws of
-    /// half the step each where it has a second half: together the whole step's covariance).
+    /// One [`Solve`]: the noise of `solve.noise` made into the pass's draw (one draw, or two
+    /// summed, each of its share of the step's covariance).
     pub fn solve_request(&mut self, solve: Solve<'_>, out: &mut [Vec3], timers: &mut StageTimers) {
         let g = self.mesh.grid;
         let draw = solve.noise.map(|nz| {
-            let each = if nz.second_half.is_some() {
-                0.5 * solve.dt
-            } else {
-                solve.dt
-            };
+            let each = nz.share * solve.dt;
             NoiseDraw {
                 streams: nz.streams,
                 step: nz.step,
                 amplitude: (2.0 * nz.kt * each / (g.cell_volume() * g.len() as f64)).sqrt(),
-                also: nz.second_half,
+                also: nz.also,
             }
         });
         self.solve_draw(solve, draw, out, timers);

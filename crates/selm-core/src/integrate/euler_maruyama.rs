@@ -11,6 +11,7 @@
 //! with the noise in U gives (div_X J) : (L^-1 S) k_B T dt (see [`super::drift`]); the
 //! forces stay those at X, so the scheme stays first order.
 
+use super::StepDraws;
 use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
 use crate::error::SimError;
 use crate::forces::ForceError;
@@ -32,7 +33,7 @@ impl SchemeFacts for EulerMaruyama {
     const REGIME_ONE: bool = true;
     /// Only with the drift (its predictor), which reserves the coupling anyway.
     const SECOND_COUPLING: bool = false;
-    const HALF_STEP_NOISE: bool = false;
+    const DRAWS: StepDraws = StepDraws::One;
 }
 
 impl Scheme for EulerMaruyama {

@@ -17,6 +17,7 @@
 //! advanced exactly over the step with the forces frozen at its start, and the overdamped
 //! drift this scheme is built around is not a term of the inertial dynamics.
 
+use super::StepDraws;
 use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
 use crate::error::SimError;
 use crate::forces::ForceError;
@@ -39,7 +40,7 @@ impl SchemeFacts for Midpoint {
     const REGIME_ONE: bool = false;
     /// The midpoint's interpolation.
     const SECOND_COUPLING: bool = true;
-    const HALF_STEP_NOISE: bool = true;
+    const DRAWS: StepDraws = StepDraws::Halves;
     const REFUSED_DRIFT: Option<(Drift, &'static str)> = Some((
         Drift::None,
         "the midpoint scheme re-interpolates at its midpoint, which carries half of the \
@@ -61,7 +62,8 @@ impl Scheme for Midpoint {
         // the two half steps' draws, keyed 2 step and 2 step + 1
         let first = noise.map(|nz| StepNoise {
             step: 2 * step,
-            second_half: None,
+            also: None,
+            share: 1.0,
             ..nz
         });
         let half = sized(&mut self.half, m);
@@ -83,11 +85,7 @@ impl Scheme for Midpoint {
             self.rfd
                 .sources(nz.streams, step, nz.kt, ctx.dx(), mid, &mid_cell)
         });
-        let both = noise.map(|nz| StepNoise {
-            step: 2 * step,
-            second_half: Some(2 * step + 1),
-            ..nz
-        });
+        let both = noise.map(|nz| Self::DRAWS.of(nz));
         let corrector = Solve {
             positions: mid,
             cell: &mid_cell,

@@ -20,10 +20,12 @@
 
 pub mod drift;
 mod euler_maruyama;
+mod leimkuhler_matthews;
 mod midpoint;
 
 pub use drift::{Drift, RandomFiniteDifference, RFD_SCALE};
 pub use euler_maruyama::EulerMaruyama;
+pub use leimkuhler_matthews::LeimkuhlerMatthews;
 pub use midpoint::Midpoint;
 
 use crate::error::SimError;
@@ -213,11 +215,42 @@ pub trait SchemeFacts {
     /// Whether it interpolates at positions other than the step's start, in a second
     /// coupling as large as the drift's sources (reserved and estimated for it).
     const SECOND_COUPLING: bool;
-    /// Whether its noise is two half steps' draws (keyed 2k and 2k + 1) summed, rather than
-    /// one draw keyed by the step.
-    const HALF_STEP_NOISE: bool;
+    /// How the noise of its step's displacement is drawn.
+    const DRAWS: StepDraws;
     /// A drift it refuses, and why (the message of the case's error).
     const REFUSED_DRIFT: Option<(Drift, &'static str)> = None;
+}
+
+/// How a scheme draws the noise of its step's displacement from the step's
+/// [`StepNoise`] (keyed by the step k).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepDraws {
+    /// One draw keyed k, of the whole step's covariance.
+    One,
+    /// Two half steps' draws keyed 2k and 2k + 1, each of half the covariance, summed (the
+    /// midpoint scheme; its predictor draws the first alone).
+    Halves,
+    /// The average of this step's draw and the next's, keyed k and k + 1, each of a quarter
+    /// of the covariance (Leimkuhler-Matthews: consecutive steps share a draw).
+    Averaged,
+}
+
+impl StepDraws {
+    /// The noise of the whole step's displacement.
+    pub fn of(self, nz: StepNoise) -> StepNoise {
+        let k = nz.step;
+        let (step, also, share) = match self {
+            StepDraws::One => (k, None, 1.0),
+            StepDraws::Halves => (2 * k, Some(2 * k + 1), 0.5),
+            StepDraws::Averaged => (k, Some(k + 1), 0.25),
+        };
+        StepNoise {
+            step,
+            also,
+            share,
+            ..nz
+        }
+    }
 }
 
 /// A buffer of `n` positions, sized within what was reserved.
@@ -272,10 +305,10 @@ macro_rules! schemes {
                 }
             }
 
-            /// Whether its noise is two half steps' ([`SchemeFacts::HALF_STEP_NOISE`]).
-            pub fn half_step_noise(self) -> bool {
+            /// How its step's noise is drawn ([`SchemeFacts::DRAWS`]).
+            pub fn draws(self) -> StepDraws {
                 match self {
-                    $(SchemeKind::$variant => <$ty as SchemeFacts>::HALF_STEP_NOISE,)+
+                    $(SchemeKind::$variant => <$ty as SchemeFacts>::DRAWS,)+
                 }
             }
 
@@ -310,7 +343,12 @@ schemes! {
     /// The improved midpoint scheme of Delong et al. 2014 (two solves a step, forces at
     /// the midpoint, the thermal drift built in; Regime II).
     Midpoint = "midpoint" => Midpoint,
+    /// Leimkuhler-Matthews: one solve a step, the noise of two steps averaged, forces at
+    /// the configurations only, the thermal drift built in (Regime II).
+    LeimkuhlerMatthews = "leimkuhler_matthews" => LeimkuhlerMatthews,
 }
 
+#[cfg(test)]
+mod exact;
 #[cfg(test)]
 mod tests;

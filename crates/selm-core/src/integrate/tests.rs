@@ -131,14 +131,7 @@ fn drift_slopes(kinds: &[SchemeKind], kernel: KernelKind, steps: u64, dt: f64) -
             for k in 0..steps {
                 let h = hydro.as_mut();
                 advance(scheme.as_mut(), h, &x, &cell, dt, k, Drift::Rfd, &mut d);
-                let ctrl = if kind.half_step_noise() {
-                    StepNoise {
-                        second_half: Some(2 * k + 1),
-                        ..StepNoise::new(Streams::new(21), 2 * k, kt)
-                    }
-                } else {
-                    StepNoise::new(Streams::new(21), k, kt)
-                };
+                let ctrl = kind.draws().of(StepNoise::new(Streams::new(21), k, kt));
                 h.displace(&x, &cell, None, dt, Some(ctrl), &mut c, &mut t);
                 let s: f64 = (0..m)
                     .flat_map(|i| (0..3).map(move |a| (i, a)))
@@ -170,7 +163,14 @@ fn drift_slopes(kinds: &[SchemeKind], kernel: KernelKind, steps: u64, dt: f64) -
 fn the_drift_of_both_schemes_is_the_divergence_of_the_mobility() {
     // rms step about 0.1 dx (the self mobility of peskin4 on this mesh is 0.03-0.04)
     let dt = 0.1 * 0.1 / (2.0 * 0.0445);
-    let kinds = SchemeKind::ALL.to_vec();
+    // the one-step schemes: the Leimkuhler-Matthews drift is half made by the previous
+    // step (X carries half of its noise), which steps from a fixed X do not have; its drift
+    // is held to the exact answer in `exact.rs` and to uniform free particles in tier 2
+    let kinds: Vec<SchemeKind> = SchemeKind::ALL
+        .iter()
+        .copied()
+        .filter(|k| k.draws() != StepDraws::Averaged)
+        .collect();
     for (kind, (slope, se)) in kinds
         .iter()
         .zip(drift_slopes(&kinds, KernelKind::Peskin4, 2500, dt))

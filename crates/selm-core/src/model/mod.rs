@@ -166,6 +166,17 @@ pub enum RegimeName {
     TimeDependent,
 }
 
+/// The versions of the description (the case file's `version`, the Python `Model`'s): a
+/// version keeps its meaning forever, a change of meaning is a new version.
+/// - 1: the paper's choices; Euler-Maruyama without the thermal drift unless a case asks.
+/// - 2: the thermal drift (`drift = "rfd"`) by default wherever the regime and the scheme
+///   take it (every scheme of Regime II; Regime I has none).
+pub const VERSIONS: &[i64] = &[1, 2];
+
+/// The newest version: what a new case, `selm run --print-default` and the Python `Model`
+/// are.
+pub const LATEST_VERSION: i64 = 2;
+
 /// The integrator: regime, scheme and time step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorSpec {
@@ -175,6 +186,38 @@ pub struct IntegratorSpec {
     pub drift: Option<Drift>,
     /// dt [ns].
     pub dt: f64,
+}
+
+impl IntegratorSpec {
+    /// The drift a description of `version` gets where it names none: in version 1 the
+    /// scheme's own default ([`SchemeKind::default_drift`]: none for Euler-Maruyama, the
+    /// paper's scheme); from version 2 the random finite difference wherever the regime and
+    /// the scheme take it.
+    pub fn default_drift(version: i64, regime: RegimeName, scheme: SchemeKind) -> Drift {
+        let takes_rfd = regime == RegimeName::QuasiSteady
+            && scheme.refused_drift().map(|(d, _)| d) != Some(Drift::Rfd);
+        if version >= 2 && takes_rfd {
+            Drift::Rfd
+        } else {
+            scheme.default_drift()
+        }
+    }
+
+    /// This spec as a description of `version` means it: the drift made explicit where
+    /// `version`'s default gives it (version 1 leaves it to the scheme, as it always did).
+    pub fn of_version(self, version: i64) -> Self {
+        if version < 2 {
+            return self;
+        }
+        IntegratorSpec {
+            drift: Some(self.drift.unwrap_or(Self::default_drift(
+                version,
+                self.regime,
+                self.scheme,
+            ))),
+            ..self
+        }
+    }
 }
 
 /// `[guards]`: thresholds of the per-step checks; a missing one takes its default

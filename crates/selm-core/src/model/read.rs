@@ -15,6 +15,10 @@ use std::collections::BTreeMap;
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Tables {
+    /// The description's version ([`super::VERSIONS`]; absent: 1, what a tree without it
+    /// always meant).
+    #[serde(default = "version_one")]
+    version: i64,
     seed: u64,
     mesh: MeshSpec,
     #[serde(default)]
@@ -34,6 +38,10 @@ struct Tables {
     shear: Option<ShearSpec>,
     #[serde(default)]
     guards: GuardsSpec,
+}
+
+fn version_one() -> i64 {
+    1
 }
 
 /// The keys of a model's plain tables (`mesh`, `fluid`, `integrator`, `guards`,
@@ -68,16 +76,30 @@ impl Model {
     pub fn read<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Model, ModelError> {
         let t: Tables = serde_path_to_error::deserialize(d)
             .map_err(|e| schema_error(&e.path().to_string(), &e.into_inner().to_string()))?;
+        if !super::VERSIONS.contains(&t.version) {
+            return Err(crate::error::KeyError::new(
+                "version",
+                format!(
+                    "{} is not supported: this selm reads versions {:?}; give {} (the newest) \
+                     or 1",
+                    t.version,
+                    super::VERSIONS,
+                    super::LATEST_VERSION
+                ),
+            ));
+        }
+        let integrator = IntegratorSpec {
+            regime: t.integrator.regime,
+            scheme: t.integrator.scheme,
+            drift: t.integrator.drift,
+            dt: t.integrator.dt,
+        }
+        .of_version(t.version);
         Ok(Model {
             seed: t.seed,
             mesh: t.mesh,
             fluid: t.fluid,
-            integrator: IntegratorSpec {
-                regime: t.integrator.regime,
-                scheme: t.integrator.scheme,
-                drift: t.integrator.drift,
-                dt: t.integrator.dt,
-            },
+            integrator,
             bonds: t.bonds,
             angles: t.angles,
             pairs: t.pairs,

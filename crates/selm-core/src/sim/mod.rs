@@ -33,7 +33,7 @@ use crate::system::{GuardKind, Guards, SimulationParams};
 
 use crate::forces::{BondStats, BrokenTuple, Force};
 use crate::geom::{add, is_finite, norm2, Cell, Vec3};
-use crate::hydro::{Hydrodynamics, StepNoise, UnsteadyFluid};
+use crate::hydro::{Hydrodynamics, Regime, StepNoise, UnsteadyFluid};
 use crate::integrate::{advect, evaluate_forces, Drift, Scheme, StepContext};
 use crate::noise::Streams;
 use crate::shear::{ShearFrame, ShearProtocol, StrainFunction};
@@ -81,6 +81,29 @@ impl Simulation {
     /// Binds a system. Positions are wrapped into the cell; the initial forces are evaluated
     /// (so an overstretched FENE bond is refused here).
     pub fn new(system: System) -> Result<Self, SimError> {
+        Self::bind(system, None)
+    }
+
+    /// As [`Simulation::new`], with the hydrodynamics given instead of the regime's mesh:
+    /// for the reference mobilities of [`crate::hydro::reference`], which hold the schemes
+    /// to exact answers without the mesh. The system's regime must be Regime II (the
+    /// references are overdamped); its mesh sets only the cell and the random finite
+    /// difference's scale.
+    pub fn with_hydrodynamics(
+        system: System,
+        hydro: Box<dyn Hydrodynamics>,
+    ) -> Result<Self, SimError> {
+        if system.params.regime != Regime::QuasiSteady {
+            return Err(SimError::param(
+                "integrator.regime",
+                system.params.regime.name(),
+                "the given hydrodynamics replace Regime II's: use \"quasi_steady\"",
+            ));
+        }
+        Self::bind(system, Some(hydro))
+    }
+
+    fn bind(system: System, given: Option<Box<dyn Hydrodynamics>>) -> Result<Self, SimError> {
         system.validate()?;
         let System {
             params,
@@ -109,9 +132,12 @@ impl Simulation {
                 bytes: 24 * m as u64,
             })?;
         positions.extend(origin.iter().map(|p| cell.wrap(*p)));
-        let mut hydro = params
-            .regime
-            .bind(params.kernel, params.grid, &params.fluid)?;
+        let mut hydro = match given {
+            Some(h) => h,
+            None => params
+                .regime
+                .bind(params.kernel, params.grid, &params.fluid)?,
+        };
         // the drift's sources (two a particle) and the re-interpolated positions share a
         // second coupling
         let extra = if params.drift == Drift::Rfd || params.scheme.second_coupling() {
@@ -356,12 +382,11 @@ impl Simulation {
     /// it is made.
     fn step_noise(&self) -> Option<StepNoise> {
         let kt = self.params.fluid.kt();
-        (self.params.fluid.fluctuations && kt > 0.0).then_some(StepNoise {
-            streams: self.streams,
-            step: self.step,
+        (self.params.fluid.fluctuations && kt > 0.0).then_some(StepNoise::new(
+            self.streams,
+            self.step,
             kt,
-            second_half: None,
-        })
+        ))
     }
 
     /// Advances one step of the scheme.

@@ -8,13 +8,15 @@
 //! - [`mobility`]: H symmetric PSD, self mobility and hydrodynamic radius;
 //! - [`noise`]: the noise covariance 2 k_B T dt H;
 //! - [`dynamics`]: Boltzmann statistics, diffusion, a tracer in shear, Green-Kubo;
-//! - [`drift`]: the sub-cell distribution of free particles with and without the drift.
+//! - [`drift`]: the sub-cell distribution of free particles with and without the drift;
+//! - [`pairs`]: the WCA fluid of the pair statistics and its Monte Carlo.
 
 pub mod coupling;
 pub mod drift;
 pub mod dynamics;
 pub mod mobility;
 pub mod noise;
+pub mod pairs;
 
 pub use coupling::{coupling_identities, divergence_free, kernel_moments};
 pub use drift::sub_cell_histogram;

@@ -23,8 +23,10 @@ use crate::output::{Intervals, WRITERS};
 pub use overrides::{apply_override, apply_value};
 pub use selm_core::model::MAX_PARTICLES;
 
-/// The case-file format version this build reads.
-pub const CASE_VERSION: i64 = 1;
+/// The case-file versions this build reads (`selm_core::model::VERSIONS`): each keeps
+/// its meaning forever; `selm upgrade` writes a version-1 file as version 2 with the same
+/// numbers.
+pub use selm_core::model::{LATEST_VERSION as CASE_VERSION, VERSIONS as CASE_VERSIONS};
 
 /// An error in a case, with the key path it concerns: the core's one key-path error.
 pub type CaseError = selm_core::error::KeyError;
@@ -104,7 +106,7 @@ fn err<T>(path: impl Into<String>, message: impl Into<String>) -> Result<T, Case
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Format version; must be 1.
+    /// Format version: 1 or 2 ([`CASE_VERSIONS`]).
     pub version: i64,
     #[serde(default = "default_name")]
     pub name: String,
@@ -181,8 +183,10 @@ pub struct IntegratorConfig {
 }
 
 impl IntegratorConfig {
-    /// Regime and scheme, from `regime`/`scheme` or the version-1 `type`.
-    pub fn spec(&self) -> Result<IntegratorSpec, CaseError> {
+    /// Regime, scheme and drift, from `regime`/`scheme` or the version-1 `type`, with the
+    /// drift made explicit where a case of `version` implies it
+    /// ([`IntegratorSpec::of_version`]).
+    pub fn spec(&self, version: i64) -> Result<IntegratorSpec, CaseError> {
         let from_type = self.kind.map(|k| match k {
             IntegratorType::EulerMaruyama => RegimeName::QuasiSteady,
             IntegratorType::TimeDependent => RegimeName::TimeDependent,
@@ -204,7 +208,8 @@ impl IntegratorConfig {
             scheme: self.scheme.unwrap_or_default(),
             drift: self.drift,
             dt: self.dt,
-        })
+        }
+        .of_version(version))
     }
 }
 
@@ -381,12 +386,12 @@ pub fn from_tree(tree: toml::Value) -> Result<Case, CaseError> {
 
 fn read_tree(tree: toml::Value) -> Result<Case, CaseError> {
     if let Some(v) = tree.get("version") {
-        if v.as_integer() != Some(CASE_VERSION) {
+        if !v.as_integer().is_some_and(|v| CASE_VERSIONS.contains(&v)) {
             return err(
                 "version",
                 format!(
-                    "{v} is not supported: this selm reads case version {CASE_VERSION}; set \
-                     version = {CASE_VERSION}"
+                    "{v} is not supported: this selm reads case versions 1 and \
+                     {CASE_VERSION}; set version = {CASE_VERSION} for a new case"
                 ),
             );
         }
@@ -416,7 +421,7 @@ impl Case {
             seed: self.seed,
             mesh: self.mesh.clone(),
             fluid: self.fluid.clone(),
-            integrator: self.integrator.spec()?,
+            integrator: self.integrator.spec(self.version)?,
             bonds: self.bonds.clone(),
             angles: self.angles.clone(),
             pairs: self.pairs.clone(),
@@ -465,7 +470,7 @@ pub fn build_within(
     threads: usize,
 ) -> Result<Built, CaseError> {
     let mut output = Intervals::off();
-    let spec = case.integrator.spec()?;
+    let spec = case.integrator.spec(case.version)?;
     for k in WRITERS {
         let key = format!("output.{}", k.key());
         let v = case.output.every(k.name);

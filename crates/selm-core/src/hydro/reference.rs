@@ -1,0 +1,254 @@
+//! Reference hydrodynamics with mobilities known in closed form: the seam
+//! [`Hydrodynamics`] implemented without a mesh, so that each time-stepping scheme can be
+//! held to exact answers (its discrete stationary distribution) independently of the
+//! method's own mobility.
+//!
+//! [`ModalMobility`] keeps the structure H = J L^-1 S of the method (interpolation J, a
+//! positive diagonal "solve" L^-1, spreading S = J^T), on a field that each particle owns
+//! alone: K modes with weights lambda_k and shapes psi_k(x3), one coefficient per mode and
+//! axis. A particle at x is displaced by d_a = sum_k psi_k(x3) c_ka, where
+//!
+//!   c_ka = lambda_k psi_k(x3) F_a dt + (its sources, spread the same way) + w_ka,
+//!
+//! w_ka normal with variance 2 k_B T dt lambda_k: H_ij = delta_ij m(x3) I with
+//! m(x3) = sum_k lambda_k psi_k(x3)^2, and the noise has covariance 2 k_B T dt H exactly.
+//! Because the field stays attached to its modes, interpolating the last solve at another
+//! position ([`Hydrodynamics::interpolate_last`]) is J(X*) U as on the mesh, so the
+//! schemes' drift construction (the correlation of J(X*) with the noise, the spread random
+//! finite difference) works on it as on the mesh. The thermal drift is
+//! k_B T dm/dx3 e3 (Ito).
+//!
+//! - [`ModalMobility::free_draining`]: one constant mode, m = m0: free-draining Brownian
+//!   dynamics (no hydrodynamic interactions), whose Ornstein-Uhlenbeck statistics each
+//!   linear scheme reproduces in closed form;
+//! - [`ModalMobility::varying`]: m(x3) = m0 + m1 cos^2(2 pi x3 / L3), whose free particles
+//!   are uniform (Boltzmann) only with the drift; without it the Ito dynamics samples
+//!   density proportional to 1/m.
+//!
+//! The shapes depend on x3 alone, which stays periodic in a sheared frame (a Lees-Edwards
+//! image moves x1), so the references hold under shear. The sources of a solve (the random
+//! finite difference) are spread into the field of the particle that owns them: source j
+//! belongs to particle j / 2 ([`crate::integrate::RandomFiniteDifference::sources`]'s
+//! layout).
+
+use super::{Hydrodynamics, Solve, StepNoise};
+use crate::error::SimError;
+use crate::geom::{Cell, Vec3};
+use crate::mesh::Grid;
+use crate::noise::{Draws, Purpose};
+use crate::shear::ShearFrame;
+use crate::timers::StageTimers;
+use std::f64::consts::PI;
+
+/// The shape of one mode as a function of the gradient coordinate x3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// psi = 1.
+    Constant,
+    /// psi = cos(2 pi waves x3 / L3).
+    Cosine { waves: f64 },
+}
+
+impl Shape {
+    fn value(self, x3: f64, l3: f64) -> f64 {
+        match self {
+            Shape::Constant => 1.0,
+            Shape::Cosine { waves } => (2.0 * PI * waves * x3 / l3).cos(),
+        }
+    }
+
+    fn slope(self, x3: f64, l3: f64) -> f64 {
+        match self {
+            Shape::Constant => 0.0,
+            Shape::Cosine { waves } => {
+                let k = 2.0 * PI * waves / l3;
+                -k * (k * x3).sin()
+            }
+        }
+    }
+}
+
+/// Particles that each own a field of a few modes (module docs).
+#[derive(Debug)]
+pub struct ModalMobility {
+    grid: Grid,
+    /// (lambda_k, psi_k).
+    modes: Vec<(f64, Shape)>,
+    /// The last solve's coefficients, particle-major: c[i K + k][axis].
+    coefficients: Vec<Vec3>,
+    /// No mesh field: what [`Hydrodynamics::displacement_field`] returns.
+    no_field: [Vec<f64>; 3],
+}
+
+impl ModalMobility {
+    /// Particles in a cell of `grid`'s lengths (its spacing sets the random finite
+    /// difference's scale) with the modes (lambda_k, psi_k).
+    pub fn new(grid: Grid, modes: Vec<(f64, Shape)>) -> Self {
+        ModalMobility {
+            grid,
+            modes,
+            coefficients: Vec::new(),
+            no_field: [Vec::new(), Vec::new(), Vec::new()],
+        }
+    }
+
+    /// A constant mobility `m0` for every particle, no interactions between them.
+    pub fn free_draining(grid: Grid, m0: f64) -> Self {
+        Self::new(grid, vec![(m0, Shape::Constant)])
+    }
+
+    /// m(x3) = m0 + m1 cos^2(2 pi x3 / L3).
+    pub fn varying(grid: Grid, m0: f64, m1: f64) -> Self {
+        Self::new(
+            grid,
+            vec![(m0, Shape::Constant), (m1, Shape::Cosine { waves: 1.0 })],
+        )
+    }
+
+    /// The self mobility m(x3) of a particle at `x`.
+    pub fn mobility(&self, x: Vec3) -> f64 {
+        let l3 = self.grid.lengths()[2];
+        self.modes
+            .iter()
+            .map(|&(lam, s)| lam * s.value(x[2], l3).powi(2))
+            .sum()
+    }
+
+    /// dm/dx3 at `x` (the thermal drift is k_B T times it, along x3).
+    pub fn mobility_slope(&self, x: Vec3) -> f64 {
+        let l3 = self.grid.lengths()[2];
+        self.modes
+            .iter()
+            .map(|&(lam, s)| 2.0 * lam * s.value(x[2], l3) * s.slope(x[2], l3))
+            .sum()
+    }
+
+    /// Adds the noise of `noise` for particle `i` (one draw, or two summed, each of its
+    /// share of the solve's covariance) into its coefficients.
+    fn add_noise(&self, noise: StepNoise, dt: f64, i: usize, c: &mut [Vec3]) {
+        let keys = [Some(noise.step), noise.also];
+        let each = noise.share * dt;
+        for key in keys.into_iter().flatten() {
+            let mut r: Draws = noise.streams.rng(Purpose::FluidNoise, key, i as u64);
+            for (ck, &(lam, _)) in c.iter_mut().zip(&self.modes) {
+                let b = (2.0 * noise.kt * each * lam).sqrt();
+                for v in ck.iter_mut() {
+                    *v += b * r.normal();
+                }
+            }
+        }
+    }
+
+    /// d_a = sum_k psi_k(x3) c_ka.
+    fn interpolate(&self, x: Vec3, c: &[Vec3]) -> Vec3 {
+        let l3 = self.grid.lengths()[2];
+        let mut d = [0.0; 3];
+        for (ck, &(_, s)) in c.iter().zip(&self.modes) {
+            let p = s.value(x[2], l3);
+            for a in 0..3 {
+                d[a] += p * ck[a];
+            }
+        }
+        d
+    }
+
+    /// c_ka += lambda_k psi_k(x3) f_a dt.
+    fn spread(&self, x: Vec3, f: Vec3, dt: f64, c: &mut [Vec3]) {
+        let l3 = self.grid.lengths()[2];
+        for (ck, &(lam, s)) in c.iter_mut().zip(&self.modes) {
+            let w = lam * s.value(x[2], l3) * dt;
+            for a in 0..3 {
+                ck[a] += w * f[a];
+            }
+        }
+    }
+}
+
+impl Hydrodynamics for ModalMobility {
+    fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    fn solve(&mut self, solve: Solve<'_>, out: &mut [Vec3], _timers: &mut StageTimers) {
+        let k = self.modes.len();
+        let m = solve.positions.len();
+        let mut c = std::mem::take(&mut self.coefficients);
+        c.clear();
+        c.resize(m * k, [0.0; 3]);
+        if let Some(s) = solve.sources {
+            assert_eq!(
+                s.positions.len(),
+                2 * m,
+                "the sources are a pair per particle"
+            );
+        }
+        for (i, (x, o)) in solve.positions.iter().zip(out.iter_mut()).enumerate() {
+            let ci = &mut c[i * k..(i + 1) * k];
+            if let Some(f) = solve.forces {
+                self.spread(*x, f[i], solve.dt, ci);
+            }
+            if let Some(s) = solve.sources {
+                for j in [2 * i, 2 * i + 1] {
+                    self.spread(s.positions[j], s.forces[j], solve.dt, ci);
+                }
+            }
+            if let Some(nz) = solve.noise {
+                self.add_noise(nz, solve.dt, i, ci);
+            }
+            *o = self.interpolate(*x, ci);
+        }
+        self.coefficients = c;
+    }
+
+    fn interpolate_last(
+        &mut self,
+        positions: &[Vec3],
+        _cell: &Cell,
+        out: &mut [Vec3],
+        _timers: &mut StageTimers,
+    ) {
+        let k = self.modes.len();
+        for (i, (x, o)) in positions.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.interpolate(*x, &self.coefficients[i * k..(i + 1) * k]);
+        }
+    }
+
+    /// The modes depend on x3 alone: a remap changes nothing.
+    fn remap(&mut self, _frame: &ShearFrame, _shift: i64) {}
+
+    fn displacement_field(&mut self) -> &[Vec<f64>; 3] {
+        &self.no_field
+    }
+
+    fn velocity_field(&mut self, _dt: f64) -> [Vec<f64>; 3] {
+        self.no_field.clone()
+    }
+
+    fn kinetic_energy(&self) -> f64 {
+        0.0
+    }
+
+    fn fluid_state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+
+    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
+        if flat.is_empty() {
+            Ok(())
+        } else {
+            Err(0)
+        }
+    }
+
+    fn set_row_index(&mut self, _on: bool) {}
+
+    fn reserve(&mut self, particles: usize, _extra: usize) -> Result<(), SimError> {
+        let n = particles * self.modes.len();
+        self.coefficients
+            .try_reserve_exact(n.saturating_sub(self.coefficients.len()))
+            .map_err(|_| SimError::OutOfMemory {
+                what: "the reference mobility's coefficients",
+                bytes: 24 * n as u64,
+            })
+    }
+}

@@ -1,0 +1,271 @@
+//! Every scheme against exact answers of the reference mobilities
+//! ([`crate::hydro::reference`]), independent of the mesh:
+//! - the Ornstein-Uhlenbeck particle (free-draining mobility m, harmonic well K) has, for
+//!   each linear scheme, a stationary variance that is a closed form of a = K m dt;
+//! - a free particle whose mobility varies in space, m(x3) = m0 + m1 cos^2(2 pi x3 / L3),
+//!   is uniform (Boltzmann) only with the thermal drift; the Ito dynamics without it
+//!   samples density proportional to 1/m.
+
+use super::*;
+use crate::hydro::reference::ModalMobility;
+use crate::hydro::{Hydrodynamics, StepNoise};
+use crate::mesh::Grid;
+use crate::noise::{Draws, Streams};
+use crate::rheology::{blocking, Estimate};
+use crate::timers::StageTimers;
+
+/// Each particle tethered to `centre` by a spring of stiffness `k`: F = -k (x - centre).
+struct Tether {
+    k: f64,
+    centre: Vec3,
+}
+
+impl Force for Tether {
+    fn name(&self) -> &str {
+        "tether"
+    }
+    fn accumulate(
+        &self,
+        positions: &[Vec3],
+        _cell: &Cell,
+        forces: &mut [Vec3],
+    ) -> Result<f64, ForceError> {
+        let mut e = 0.0;
+        for (x, f) in positions.iter().zip(forces.iter_mut()) {
+            for a in 0..3 {
+                let d = x[a] - self.centre[a];
+                f[a] -= self.k * d;
+                e += 0.5 * self.k * d * d;
+            }
+        }
+        Ok(e)
+    }
+}
+
+/// A run of one scheme: the step loop of [`crate::Simulation::step`] without shear, with
+/// the hydrodynamics and force terms given.
+pub(super) struct Run<'a> {
+    pub kind: SchemeKind,
+    pub drift: Drift,
+    pub hydro: &'a mut dyn Hydrodynamics,
+    pub terms: &'a [Box<dyn Force>],
+    pub cell: Cell,
+    pub dt: f64,
+    pub kt: f64,
+    pub seed: u64,
+}
+
+impl Run<'_> {
+    /// `steps` steps from `x` (advanced in place); `observe(step, x)` after each.
+    pub fn steps(
+        &mut self,
+        x: &mut [Vec3],
+        steps: u64,
+        mut observe: impl FnMut(u64, &[Vec3]),
+    ) -> Result<(), ForceError> {
+        let m = x.len();
+        let mut scheme = self.kind.make();
+        scheme.reserve(m).expect("fits");
+        let (mut f, mut d) = (vec![[0.0; 3]; m], vec![[0.0; 3]; m]);
+        let mut timers = StageTimers::default();
+        for step in 0..steps {
+            evaluate_forces(self.terms, x, &self.cell, &mut f)?;
+            let noise = StepNoise::new(Streams::new(self.seed), step, self.kt);
+            let mut ctx = StepContext::new(
+                self.dt,
+                step,
+                step as f64 * self.dt,
+                (&self.cell, &self.cell),
+                (0.0, 0.0),
+                self.drift,
+                x,
+                &f,
+                Some(noise),
+                self.hydro,
+                self.terms,
+                &mut timers,
+            );
+            scheme.advance(&mut ctx, &mut d)?;
+            for (xi, di) in x.iter_mut().zip(&d) {
+                *xi = self.cell.wrap(advect(*xi, *di, 0.0));
+            }
+            observe(step, x);
+        }
+        Ok(())
+    }
+}
+
+/// The schemes (and drifts) a case can run in Regime II.
+fn dynamics() -> Vec<(SchemeKind, Drift)> {
+    let mut out = Vec::new();
+    for &kind in SchemeKind::ALL {
+        for &drift in Drift::ALL {
+            if kind.refused_drift().map(|(d, _)| d) != Some(drift) {
+                out.push((kind, drift));
+            }
+        }
+    }
+    out
+}
+
+/// The stationary variance of the Ornstein-Uhlenbeck particle under `kind`, in units of
+/// k_B T / K, at a = K m dt (exact for the linear recursion X' = A X + noise of variance
+/// B^2: v = B^2 / (1 - A^2)):
+/// - Euler-Maruyama (the drift of a constant mobility is zero, and with `drift = "rfd"` its
+///   re-interpolation at X* of a constant mobility is the same field): A = 1 - a,
+///   B^2 = 2 a, v = 1 / (1 - a/2).
+/// - The midpoint scheme: X* = X (1 - a/2) + s xi1, X' = X - a X* + s (xi1 + xi2) with
+///   s^2 = a (each half step's noise), so A = 1 - a + a^2/2, B^2 = a ((1 - a)^2 + 1),
+///   v = (2 - 2a + a^2) / (2 - 2a + a^2 - a^3/4): exact to O(a^3).
+/// - Leimkuhler-Matthews: X' = A X + b (xi_n + xi_(n+1)) with A = 1 - a, b^2 = a/2, an
+///   ARMA(1, 1) recursion whose variance is b^2 (2 + 2A) / (1 - A^2) = 2 b^2 / a = 1:
+///   exact at every a < 2.
+pub(super) fn ou_variance(kind: SchemeKind, a: f64) -> f64 {
+    match kind {
+        SchemeKind::EulerMaruyama => 1.0 / (1.0 - 0.5 * a),
+        SchemeKind::Midpoint => {
+            let p = 2.0 - 2.0 * a + a * a;
+            p / (p - 0.25 * a * a * a)
+        }
+        SchemeKind::LeimkuhlerMatthews => 1.0,
+    }
+}
+
+/// 1000 free-draining particles in one harmonic well (k_B T = K = m = 1, dt = a), each
+/// axis an independent Ornstein-Uhlenbeck process: 3000 samples a step, recorded as the
+/// mean of (x - c)^2 over them after a burn-in of 20/a steps (the variance relaxes as
+/// A^(2n), A <= 1 - a/2 for the a used); its standard error from the blocking of that
+/// series (the steps are correlated over about 1/(2a) steps). Returns the estimate of v.
+fn ou_estimate(kind: SchemeKind, drift: Drift, a: f64, steps: u64) -> Estimate {
+    let l = 1e4;
+    let grid = Grid::new([8, 8, 8], l / 8.0);
+    let centre = [0.5 * l; 3];
+    let mut hydro = ModalMobility::free_draining(grid, 1.0);
+    let terms: Vec<Box<dyn Force>> = vec![Box::new(Tether { k: 1.0, centre })];
+    let mut x = vec![centre; 1000];
+    let burn = (20.0 / a).ceil() as u64;
+    let mut series = Vec::new();
+    let mut run = Run {
+        kind,
+        drift,
+        hydro: &mut hydro,
+        terms: &terms,
+        cell: Cell::new(grid.lengths(), 0.0),
+        dt: a,
+        kt: 1.0,
+        seed: 17,
+    };
+    run.steps(&mut x, burn + steps, |step, x| {
+        if step >= burn {
+            let s: f64 = x
+                .iter()
+                .flat_map(|p| (0..3).map(move |k| (p[k] - centre[k]).powi(2)))
+                .sum();
+            series.push(s / (3 * x.len()) as f64);
+        }
+    })
+    .expect("a tether cannot fail");
+    blocking(&series)
+}
+
+/// Each scheme's stationary variance is its exact discrete value at a = 0.25, 0.5 and 1
+/// within 3 standard errors, and the standard error is small enough that the continuum
+/// value k_B T / K is excluded where the scheme's discrete value differs from it by more
+/// than 6 of them (Euler-Maruyama at every a: 1.14, 1.33, 2; the midpoint at a = 1: 1.33;
+/// its 1.0025 and 1.026 at 0.25 and 0.5 lie within a few errors of 1, so there only the
+/// agreement is asserted). 4000 recorded steps of 3000 samples: the variance of the mean
+/// of v-normalised squares is 2/3000 per step, inflated by the correlation time
+/// (1 + A^2)/(1 - A^2) steps: relative errors of 0.001-0.003.
+#[test]
+fn every_scheme_has_its_exact_ornstein_uhlenbeck_variance() {
+    for (kind, drift) in dynamics() {
+        for a in [0.25, 0.5, 1.0] {
+            let est = ou_estimate(kind, drift, a, 4000);
+            let exact = ou_variance(kind, a);
+            let z = (est.mean - exact) / est.se;
+            eprintln!(
+                "{} drift {}: a = {a}: v = {:.5} +- {:.5} (exact {exact:.5}, z = {z:.2})",
+                kind.name(),
+                drift.name(),
+                est.mean,
+                est.se
+            );
+            assert!(z.abs() < 3.0, "{}: a = {a}: z = {z}", kind.name());
+            if (exact - 1.0).abs() > 6.0 * est.se {
+                assert!(
+                    (est.mean - 1.0).abs() > 3.0 * est.se,
+                    "{}: a = {a}: cannot tell the discrete variance from 1",
+                    kind.name()
+                );
+            }
+        }
+    }
+}
+
+/// <cos(4 pi x3 / L3)> (the harmonic in which 1/m varies) of free particles of mobility
+/// m(x3) = 1 + cos^2(2 pi x3 / L3) = 1.5 + 0.5 cos(4 pi x3 / L3) under a scheme: 2000
+/// particles from uniform positions, k_B T = 1, L3 = 1, rms step along x3 of about
+/// 0.02 L3 (dt = 1.3e-4), 8000 steps after a burn-in of 1000; the per-step mean over the
+/// particles, blocked.
+fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
+    let grid = Grid::new([8, 8, 8], 1.0 / 8.0);
+    let mut hydro = ModalMobility::varying(grid, 1.0, 1.0);
+    let mut draws = Draws::from_key(2024);
+    let mut x: Vec<Vec3> = (0..2000)
+        .map(|_| [draws.uniform(), draws.uniform(), draws.uniform()])
+        .collect();
+    let (burn, steps) = (1000, 8000);
+    let mut series = Vec::new();
+    let mut run = Run {
+        kind,
+        drift,
+        hydro: &mut hydro,
+        terms: &[],
+        cell: Cell::new(grid.lengths(), 0.0),
+        dt: 4e-4 / (2.0 * 1.5),
+        kt: 1.0,
+        seed: 31,
+    };
+    run.steps(&mut x, burn + steps, |step, x| {
+        if step >= burn {
+            let s: f64 = x.iter().map(|p| (4.0 * PI * p[2]).cos()).sum();
+            series.push(s / x.len() as f64);
+        }
+    })
+    .expect("no forces");
+    blocking(&series)
+}
+
+/// With the drift every scheme samples the uniform density of free particles whose
+/// mobility varies (<cos 4 pi x3> = 0), and without it Euler-Maruyama samples the Ito
+/// density 1/m: for m = A + B cos phi, <cos phi> = (sqrt(A^2 - B^2) - A) / B = -0.1716.
+/// Tolerance 3 standard errors; the error is about 0.0015 (the harmonic's relaxation time
+/// 1 / (m (4 pi)^2) is about 30 steps, so 8000 steps of 2000 particles give about 2.5e5
+/// independent samples of variance 1/2), and the drift-free bias is over 100 of them. The
+/// schemes' own O(dt) error of the drift is about (2 pi step / (L/2))^2 / 8 = 8e-3 of the
+/// effect, 1.3e-3 here, below the error (measured at a quarter and four times this dt:
+/// -0.0015 +- 0.0014 and +0.0012 +- 0.0026 for Euler-Maruyama with the drift).
+#[test]
+fn a_varying_mobility_is_sampled_uniformly_with_the_drift_and_as_one_over_m_without() {
+    let (a, b) = (1.5f64, 0.5f64);
+    let ito = ((a * a - b * b).sqrt() - a) / b;
+    for (kind, drift) in dynamics() {
+        let est = varying_mobility_harmonic(kind, drift);
+        let expected = match drift {
+            Drift::Rfd => 0.0,
+            Drift::None => ito,
+        };
+        let z = (est.mean - expected) / est.se;
+        eprintln!(
+            "{} drift {}: <cos 4 pi x3> = {:.5} +- {:.5} (expected {expected:.4}, z = {z:.2})",
+            kind.name(),
+            drift.name(),
+            est.mean,
+            est.se
+        );
+        assert!(est.se < 0.01, "{}: error {}", kind.name(), est.se);
+        assert!(z.abs() < 3.0, "{} {}: z = {z}", kind.name(), drift.name());
+    }
+}
+
+use std::f64::consts::PI;
