@@ -24,6 +24,13 @@
 //! - [`ModalMobility::varying`]: m(x3) = m0 + m1 cos^2(2 pi x3 / L3), whose free particles
 //!   are uniform (Boltzmann) only with the drift; without it the Ito dynamics samples
 //!   density proportional to 1/m.
+//! - [`ModalMobility::pairs`]: besides its own constant mode, each pair of particles
+//!   (2i, 2i + 1) shares a field of modes 1, cos and sin(2 pi x3 / L3): H_ab =
+//!   m0 delta_ab + lambda (1 + cos(2 pi (x3_a - x3_b) / L3)) (a, b of one pair), a mobility
+//!   that couples the two and depends on their separation, as the mesh's does at short
+//!   range. The self mobility is constant, so its thermal drift is all pair part,
+//!   k_B T d H_ab / d x3_b; free pairs are uniform in their separation only with it
+//!   (without, they gather where their relative mobility 2 m0 + 2 lambda (1 - cos) is low).
 //!
 //! The shapes depend on x3 alone, which stays periodic in a sheared frame (a Lees-Edwards
 //! image moves x1), so the references hold under shear. The sources of a solve (the random
@@ -47,6 +54,8 @@ pub enum Shape {
     Constant,
     /// psi = cos(2 pi waves x3 / L3).
     Cosine { waves: f64 },
+    /// psi = sin(2 pi waves x3 / L3).
+    Sine { waves: f64 },
 }
 
 impl Shape {
@@ -54,6 +63,7 @@ impl Shape {
         match self {
             Shape::Constant => 1.0,
             Shape::Cosine { waves } => (2.0 * PI * waves * x3 / l3).cos(),
+            Shape::Sine { waves } => (2.0 * PI * waves * x3 / l3).sin(),
         }
     }
 
@@ -64,31 +74,61 @@ impl Shape {
                 let k = 2.0 * PI * waves / l3;
                 -k * (k * x3).sin()
             }
+            Shape::Sine { waves } => {
+                let k = 2.0 * PI * waves / l3;
+                k * (k * x3).cos()
+            }
         }
     }
 }
 
-/// Particles that each own a field of a few modes (module docs).
+/// Items of the noise streams of the shared fields: after every particle's.
+const SHARED_ITEMS: u64 = 1 << 40;
+
+/// Particles that each own a field of a few modes, and groups of them that share one
+/// (module docs).
 #[derive(Debug)]
 pub struct ModalMobility {
     grid: Grid,
-    /// (lambda_k, psi_k).
+    /// Each particle's own modes (lambda_k, psi_k).
     modes: Vec<(f64, Shape)>,
+    /// The modes each group of `group` consecutive particles shares (none: no coupling).
+    shared: Vec<(f64, Shape)>,
+    group: usize,
     /// The last solve's coefficients, particle-major: c[i K + k][axis].
     coefficients: Vec<Vec3>,
+    /// The shared fields' coefficients, group-major.
+    shared_coefficients: Vec<Vec3>,
     /// No mesh field: what [`Hydrodynamics::displacement_field`] returns.
     no_field: [Vec<f64>; 3],
 }
 
 impl ModalMobility {
     /// Particles in a cell of `grid`'s lengths (its spacing sets the random finite
-    /// difference's scale) with the modes (lambda_k, psi_k).
+    /// difference's scale) with the modes (lambda_k, psi_k), each its own.
     pub fn new(grid: Grid, modes: Vec<(f64, Shape)>) -> Self {
         ModalMobility {
             grid,
             modes,
+            shared: Vec::new(),
+            group: 1,
             coefficients: Vec::new(),
+            shared_coefficients: Vec::new(),
             no_field: [Vec::new(), Vec::new(), Vec::new()],
+        }
+    }
+
+    /// Each particle's own constant mode m0, and a field of modes 1, cos and sin
+    /// (2 pi x3 / L3) of weight `lambda` shared by each pair (2i, 2i + 1).
+    pub fn pairs(grid: Grid, m0: f64, lambda: f64) -> Self {
+        ModalMobility {
+            shared: vec![
+                (lambda, Shape::Constant),
+                (lambda, Shape::Cosine { waves: 1.0 }),
+                (lambda, Shape::Sine { waves: 1.0 }),
+            ],
+            group: 2,
+            ..Self::free_draining(grid, m0)
         }
     }
 
@@ -110,6 +150,7 @@ impl ModalMobility {
         let l3 = self.grid.lengths()[2];
         self.modes
             .iter()
+            .chain(&self.shared)
             .map(|&(lam, s)| lam * s.value(x[2], l3).powi(2))
             .sum()
     }
@@ -123,14 +164,15 @@ impl ModalMobility {
             .sum()
     }
 
-    /// Adds the noise of `noise` for particle `i` (one draw, or two summed, each of its
-    /// share of the solve's covariance) into its coefficients.
-    fn add_noise(&self, noise: StepNoise, dt: f64, i: usize, c: &mut [Vec3]) {
+    /// Adds the noise of `noise` for the field of stream item `item` with the modes
+    /// `modes` (one draw, or two summed, each of its share of the solve's covariance) into
+    /// its coefficients `c`.
+    fn add_noise(noise: StepNoise, dt: f64, item: u64, modes: &[(f64, Shape)], c: &mut [Vec3]) {
         let keys = [Some(noise.step), noise.also];
         let each = noise.share * dt;
         for key in keys.into_iter().flatten() {
-            let mut r: Draws = noise.streams.rng(Purpose::FluidNoise, key, i as u64);
-            for (ck, &(lam, _)) in c.iter_mut().zip(&self.modes) {
+            let mut r: Draws = noise.streams.rng(Purpose::FluidNoise, key, item);
+            for (ck, &(lam, _)) in c.iter_mut().zip(modes) {
                 let b = (2.0 * noise.kt * each * lam).sqrt();
                 for v in ck.iter_mut() {
                     *v += b * r.normal();
@@ -139,28 +181,42 @@ impl ModalMobility {
         }
     }
 
-    /// d_a = sum_k psi_k(x3) c_ka.
-    fn interpolate(&self, x: Vec3, c: &[Vec3]) -> Vec3 {
+    /// d_a = sum_k psi_k(x3) c_ka over the modes `modes` of a field.
+    fn interpolate(&self, x: Vec3, modes: &[(f64, Shape)], c: &[Vec3], d: &mut Vec3) {
         let l3 = self.grid.lengths()[2];
-        let mut d = [0.0; 3];
-        for (ck, &(_, s)) in c.iter().zip(&self.modes) {
+        for (ck, &(_, s)) in c.iter().zip(modes) {
             let p = s.value(x[2], l3);
             for a in 0..3 {
                 d[a] += p * ck[a];
             }
         }
-        d
     }
 
-    /// c_ka += lambda_k psi_k(x3) f_a dt.
-    fn spread(&self, x: Vec3, f: Vec3, dt: f64, c: &mut [Vec3]) {
+    /// c_ka += lambda_k psi_k(x3) f_a dt over the modes `modes` of a field.
+    fn spread(&self, x: Vec3, f: Vec3, dt: f64, modes: &[(f64, Shape)], c: &mut [Vec3]) {
         let l3 = self.grid.lengths()[2];
-        for (ck, &(lam, s)) in c.iter_mut().zip(&self.modes) {
+        for (ck, &(lam, s)) in c.iter_mut().zip(modes) {
             let w = lam * s.value(x[2], l3) * dt;
             for a in 0..3 {
                 ck[a] += w * f[a];
             }
         }
+    }
+
+    /// The displacement of a particle `i` at `x` from the last solve's fields.
+    fn displacement(&self, i: usize, x: Vec3) -> Vec3 {
+        let (k, ks) = (self.modes.len(), self.shared.len());
+        let mut d = [0.0; 3];
+        self.interpolate(
+            x,
+            &self.modes,
+            &self.coefficients[i * k..(i + 1) * k],
+            &mut d,
+        );
+        let g = i / self.group;
+        let shared = &self.shared_coefficients[g * ks..(g + 1) * ks];
+        self.interpolate(x, &self.shared, shared, &mut d);
+        d
     }
 }
 
@@ -170,11 +226,15 @@ impl Hydrodynamics for ModalMobility {
     }
 
     fn solve(&mut self, solve: Solve<'_>, out: &mut [Vec3], _timers: &mut StageTimers) {
-        let k = self.modes.len();
+        let (k, ks) = (self.modes.len(), self.shared.len());
         let m = solve.positions.len();
+        let groups = m.div_ceil(self.group);
         let mut c = std::mem::take(&mut self.coefficients);
+        let mut cs = std::mem::take(&mut self.shared_coefficients);
         c.clear();
         c.resize(m * k, [0.0; 3]);
+        cs.clear();
+        cs.resize(groups * ks, [0.0; 3]);
         if let Some(s) = solve.sources {
             assert_eq!(
                 s.positions.len(),
@@ -182,22 +242,37 @@ impl Hydrodynamics for ModalMobility {
                 "the sources are a pair per particle"
             );
         }
-        for (i, (x, o)) in solve.positions.iter().zip(out.iter_mut()).enumerate() {
-            let ci = &mut c[i * k..(i + 1) * k];
+        for (i, x) in solve.positions.iter().enumerate() {
+            let g = i / self.group;
+            // a particle's forces and its sources, spread into its own and its group's field
+            let mut spread = |y: Vec3, f: Vec3| {
+                self.spread(y, f, solve.dt, &self.modes, &mut c[i * k..(i + 1) * k]);
+                self.spread(y, f, solve.dt, &self.shared, &mut cs[g * ks..(g + 1) * ks]);
+            };
             if let Some(f) = solve.forces {
-                self.spread(*x, f[i], solve.dt, ci);
+                spread(*x, f[i]);
             }
             if let Some(s) = solve.sources {
                 for j in [2 * i, 2 * i + 1] {
-                    self.spread(s.positions[j], s.forces[j], solve.dt, ci);
+                    spread(s.positions[j], s.forces[j]);
                 }
             }
-            if let Some(nz) = solve.noise {
-                self.add_noise(nz, solve.dt, i, ci);
+        }
+        if let Some(nz) = solve.noise {
+            for i in 0..m {
+                let own = &mut c[i * k..(i + 1) * k];
+                Self::add_noise(nz, solve.dt, i as u64, &self.modes, own);
             }
-            *o = self.interpolate(*x, ci);
+            for g in 0..groups {
+                let shared = &mut cs[g * ks..(g + 1) * ks];
+                Self::add_noise(nz, solve.dt, SHARED_ITEMS + g as u64, &self.shared, shared);
+            }
         }
         self.coefficients = c;
+        self.shared_coefficients = cs;
+        for (i, (x, o)) in solve.positions.iter().zip(out.iter_mut()).enumerate() {
+            *o = self.displacement(i, *x);
+        }
     }
 
     fn interpolate_last(
@@ -207,9 +282,8 @@ impl Hydrodynamics for ModalMobility {
         out: &mut [Vec3],
         _timers: &mut StageTimers,
     ) {
-        let k = self.modes.len();
         for (i, (x, o)) in positions.iter().zip(out.iter_mut()).enumerate() {
-            *o = self.interpolate(*x, &self.coefficients[i * k..(i + 1) * k]);
+            *o = self.displacement(i, *x);
         }
     }
 
@@ -244,11 +318,16 @@ impl Hydrodynamics for ModalMobility {
 
     fn reserve(&mut self, particles: usize, _extra: usize) -> Result<(), SimError> {
         let n = particles * self.modes.len();
+        let ns = particles.div_ceil(self.group) * self.shared.len();
+        let oom = |n: usize| SimError::OutOfMemory {
+            what: "the reference mobility's coefficients",
+            bytes: 24 * n as u64,
+        };
         self.coefficients
             .try_reserve_exact(n.saturating_sub(self.coefficients.len()))
-            .map_err(|_| SimError::OutOfMemory {
-                what: "the reference mobility's coefficients",
-                bytes: 24 * n as u64,
-            })
+            .map_err(|_| oom(n))?;
+        self.shared_coefficients
+            .try_reserve_exact(ns.saturating_sub(self.shared_coefficients.len()))
+            .map_err(|_| oom(ns))
     }
 }

@@ -16,7 +16,7 @@ use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFac
 use crate::error::SimError;
 use crate::forces::ForceError;
 use crate::geom::Vec3;
-use crate::hydro::Solve;
+use crate::hydro::{Solve, StepNoise};
 
 /// One solve per step at the start-of-step positions.
 #[derive(Debug, Default)]
@@ -48,27 +48,13 @@ impl Scheme for EulerMaruyama {
             ctx.displace(x, cell, forces, noise, displacement);
             return Ok(());
         };
-        let m = x.len();
-        let sources = self
-            .rfd
-            .sources(nz.streams, ctx.step, nz.kt, ctx.dx(), x, cell);
-        let first = sized(&mut self.first, m);
-        let solve = Solve {
-            positions: x,
-            cell,
-            forces,
-            sources: Some(sources),
-            dt: ctx.dt,
-            noise,
-            interpolate_again: true,
-        };
-        ctx.solve(solve, first);
-        let mid = sized(&mut self.mid, m);
-        for ((p, xi), d) in mid.iter_mut().zip(x).zip(first.iter()) {
-            *p = ctx.moved_half(*xi, d.map(|v| 0.5 * v));
-        }
-        let mid_cell = ctx.mid_cell;
-        ctx.interpolate_last(mid, &mid_cell, displacement);
+        one_solve_with_drift(
+            ctx,
+            nz,
+            &mut self.rfd,
+            (&mut self.first, &mut self.mid),
+            displacement,
+        );
         Ok(())
     }
 
@@ -76,4 +62,38 @@ impl Scheme for EulerMaruyama {
         reserve_all(&mut [&mut self.first, &mut self.mid], particles)?;
         self.rfd.reserve(particles)
     }
+}
+
+/// The one-solve step with the thermal drift (Euler-Maruyama's, and Leimkuhler-Matthews's
+/// with its averaged noise): the field U of the forces and the drift's sources at X and
+/// `noise` is interpolated at X, the predictor is X* = X + J(X) U / 2 with the background
+/// flow of the first half step, and the step is d = J(X*) U. `buffers`: J(X) U and X*.
+pub(super) fn one_solve_with_drift(
+    ctx: &mut StepContext<'_>,
+    noise: StepNoise,
+    rfd: &mut RandomFiniteDifference,
+    buffers: (&mut Vec<Vec3>, &mut Vec<Vec3>),
+    displacement: &mut [Vec3],
+) {
+    let (x, cell) = (ctx.positions, ctx.cell);
+    let forces = ctx.forced.then_some(ctx.forces);
+    let m = x.len();
+    let sources = rfd.sources(noise.streams, ctx.step, noise.kt, ctx.dx(), x, cell);
+    let first = sized(buffers.0, m);
+    let solve = Solve {
+        positions: x,
+        cell,
+        forces,
+        sources: Some(sources),
+        dt: ctx.dt,
+        noise: Some(noise),
+        interpolate_again: true,
+    };
+    ctx.solve(solve, first);
+    let mid = sized(buffers.1, m);
+    for ((p, xi), d) in mid.iter_mut().zip(x).zip(first.iter()) {
+        *p = ctx.moved_half(*xi, d.map(|v| 0.5 * v));
+    }
+    let mid_cell = ctx.mid_cell;
+    ctx.interpolate_last(mid, &mid_cell, displacement);
 }

@@ -202,16 +202,20 @@ fn every_scheme_has_its_exact_ornstein_uhlenbeck_variance() {
     }
 }
 
-/// <cos(4 pi x3 / L3)> (the harmonic in which 1/m varies) of free particles of mobility
-/// m(x3) = 1 + cos^2(2 pi x3 / L3) = 1.5 + 0.5 cos(4 pi x3 / L3) under a scheme: 2000
-/// particles from uniform positions, k_B T = 1, L3 = 1, rms step along x3 of about
-/// 0.02 L3 (dt = 1.3e-4), 8000 steps after a burn-in of 1000; the per-step mean over the
-/// particles, blocked.
-fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
-    let grid = Grid::new([8, 8, 8], 1.0 / 8.0);
-    let mut hydro = ModalMobility::varying(grid, 1.0, 1.0);
-    let mut draws = Draws::from_key(2024);
-    let mut x: Vec<Vec3> = (0..2000)
+/// A statistic of free particles under a scheme: `n` particles from uniform positions in
+/// the unit cell, k_B T = 1, 8000 steps of `dt` after a burn-in of 1000; the per-step value
+/// of `statistic`, blocked.
+fn free_particles(
+    (kind, drift): (SchemeKind, Drift),
+    hydro: &mut ModalMobility,
+    n: usize,
+    dt: f64,
+    seed: u64,
+    statistic: impl Fn(&[Vec3]) -> f64,
+) -> Estimate {
+    let grid = hydro.grid();
+    let mut draws = Draws::from_key(seed ^ 0x5eed);
+    let mut x: Vec<Vec3> = (0..n)
         .map(|_| [draws.uniform(), draws.uniform(), draws.uniform()])
         .collect();
     let (burn, steps) = (1000, 8000);
@@ -219,21 +223,35 @@ fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
     let mut run = Run {
         kind,
         drift,
-        hydro: &mut hydro,
+        hydro,
         terms: &[],
         cell: Cell::new(grid.lengths(), 0.0),
-        dt: 4e-4 / (2.0 * 1.5),
+        dt,
         kt: 1.0,
-        seed: 31,
+        seed,
     };
     run.steps(&mut x, burn + steps, |step, x| {
         if step >= burn {
-            let s: f64 = x.iter().map(|p| (4.0 * PI * p[2]).cos()).sum();
-            series.push(s / x.len() as f64);
+            series.push(statistic(x));
         }
     })
     .expect("no forces");
     blocking(&series)
+}
+
+/// <cos(4 pi x3 / L3)> (the harmonic in which 1/m varies) of free particles of mobility
+/// m(x3) = 1 + cos^2(2 pi x3 / L3) = 1.5 + 0.5 cos(4 pi x3 / L3) under a scheme: 2000
+/// particles, L3 = 1, rms step along x3 of about 0.02 L3 (dt = 1.3e-4).
+fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
+    let mut hydro = ModalMobility::varying(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
+    free_particles(
+        (kind, drift),
+        &mut hydro,
+        2000,
+        4e-4 / (2.0 * 1.5),
+        31,
+        |x| x.iter().map(|p| (4.0 * PI * p[2]).cos()).sum::<f64>() / x.len() as f64,
+    )
 }
 
 /// With the drift every scheme samples the uniform density of free particles whose
@@ -269,3 +287,46 @@ fn a_varying_mobility_is_sampled_uniformly_with_the_drift_and_as_one_over_m_with
 }
 
 use std::f64::consts::PI;
+
+/// <cos(2 pi (x3_a - x3_b) / L3)> of free pairs whose mobility couples them
+/// ([`ModalMobility::pairs`], m0 = lambda = 1, L3 = 1): 1000 pairs, rms relative step
+/// along x3 of about 0.02 L3 (the relative mobility is 2 to 6: sqrt(2 x 4 x dt) = 0.02).
+fn pair_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
+    let mut hydro = ModalMobility::pairs(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
+    free_particles((kind, drift), &mut hydro, 2000, 4e-4 / 8.0, 37, |x| {
+        let s: f64 = x
+            .chunks_exact(2)
+            .map(|p| (2.0 * PI * (p[0][2] - p[1][2])).cos())
+            .sum();
+        s / (x.len() / 2) as f64
+    })
+}
+
+/// Pairs coupled by their mobility, H_ab = delta_ab + 1 + cos(2 pi (x3_a - x3_b)), the
+/// self mobility constant: the thermal drift is all pair part (k_B T dH_ab/dx3_b), and
+/// with it every scheme samples uniform separations (<cos 2 pi dx3> = 0); without it the
+/// drift-free Ito density of the pair solves (m_rel p)'' = 0 in the separation, p
+/// proportional to 1/m_rel = 1/(4 - 2 cos), so <cos> = (sqrt(12) - 4)/(-2) = 0.2679. The
+/// error is about 0.004 (the separation's harmonic relaxes in about 130 steps: 1000 pairs
+/// x 8000 steps give some 3e4 independent samples of variance 1/2); 3 standard errors.
+#[test]
+fn coupled_pairs_are_uniform_in_their_separation_with_the_drift() {
+    let ito = (12f64.sqrt() - 4.0) / -2.0;
+    for (kind, drift) in dynamics() {
+        let est = pair_harmonic(kind, drift);
+        let expected = match drift {
+            Drift::Rfd => 0.0,
+            Drift::None => ito,
+        };
+        let z = (est.mean - expected) / est.se;
+        eprintln!(
+            "{} drift {}: <cos 2 pi dx3> = {:.5} +- {:.5} (expected {expected:.4}, z = {z:.2})",
+            kind.name(),
+            drift.name(),
+            est.mean,
+            est.se
+        );
+        assert!(est.se < 0.01, "{}: error {}", kind.name(), est.se);
+        assert!(z.abs() < 3.0, "{} {}: z = {z}", kind.name(), drift.name());
+    }
+}

@@ -29,12 +29,12 @@
 //! field on both sides of it (likewise once per remap). Regime I has no such scheme (see
 //! `midpoint.rs`).
 
+use super::euler_maruyama::one_solve_with_drift;
 use super::StepDraws;
-use super::{reserve_all, sized, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
+use super::{reserve_all, Drift, RandomFiniteDifference, Scheme, SchemeFacts, StepContext};
 use crate::error::SimError;
 use crate::forces::ForceError;
 use crate::geom::Vec3;
-use crate::hydro::Solve;
 
 /// One solve a step with the noise of two steps averaged.
 #[derive(Debug, Default)]
@@ -75,27 +75,9 @@ impl Scheme for LeimkuhlerMatthews {
             ctx.displace(x, cell, forces, None, displacement);
             return Ok(());
         };
-        let m = x.len();
-        let sources = self
-            .rfd
-            .sources(nz.streams, ctx.step, nz.kt, ctx.dx(), x, cell);
-        let first = sized(&mut self.first, m);
-        let solve = Solve {
-            positions: x,
-            cell,
-            forces,
-            sources: Some(sources),
-            dt: ctx.dt,
-            noise: Some(Self::DRAWS.of(nz)),
-            interpolate_again: true,
-        };
-        ctx.solve(solve, first);
-        let mid = sized(&mut self.mid, m);
-        for ((p, xi), d) in mid.iter_mut().zip(x).zip(first.iter()) {
-            *p = ctx.moved_half(*xi, d.map(|v| 0.5 * v));
-        }
-        let mid_cell = ctx.mid_cell;
-        ctx.interpolate_last(mid, &mid_cell, displacement);
+        let noise = Self::DRAWS.of(nz);
+        let buffers = (&mut self.first, &mut self.mid);
+        one_solve_with_drift(ctx, noise, &mut self.rfd, buffers, displacement);
         Ok(())
     }
 

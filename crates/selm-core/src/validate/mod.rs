@@ -249,17 +249,20 @@ mod tests {
     }
 
     /// FENE dimers with the thermal drift: Euler-Maruyama at dt = 0.0625 and the midpoint
-    /// scheme at 8 times that dt sample the radial distribution to within what the run
+    /// and Leimkuhler-Matthews schemes at 8 times that dt sample the radial distribution
+    /// (Leimkuhler-Matthews measured: <Q^2> -0.14 +- 0.49 %, distribution 0.42 % against a
+    /// resolution of 0.91 %) to within what the run
     /// resolves (X^2/g - dof below 3 s.d. of its null spread), where Euler-Maruyama without
     /// the drift shows an error of 1.10 % equivalent at dt = 0.0625 (resolution 0.94 %) and
     /// 1.66 % at 0.25 (docs/physics.md, "Accuracy against dt"). The same simulated time
     /// (25 000) for both; fixed seed, so the same numbers on every machine.
     #[test]
-    #[ignore = "tier 2 (.ci/tier2): 64 dimers x 400k steps and x 50k midpoint steps, 3 minutes"]
+    #[ignore = "tier 2 (.ci/tier2): 64 dimers x 400k steps, x 50k midpoint and x 50k Leimkuhler-Matthews steps, 4 minutes"]
     fn fene_dimers_sample_boltzmann_with_the_drift() {
         for (scheme, dt, steps) in [
             (SchemeKind::EulerMaruyama, 0.0625, 400_000),
             (SchemeKind::Midpoint, 0.5, 50_000),
+            (SchemeKind::LeimkuhlerMatthews, 0.5, 50_000),
         ] {
             let (checks, e) = dynamics::fene_dimer_boltzmann_with(scheme, Drift::Rfd, dt, steps);
             assert_pass(&checks);
