@@ -116,6 +116,16 @@ pub fn current(dir: &Path) -> Option<(u64, ClaimInfo)> {
     Some((gen, info))
 }
 
+/// Removes every claim of a complete run: a holder killed between writing the run's
+/// outcome and releasing its claim leaves it behind, and no task will ever take it (a
+/// complete run is skipped). A live holder of a complete run only releases it, which
+/// tolerates the files being gone.
+pub fn clear_complete(dir: &Path) {
+    for (_, p) in generations(dir) {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 /// Whether a claim's holder may still be working, and if not, why.
 pub enum Liveness {
     Alive,

@@ -192,6 +192,9 @@ impl Runner<'_> {
             }
         };
         if let Some(o) = finished() {
+            if matches!(o, Outcome::AlreadyDone) {
+                claim::clear_complete(&run.dir);
+            }
             return o;
         }
         let lease = match claim::acquire(&run.dir, &self.me, run.steps, self.stale_after) {

@@ -162,13 +162,24 @@ pub trait Hydrodynamics: Send {
     /// The fluid velocity on the mesh now [nm/ns] (Regime II: the last step's displacement
     /// field over dt, the velocity averaged over that step).
     fn velocity_field(&mut self, dt: f64) -> [Vec<f64>; 3];
-    /// Kinetic energy of the fluid (0 where the fluid carries no state).
-    fn kinetic_energy(&self) -> f64;
-    /// The fluid's state as reals (what a checkpoint keeps; empty for Regime II).
-    fn fluid_state(&self) -> Vec<f64>;
+    /// Kinetic energy of the fluid (by default 0: a fluid that carries no state).
+    fn kinetic_energy(&self) -> f64 {
+        0.0
+    }
+    /// The fluid's state as reals (what a checkpoint keeps; by default empty, as for
+    /// Regime II).
+    fn fluid_state(&self) -> Vec<f64> {
+        Vec::new()
+    }
     /// Restores [`Hydrodynamics::fluid_state`]; on a length that does not fit, the length
-    /// it needs (and nothing changed).
-    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize>;
+    /// it needs (and nothing changed). By default only the empty state fits.
+    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
+        if flat.is_empty() {
+            Ok(())
+        } else {
+            Err(0)
+        }
+    }
     /// Whether the mesh may work row by row where the particles are few (on by default;
     /// the same bits either way).
     fn set_row_index(&mut self, on: bool);

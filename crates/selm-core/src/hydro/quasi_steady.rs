@@ -175,19 +175,6 @@ impl<K: Kernel<W>, const W: usize> Hydrodynamics for QuasiSteady<K, W> {
             .clone()
             .map(|c| c.iter().map(|v| v / dt).collect())
     }
-    fn kinetic_energy(&self) -> f64 {
-        0.0
-    }
-    fn fluid_state(&self) -> Vec<f64> {
-        Vec::new()
-    }
-    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
-        if flat.is_empty() {
-            Ok(())
-        } else {
-            Err(0)
-        }
-    }
     fn set_row_index(&mut self, on: bool) {
         QuasiSteady::set_row_index(self, on);
     }

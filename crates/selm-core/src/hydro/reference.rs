@@ -298,22 +298,6 @@ impl Hydrodynamics for ModalMobility {
         self.no_field.clone()
     }
 
-    fn kinetic_energy(&self) -> f64 {
-        0.0
-    }
-
-    fn fluid_state(&self) -> Vec<f64> {
-        Vec::new()
-    }
-
-    fn set_fluid_state(&mut self, flat: &[f64]) -> Result<(), usize> {
-        if flat.is_empty() {
-            Ok(())
-        } else {
-            Err(0)
-        }
-    }
-
     fn set_row_index(&mut self, _on: bool) {}
 
     fn reserve(&mut self, particles: usize, _extra: usize) -> Result<(), SimError> {

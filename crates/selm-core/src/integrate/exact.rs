@@ -13,6 +13,7 @@ use crate::mesh::Grid;
 use crate::noise::{Draws, Streams};
 use crate::rheology::{blocking, Estimate};
 use crate::timers::StageTimers;
+use std::f64::consts::PI;
 
 /// Each particle tethered to `centre` by a spring of stiffness `k`: F = -k (x - centre).
 struct Tether {
@@ -267,15 +268,22 @@ fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
 fn a_varying_mobility_is_sampled_uniformly_with_the_drift_and_as_one_over_m_without() {
     let (a, b) = (1.5f64, 0.5f64);
     let ito = ((a * a - b * b).sqrt() - a) / b;
+    uniform_with_the_drift("<cos 4 pi x3>", ito, varying_mobility_harmonic);
+}
+
+/// Every scheme with the drift gives a statistic of free particles whose uniform value is
+/// 0, and Euler-Maruyama without it the drift-free Ito value `ito`: within 3 standard
+/// errors, each below 0.01.
+fn uniform_with_the_drift(what: &str, ito: f64, measure: impl Fn(SchemeKind, Drift) -> Estimate) {
     for (kind, drift) in dynamics() {
-        let est = varying_mobility_harmonic(kind, drift);
+        let est = measure(kind, drift);
         let expected = match drift {
             Drift::Rfd => 0.0,
             Drift::None => ito,
         };
         let z = (est.mean - expected) / est.se;
         eprintln!(
-            "{} drift {}: <cos 4 pi x3> = {:.5} +- {:.5} (expected {expected:.4}, z = {z:.2})",
+            "{} drift {}: {what} = {:.5} +- {:.5} (expected {expected:.4}, z = {z:.2})",
             kind.name(),
             drift.name(),
             est.mean,
@@ -285,8 +293,6 @@ fn a_varying_mobility_is_sampled_uniformly_with_the_drift_and_as_one_over_m_with
         assert!(z.abs() < 3.0, "{} {}: z = {z}", kind.name(), drift.name());
     }
 }
-
-use std::f64::consts::PI;
 
 /// <cos(2 pi (x3_a - x3_b) / L3)> of free pairs whose mobility couples them
 /// ([`ModalMobility::pairs`], m0 = lambda = 1, L3 = 1): 1000 pairs, rms relative step
@@ -312,21 +318,5 @@ fn pair_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
 #[test]
 fn coupled_pairs_are_uniform_in_their_separation_with_the_drift() {
     let ito = (12f64.sqrt() - 4.0) / -2.0;
-    for (kind, drift) in dynamics() {
-        let est = pair_harmonic(kind, drift);
-        let expected = match drift {
-            Drift::Rfd => 0.0,
-            Drift::None => ito,
-        };
-        let z = (est.mean - expected) / est.se;
-        eprintln!(
-            "{} drift {}: <cos 2 pi dx3> = {:.5} +- {:.5} (expected {expected:.4}, z = {z:.2})",
-            kind.name(),
-            drift.name(),
-            est.mean,
-            est.se
-        );
-        assert!(est.se < 0.01, "{}: error {}", kind.name(), est.se);
-        assert!(z.abs() < 3.0, "{} {}: z = {z}", kind.name(), drift.name());
-    }
+    uniform_with_the_drift("<cos 2 pi dx3>", ito, pair_harmonic);
 }
