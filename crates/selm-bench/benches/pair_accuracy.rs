@@ -63,20 +63,12 @@ fn main() {
                     println!("{:<20} {dt:>7} {seed:>5}  unstable", scheme.name());
                     continue;
                 };
-                let sim = pairs::bins(&frames);
-                let (mut excess, mut worst) = (Vec::new(), 0.0f64);
-                for (b, (s, m)) in sim.iter().zip(&mc).enumerate() {
-                    let z = (s.mean - m.mean) / (s.se * s.se + m.se * m.se).sqrt();
-                    worst = worst.max(z.abs());
-                    if 0.9 + (b as f64 + 0.5) * 0.1 > 1.2 {
-                        excess.push(s.mean / m.mean - 1.0);
-                    }
-                }
-                let e = excess.iter().sum::<f64>() / excess.len() as f64;
+                let c = pairs::compare(&pairs::bins(&frames), &mc);
                 println!(
-                    "{:<20} {dt:>7} {seed:>5} {:>+9.3} {worst:>8.2} {:>12.5}",
+                    "{:<20} {dt:>7} {seed:>5} {:>+9.3} {:>8.2} {:>12.5}",
                     scheme.name(),
-                    100.0 * e,
+                    100.0 * c.mean_excess,
+                    c.worst,
                     wall / 42_000.0
                 );
             }

@@ -211,8 +211,9 @@ fn upgraded_version_one_cases_give_the_same_outputs() {
         if !text.lines().any(|l| l.trim() == "version = 1") {
             continue;
         }
-        // beside the original: structure files are relative to the case's directory
-        let file = case.with_file_name(format!(".upgraded-{}.toml", run.name));
+        // (no golden case reads a structure file, which would be relative to its directory)
+        let work = tmpdir(&format!("upgraded-{}", run.name));
+        let file = work.join("case.toml");
         let o = selm()
             .arg("upgrade")
             .arg(case)
@@ -229,7 +230,7 @@ fn upgraded_version_one_cases_give_the_same_outputs() {
         );
         let again = selm().arg("upgrade").arg(&file).output().unwrap();
         assert!(!again.status.success(), "{}: upgraded twice", run.name);
-        let out = tmpdir(&format!("upgraded-{}", run.name));
+        let out = work.join("out");
         let mut cmd = selm();
         cmd.arg("run").arg(&file);
         for s in &run.set {
@@ -240,10 +241,9 @@ fn upgraded_version_one_cases_give_the_same_outputs() {
             .arg(&out)
             .output()
             .unwrap();
-        let _ = std::fs::remove_file(&file);
         assert!(o.status.success(), "{}: {}", run.name, common::text(&o));
         compare_outputs(&run.name, &format!("{} upgraded", run.name), &out);
-        let _ = std::fs::remove_dir_all(&out);
+        let _ = std::fs::remove_dir_all(&work);
         upgraded += 1;
     }
     assert!(upgraded >= 8, "{upgraded} version-1 golden cases upgraded");

@@ -110,11 +110,9 @@ fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
     ] {
         let frames = pairs::wca_frames(dynamics, dt, 5, Mobility::Mesh, 1000, bins);
         let sim = pairs::bins(&frames);
-        let mut worst: f64 = 0.0;
-        let mut excess = Vec::new();
-        for (b, (s, m)) in sim.iter().zip(&mc).enumerate() {
-            let z = (s.mean - m.mean) / (s.se * s.se + m.se * m.se).sqrt();
-            let r = 0.9 + (b as f64 + 0.5) * 0.1;
+        let c = pairs::compare(&sim, &mc);
+        for (b, ((s, m), z)) in sim.iter().zip(&mc).zip(&c.z).enumerate() {
+            let r = pairs::bin_centre(b);
             eprintln!(
                 "{} dt {dt}: r = {r:.2} sigma: g = {:.4} +- {:.4} (dynamics), {:.4} +- {:.4} (Monte Carlo), z = {z:+.2}",
                 dynamics.0.name(),
@@ -123,13 +121,9 @@ fn a_wca_fluid_has_the_radial_distribution_of_monte_carlo() {
                 m.mean,
                 m.se
             );
-            if r > 1.2 {
-                excess.push(s.mean / m.mean - 1.0);
-            }
-            worst = worst.max(z.abs());
             assert!(z.abs() < 5.0, "{}: bin {b}: z = {z}", dynamics.0.name());
         }
-        let mean_excess = excess.iter().sum::<f64>() / excess.len() as f64;
+        let (worst, mean_excess) = (c.worst, c.mean_excess);
         eprintln!(
             "{} dt {dt}: largest |z| = {worst:.2}, mean excess over [1.2, 2.5] sigma {mean_excess:+.4}",
             dynamics.0.name()

@@ -66,20 +66,6 @@ impl Shape {
             Shape::Sine { waves } => (2.0 * PI * waves * x3 / l3).sin(),
         }
     }
-
-    fn slope(self, x3: f64, l3: f64) -> f64 {
-        match self {
-            Shape::Constant => 0.0,
-            Shape::Cosine { waves } => {
-                let k = 2.0 * PI * waves / l3;
-                -k * (k * x3).sin()
-            }
-            Shape::Sine { waves } => {
-                let k = 2.0 * PI * waves / l3;
-                k * (k * x3).cos()
-            }
-        }
-    }
 }
 
 /// Items of the noise streams of the shared fields: after every particle's.
@@ -143,25 +129,6 @@ impl ModalMobility {
             grid,
             vec![(m0, Shape::Constant), (m1, Shape::Cosine { waves: 1.0 })],
         )
-    }
-
-    /// The self mobility m(x3) of a particle at `x`.
-    pub fn mobility(&self, x: Vec3) -> f64 {
-        let l3 = self.grid.lengths()[2];
-        self.modes
-            .iter()
-            .chain(&self.shared)
-            .map(|&(lam, s)| lam * s.value(x[2], l3).powi(2))
-            .sum()
-    }
-
-    /// dm/dx3 at `x` (the thermal drift is k_B T times it, along x3).
-    pub fn mobility_slope(&self, x: Vec3) -> f64 {
-        let l3 = self.grid.lengths()[2];
-        self.modes
-            .iter()
-            .map(|&(lam, s)| 2.0 * lam * s.value(x[2], l3) * s.slope(x[2], l3))
-            .sum()
     }
 
     /// Adds the noise of `noise` for the field of stream item `item` with the modes

@@ -8,11 +8,12 @@
 
 use super::*;
 use crate::hydro::reference::ModalMobility;
-use crate::hydro::{Hydrodynamics, StepNoise};
+use crate::hydro::{FluidParams, Hydrodynamics};
 use crate::mesh::Grid;
-use crate::noise::{Draws, Streams};
+use crate::noise::Draws;
 use crate::rheology::{blocking, Estimate};
-use crate::timers::StageTimers;
+use crate::system::{SimulationParams, System};
+use crate::Simulation;
 use std::f64::consts::PI;
 
 /// Each particle tethered to `centre` by a spring of stiffness `k`: F = -k (x - centre).
@@ -43,56 +44,36 @@ impl Force for Tether {
     }
 }
 
-/// A run of one scheme: the step loop of [`crate::Simulation::step`] without shear, with
-/// the hydrodynamics and force terms given.
-pub(super) struct Run<'a> {
-    pub kind: SchemeKind,
-    pub drift: Drift,
-    pub hydro: &'a mut dyn Hydrodynamics,
-    pub terms: &'a [Box<dyn Force>],
-    pub cell: Cell,
-    pub dt: f64,
-    pub kt: f64,
-    pub seed: u64,
-}
-
-impl Run<'_> {
-    /// `steps` steps from `x` (advanced in place); `observe(step, x)` after each.
-    pub fn steps(
-        &mut self,
-        x: &mut [Vec3],
-        steps: u64,
-        mut observe: impl FnMut(u64, &[Vec3]),
-    ) -> Result<(), ForceError> {
-        let m = x.len();
-        let mut scheme = self.kind.make();
-        scheme.reserve(m).expect("fits");
-        let (mut f, mut d) = (vec![[0.0; 3]; m], vec![[0.0; 3]; m]);
-        let mut timers = StageTimers::default();
-        for step in 0..steps {
-            evaluate_forces(self.terms, x, &self.cell, &mut f)?;
-            let noise = StepNoise::new(Streams::new(self.seed), step, self.kt);
-            let mut ctx = StepContext::new(
-                self.dt,
-                step,
-                step as f64 * self.dt,
-                (&self.cell, &self.cell),
-                (0.0, 0.0),
-                self.drift,
-                x,
-                &f,
-                Some(noise),
-                self.hydro,
-                self.terms,
-                &mut timers,
-            );
-            scheme.advance(&mut ctx, &mut d)?;
-            for (xi, di) in x.iter_mut().zip(&d) {
-                *xi = self.cell.wrap(advect(*xi, *di, 0.0));
-            }
-            observe(step, x);
-        }
-        Ok(())
+/// A run of one scheme on the reference mobility `hydro` through the simulation's own step
+/// loop ([`crate::Simulation::with_hydrodynamics`]): particles from `x` under `terms`,
+/// k_B T = 1, `steps` steps of `dt`; `observe(step, x)` after each.
+#[allow(clippy::too_many_arguments)]
+fn run(
+    (scheme, drift): (SchemeKind, Drift),
+    hydro: ModalMobility,
+    terms: Vec<Box<dyn Force>>,
+    x: Vec<Vec3>,
+    dt: f64,
+    seed: u64,
+    steps: u64,
+    mut observe: impl FnMut(u64, &[Vec3]),
+) {
+    let fluid = FluidParams {
+        viscosity: 1.0,
+        density: 1.0,
+        temperature: 1.0 / crate::units::BOLTZMANN,
+        fluctuations: true,
+    };
+    let params = SimulationParams {
+        scheme,
+        drift,
+        ..SimulationParams::new(hydro.grid(), fluid, dt, seed)
+    };
+    let system = System::new(params, x, terms);
+    let mut sim = Simulation::with_hydrodynamics(system, Box::new(hydro)).expect("binds");
+    for step in 0..steps {
+        sim.step().expect("stable");
+        observe(step, sim.positions());
     }
 }
 
@@ -141,31 +122,29 @@ fn ou_estimate(kind: SchemeKind, drift: Drift, a: f64, steps: u64) -> Estimate {
     let l = 1e4;
     let grid = Grid::new([8, 8, 8], l / 8.0);
     let centre = [0.5 * l; 3];
-    let mut hydro = ModalMobility::free_draining(grid, 1.0);
+    let hydro = ModalMobility::free_draining(grid, 1.0);
     let terms: Vec<Box<dyn Force>> = vec![Box::new(Tether { k: 1.0, centre })];
-    let mut x = vec![centre; 1000];
     let burn = (20.0 / a).ceil() as u64;
     let mut series = Vec::new();
-    let mut run = Run {
-        kind,
-        drift,
-        hydro: &mut hydro,
-        terms: &terms,
-        cell: Cell::new(grid.lengths(), 0.0),
-        dt: a,
-        kt: 1.0,
-        seed: 17,
-    };
-    run.steps(&mut x, burn + steps, |step, x| {
-        if step >= burn {
-            let s: f64 = x
-                .iter()
-                .flat_map(|p| (0..3).map(move |k| (p[k] - centre[k]).powi(2)))
-                .sum();
-            series.push(s / (3 * x.len()) as f64);
-        }
-    })
-    .expect("a tether cannot fail");
+    let x = vec![centre; 1000];
+    run(
+        (kind, drift),
+        hydro,
+        terms,
+        x,
+        a,
+        17,
+        burn + steps,
+        |step, x| {
+            if step >= burn {
+                let s: f64 = x
+                    .iter()
+                    .flat_map(|p| (0..3).map(move |k| (p[k] - centre[k]).powi(2)))
+                    .sum();
+                series.push(s / (3 * x.len()) as f64);
+            }
+        },
+    );
     blocking(&series)
 }
 
@@ -207,36 +186,33 @@ fn every_scheme_has_its_exact_ornstein_uhlenbeck_variance() {
 /// the unit cell, k_B T = 1, 8000 steps of `dt` after a burn-in of 1000; the per-step value
 /// of `statistic`, blocked.
 fn free_particles(
-    (kind, drift): (SchemeKind, Drift),
-    hydro: &mut ModalMobility,
+    dynamics: (SchemeKind, Drift),
+    hydro: ModalMobility,
     n: usize,
     dt: f64,
     seed: u64,
     statistic: impl Fn(&[Vec3]) -> f64,
 ) -> Estimate {
-    let grid = hydro.grid();
     let mut draws = Draws::from_key(seed ^ 0x5eed);
-    let mut x: Vec<Vec3> = (0..n)
+    let x: Vec<Vec3> = (0..n)
         .map(|_| [draws.uniform(), draws.uniform(), draws.uniform()])
         .collect();
     let (burn, steps) = (1000, 8000);
     let mut series = Vec::new();
-    let mut run = Run {
-        kind,
-        drift,
+    run(
+        dynamics,
         hydro,
-        terms: &[],
-        cell: Cell::new(grid.lengths(), 0.0),
+        Vec::new(),
+        x,
         dt,
-        kt: 1.0,
         seed,
-    };
-    run.steps(&mut x, burn + steps, |step, x| {
-        if step >= burn {
-            series.push(statistic(x));
-        }
-    })
-    .expect("no forces");
+        burn + steps,
+        |step, x| {
+            if step >= burn {
+                series.push(statistic(x));
+            }
+        },
+    );
     blocking(&series)
 }
 
@@ -244,15 +220,10 @@ fn free_particles(
 /// m(x3) = 1 + cos^2(2 pi x3 / L3) = 1.5 + 0.5 cos(4 pi x3 / L3) under a scheme: 2000
 /// particles, L3 = 1, rms step along x3 of about 0.02 L3 (dt = 1.3e-4).
 fn varying_mobility_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
-    let mut hydro = ModalMobility::varying(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
-    free_particles(
-        (kind, drift),
-        &mut hydro,
-        2000,
-        4e-4 / (2.0 * 1.5),
-        31,
-        |x| x.iter().map(|p| (4.0 * PI * p[2]).cos()).sum::<f64>() / x.len() as f64,
-    )
+    let hydro = ModalMobility::varying(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
+    free_particles((kind, drift), hydro, 2000, 4e-4 / (2.0 * 1.5), 31, |x| {
+        x.iter().map(|p| (4.0 * PI * p[2]).cos()).sum::<f64>() / x.len() as f64
+    })
 }
 
 /// With the drift every scheme samples the uniform density of free particles whose
@@ -298,8 +269,8 @@ fn uniform_with_the_drift(what: &str, ito: f64, measure: impl Fn(SchemeKind, Dri
 /// ([`ModalMobility::pairs`], m0 = lambda = 1, L3 = 1): 1000 pairs, rms relative step
 /// along x3 of about 0.02 L3 (the relative mobility is 2 to 6: sqrt(2 x 4 x dt) = 0.02).
 fn pair_harmonic(kind: SchemeKind, drift: Drift) -> Estimate {
-    let mut hydro = ModalMobility::pairs(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
-    free_particles((kind, drift), &mut hydro, 2000, 4e-4 / 8.0, 37, |x| {
+    let hydro = ModalMobility::pairs(Grid::new([8, 8, 8], 1.0 / 8.0), 1.0, 1.0);
+    free_particles((kind, drift), hydro, 2000, 4e-4 / 8.0, 37, |x| {
         let s: f64 = x
             .chunks_exact(2)
             .map(|p| (2.0 * PI * (p[0][2] - p[1][2])).cos())

@@ -177,6 +177,19 @@ pub const VERSIONS: &[i64] = &[1, 2];
 /// are.
 pub const LATEST_VERSION: i64 = 2;
 
+/// The error of a `version` this build does not read (`shown` as the input gave it): the
+/// one wording of every front end.
+pub fn version_error(shown: impl std::fmt::Display) -> ModelError {
+    KeyError::new(
+        "version",
+        format!(
+            "{shown} is not supported: this selm reads versions 1 and {LATEST_VERSION}; set \
+             version = {LATEST_VERSION} for a new case (1: the paper's defaults, as old files \
+             have)"
+        ),
+    )
+}
+
 /// The integrator: regime, scheme and time step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IntegratorSpec {
@@ -203,12 +216,9 @@ impl IntegratorSpec {
         }
     }
 
-    /// This spec as a description of `version` means it: the drift made explicit where
-    /// `version`'s default gives it (version 1 leaves it to the scheme, as it always did).
+    /// This spec as a description of `version` means it: the drift made explicit,
+    /// `version`'s default where it names none.
     pub fn of_version(self, version: i64) -> Self {
-        if version < 2 {
-            return self;
-        }
         IntegratorSpec {
             drift: Some(self.drift.unwrap_or(Self::default_drift(
                 version,

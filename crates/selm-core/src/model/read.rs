@@ -77,16 +77,7 @@ impl Model {
         let t: Tables = serde_path_to_error::deserialize(d)
             .map_err(|e| schema_error(&e.path().to_string(), &e.into_inner().to_string()))?;
         if !super::VERSIONS.contains(&t.version) {
-            return Err(crate::error::KeyError::new(
-                "version",
-                format!(
-                    "{} is not supported: this selm reads versions {:?}; give {} (the newest) \
-                     or 1",
-                    t.version,
-                    super::VERSIONS,
-                    super::LATEST_VERSION
-                ),
-            ));
+            return Err(super::version_error(t.version));
         }
         let integrator = IntegratorSpec {
             regime: t.integrator.regime,

@@ -206,6 +206,44 @@ pub fn bins(frames: &[Vec<f64>]) -> Vec<Estimate> {
         .collect()
 }
 
+/// The centre of bin `b` of [`wca_frames`]'s g(r), in units of sigma.
+pub fn bin_centre(b: usize) -> f64 {
+    0.9 + (b as f64 + 0.5) * 0.1
+}
+
+/// g(r) of a dynamics against the Monte Carlo's, bin by bin.
+#[derive(Clone, Debug)]
+pub struct Comparison {
+    /// (g_sim - g_mc) over the combined standard error, per bin.
+    pub z: Vec<f64>,
+    /// The largest |z|.
+    pub worst: f64,
+    /// The mean of g_sim / g_mc - 1 over the bins beyond 1.2 sigma (to 2.5 sigma with 16
+    /// bins: where a bias of the pair structure shows past the contact peak).
+    pub mean_excess: f64,
+}
+
+/// Compares the bins of a dynamics with the Monte Carlo's ([`bins`] of both).
+pub fn compare(sim: &[Estimate], mc: &[Estimate]) -> Comparison {
+    let z: Vec<f64> = sim
+        .iter()
+        .zip(mc)
+        .map(|(s, m)| (s.mean - m.mean) / (s.se * s.se + m.se * m.se).sqrt())
+        .collect();
+    let excess: Vec<f64> = sim
+        .iter()
+        .zip(mc)
+        .enumerate()
+        .filter(|(b, _)| bin_centre(*b) > 1.2)
+        .map(|(_, (s, m))| s.mean / m.mean - 1.0)
+        .collect();
+    Comparison {
+        worst: z.iter().fold(0.0, |w, v| w.max(v.abs())),
+        z,
+        mean_excess: excess.iter().sum::<f64>() / excess.len() as f64,
+    }
+}
+
 /// The WCA fluid of the checks: 256 particles, sigma = 2 dx on a 24^3 mesh of dx = 5 nm
 /// (volume fraction 0.078), g(r) from 0.9 sigma in bins of 0.1 sigma.
 pub const FLUID: (usize, usize, f64) = (256, 24, 5.0);

@@ -387,13 +387,7 @@ pub fn from_tree(tree: toml::Value) -> Result<Case, CaseError> {
 fn read_tree(tree: toml::Value) -> Result<Case, CaseError> {
     if let Some(v) = tree.get("version") {
         if !v.as_integer().is_some_and(|v| CASE_VERSIONS.contains(&v)) {
-            return err(
-                "version",
-                format!(
-                    "{v} is not supported: this selm reads case versions 1 and \
-                     {CASE_VERSION}; set version = {CASE_VERSION} for a new case"
-                ),
-            );
+            return Err(selm_core::model::version_error(v));
         }
     }
     let mut case: Case = serde_path_to_error::deserialize(tree.clone())
